@@ -1,0 +1,69 @@
+// rivermetry: one binary, one subcommand per stage (see apps/command.h).
+#include <algorithm>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/command.h"
+#include "core/error.h"
+#include "core/log.h"
+
+namespace rivermetry {
+
+std::vector<CommandSpec>& Registry() {
+  static std::vector<CommandSpec> r;
+  return r;
+}
+bool RegisterCommand(CommandSpec spec) {
+  Registry().push_back(std::move(spec));
+  return true;
+}
+const std::vector<CommandSpec>& RegisteredCommands() { return Registry(); }
+
+}  // namespace rivermetry
+
+int main(int argc, char** argv) {
+  using namespace rivermetry;
+  CLI::App app{"rivermetry " RIVERMETRY_VERSION
+               " - photogrammetric river hydrometry: topography, bathymetry, water level, cross sections, "
+               "surface velocities (PTV) and discharge from field imagery"};
+  app.set_version_flag("--version", std::string("rivermetry ") + RIVERMETRY_VERSION);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "debug, info, warning, error or quiet")->capture_default_str();
+  app.require_subcommand(1);
+  auto cmds = RegisteredCommands();
+  std::sort(cmds.begin(), cmds.end(), [](const CommandSpec& a, const CommandSpec& b) { return a.name < b.name; });
+  for (const auto& c : cmds) {
+    CLI::App* sub = app.add_subcommand(c.name, c.description);
+    c.setup(sub);
+  }
+  app.parse_complete_callback([&]() { SetLogLevel(ParseLogLevel(log_level)); });
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "rivermetry: error: %s\n", e.what());
+    std::fprintf(stderr, "Run 'rivermetry --help' for usage.\n");
+    return 1;
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "rivermetry: input error: %s\n", e.what());
+    return 1;
+  } catch (const ProcessingError& e) {
+    std::fprintf(stderr, "rivermetry: processing error: %s\n", e.what());
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "rivermetry: processing error: out of memory\n");
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rivermetry: processing error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,3 @@
+rivermetry_add_module(NAME rivermetry_bathymetry DIR bathymetry
+  PUBLIC_DEPS rivermetry_core
+  PRIVATE_DEPS CGAL::CGAL GDAL::GDAL Ceres::ceres)

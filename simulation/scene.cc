@@ -1,0 +1,464 @@
+#include "simulation/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "core/error.h"
+
+namespace rivermetry {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kBumpDecayM = 0.7;   // distance over which the bank micro-relief fades in from the edge
+
+// Gauss-Legendre nodes/weights on [-1, 1] (Newton on the Legendre polynomial).
+struct GaussRule {
+  std::vector<double> x, w;
+  explicit GaussRule(int n) : x(n), w(n) {
+    for (int i = 0; i < n; ++i) {
+      double z = std::cos(kPi * (i + 0.75) / (n + 0.5));
+      for (int it = 0; it < 100; ++it) {
+        double p0 = 1.0, p1 = 0.0;
+        for (int j = 1; j <= n; ++j) {
+          const double p2 = p1;
+          p1 = p0;
+          p0 = ((2.0 * j - 1.0) * z * p1 - (j - 1.0) * p2) / j;
+        }
+        const double dp = n * (z * p0 - p1) / (z * z - 1.0);
+        const double dz = p0 / dp;
+        z -= dz;
+        if (std::abs(dz) < 1e-15) {
+          x[i] = z;
+          w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
+          break;
+        }
+        x[i] = z;
+        w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
+      }
+    }
+  }
+};
+const GaussRule& Rule40() {
+  static const GaussRule r(40);
+  return r;
+}
+const GaussRule& Rule8() {
+  static const GaussRule r(8);
+  return r;
+}
+
+// Integral of fn over [a, b] with `panels` panels of the 8-point rule.
+template <typename F>
+double Integrate(F&& fn, double a, double b, int panels) {
+  const GaussRule& g = Rule8();
+  const double h = (b - a) / panels;
+  double sum = 0.0;
+  for (int p = 0; p < panels; ++p) {
+    const double lo = a + p * h;
+    for (size_t i = 0; i < g.x.size(); ++i) sum += g.w[i] * fn(lo + 0.5 * h * (g.x[i] + 1.0));
+  }
+  return 0.5 * h * sum;
+}
+
+}  // namespace
+
+void SceneOptions::Check() const {
+  RM_CHECK_OPTION(std::isfinite(origin_easting_m), "origin_easting_m", origin_easting_m);
+  RM_CHECK_OPTION(std::isfinite(origin_northing_m), "origin_northing_m", origin_northing_m);
+  RM_CHECK_OPTION(utm_zone >= 1 && utm_zone <= 60, "utm_zone", utm_zone);
+  RM_CHECK_OPTION(std::isfinite(flow_azimuth_deg), "flow_azimuth_deg", flow_azimuth_deg);
+  RM_CHECK_OPTION(reach_length_m > 0 && reach_length_m <= 10000, "reach_length_m", reach_length_m);
+  RM_CHECK_OPTION(std::isfinite(water_level_m), "water_level_m", water_level_m);
+  RM_CHECK_OPTION(mean_width_m > 0.5 && mean_width_m <= 1000, "mean_width_m", mean_width_m);
+  RM_CHECK_OPTION(max_depth_m > 0.01 && max_depth_m <= 100, "max_depth_m", max_depth_m);
+  RM_CHECK_OPTION(refractive_index >= 1.0 && refractive_index <= 2.0, "refractive_index", refractive_index);
+  RM_CHECK_OPTION(bank_slope > 0.01 && bank_slope <= 2.0, "bank_slope", bank_slope);
+  RM_CHECK_OPTION(floodplain_height_m > 0.05 && floodplain_height_m <= 50, "floodplain_height_m", floodplain_height_m);
+  RM_CHECK_OPTION(bank_bump_m >= 0 && bank_bump_m < 0.5 * floodplain_height_m, "bank_bump_m", bank_bump_m);
+  // The bank must rise above the water everywhere: the bump near the edge must not beat the slope.
+  RM_CHECK_OPTION(bank_bump_m / kBumpDecayM < 0.5 * bank_slope, "bank_bump_m", bank_bump_m);
+  RM_CHECK_OPTION(discharge_m3s > 0 && discharge_m3s <= 1e5, "discharge_m3s", discharge_m3s);
+  RM_CHECK_OPTION(velocity_coefficient > 0.3 && velocity_coefficient <= 1.0, "velocity_coefficient",
+                  velocity_coefficient);
+}
+
+bool RefractDirection(const Eigen::Vector3d& direction, const Eigen::Vector3d& normal, double n1, double n2,
+                      Eigen::Vector3d* refracted) {
+  const Eigen::Vector3d d = direction.normalized();
+  const double eta = n1 / n2;
+  const double cos_i = -normal.dot(d);
+  const double sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+  if (sin2_t > 1.0) return false;
+  const double cos_t = std::sqrt(1.0 - sin2_t);
+  *refracted = (eta * d + (eta * cos_i - cos_t) * normal).normalized();
+  return true;
+}
+
+VirtualRiver::VirtualRiver(const SceneOptions& options) : options_(options) {
+  options_.Check();
+  const double az = options_.flow_azimuth_deg * kPi / 180.0;
+  dir_s_ = Eigen::Vector2d(std::cos(az), std::sin(az));
+  dir_n_ = Eigen::Vector2d(-std::sin(az), std::cos(az));
+  std::mt19937_64 rng(options_.seed);
+  for (double& p : phase_) p = 2.0 * kPi * double(rng() >> 11) * (1.0 / 9007199254740992.0);
+}
+
+Eigen::Vector2d VirtualRiver::ToRiver(double easting, double northing) const {
+  const Eigen::Vector2d d(easting - options_.origin_easting_m, northing - options_.origin_northing_m);
+  return {d.dot(dir_s_), d.dot(dir_n_)};
+}
+
+Eigen::Vector2d VirtualRiver::FromRiver(double s, double n) const {
+  return Eigen::Vector2d(options_.origin_easting_m, options_.origin_northing_m) + s * dir_s_ + n * dir_n_;
+}
+
+VirtualRiver::Shape VirtualRiver::ShapeAt(double s) const {
+  const double w = options_.mean_width_m;
+  const double* ph = phase_;
+  Shape sh;
+  sh.n_lo = -0.5 * w * (0.85 + 0.12 * std::sin(2 * kPi * s / 41.0 + ph[0]) + 0.05 * std::sin(2 * kPi * s / 13.0 + ph[1]));
+  sh.n_hi = 0.5 * w * (1.10 + 0.10 * std::sin(2 * kPi * s / 33.0 + ph[2]) + 0.04 * std::sin(2 * kPi * s / 11.0 + ph[3]));
+  sh.dmax = options_.max_depth_m * (0.85 + 0.15 * std::sin(2 * kPi * s / 37.0 + ph[4]));
+  sh.a = 1.0 + 0.35 * (1.0 + std::sin(2 * kPi * s / 45.0 + ph[5]));
+  sh.b = 1.0 + 0.35 * (1.0 + std::sin(2 * kPi * s / 27.0 + ph[6]));
+  const double xs = sh.a / (sh.a + sh.b);
+  sh.fmax_inv = 1.0 / (std::pow(xs, sh.a) * std::pow(1.0 - xs, sh.b));
+  sh.velocity_c = 0.0;  // filled by the velocity functions (needs the Beta function)
+  return sh;
+}
+
+void VirtualRiver::WaterEdges(double s, double* n_lo, double* n_hi) const {
+  const Shape sh = ShapeAt(s);
+  *n_lo = sh.n_lo;
+  *n_hi = sh.n_hi;
+}
+
+Eigen::Vector3d VirtualRiver::WaterEdgePoint(double s, int side) const {
+  const Shape sh = ShapeAt(s);
+  const Eigen::Vector2d en = FromRiver(s, side < 0 ? sh.n_lo : sh.n_hi);
+  return {en.x(), en.y(), WaterLevel()};
+}
+
+double VirtualRiver::DepthRiver(const Shape& sh, double n) const {
+  if (n <= sh.n_lo || n >= sh.n_hi) return 0.0;
+  const double xi = (n - sh.n_lo) / (sh.n_hi - sh.n_lo);
+  return sh.dmax * sh.fmax_inv * std::pow(xi, sh.a) * std::pow(1.0 - xi, sh.b);
+}
+
+double VirtualRiver::BedRiver(double s, double n, double easting, double northing) const {
+  const Shape sh = ShapeAt(s);
+  if (n > sh.n_lo && n < sh.n_hi) return options_.water_level_m - DepthRiver(sh, n);
+  const double d = n >= sh.n_hi ? n - sh.n_hi : sh.n_lo - n;
+  const double h = options_.floodplain_height_m;
+  const double x = easting - options_.origin_easting_m, y = northing - options_.origin_northing_m;
+  const double* ph = phase_;
+  const double bump = options_.bank_bump_m * (0.6 * std::sin(0.9 * x + ph[7]) * std::sin(0.7 * y + ph[8]) +
+                                              0.4 * std::sin(1.9 * x - 1.3 * y + ph[9]));
+  return options_.water_level_m + h * std::tanh(options_.bank_slope * d / h) + bump * (1.0 - std::exp(-d / kBumpDecayM));
+}
+
+double VirtualRiver::BedElevation(double easting, double northing) const {
+  const Eigen::Vector2d sn = ToRiver(easting, northing);
+  return BedRiver(sn.x(), sn.y(), easting, northing);
+}
+
+double VirtualRiver::Depth(double easting, double northing) const {
+  const Eigen::Vector2d sn = ToRiver(easting, northing);
+  return DepthRiver(ShapeAt(sn.x()), sn.y());
+}
+
+double VirtualRiver::MinElevation() const { return options_.water_level_m - options_.max_depth_m; }
+double VirtualRiver::MaxElevation() const {
+  return options_.water_level_m + options_.floodplain_height_m + options_.bank_bump_m;
+}
+
+double VirtualRiver::CumulativeFlux(const Shape& sh, double xi) const {
+  if (xi <= 0.0) return 0.0;
+  if (xi >= 1.0) return 1.0;
+  const double p = 5.0 / 3.0 * sh.a, q = 5.0 / 3.0 * sh.b;
+  const GaussRule& g = Rule40();
+  double sum = 0.0;
+  for (size_t i = 0; i < g.x.size(); ++i) {
+    const double x = 0.5 * xi * (g.x[i] + 1.0);
+    sum += g.w[i] * std::pow(x, p) * std::pow(1.0 - x, q);
+  }
+  return std::min(1.0, 0.5 * xi * sum / std::beta(p + 1.0, q + 1.0));
+}
+
+double VirtualRiver::StreamFunction(double s, double n) const {
+  const Shape sh = ShapeAt(s);
+  return options_.discharge_m3s * CumulativeFlux(sh, (n - sh.n_lo) / (sh.n_hi - sh.n_lo));
+}
+
+Eigen::Vector2d VirtualRiver::SurfaceVelocityRiver(double s, double n) const {
+  const Shape sh = ShapeAt(s);
+  const double h = DepthRiver(sh, n);
+  if (h <= 1e-6) return Eigen::Vector2d::Zero();
+  const double p = 5.0 / 3.0 * sh.a, q = 5.0 / 3.0 * sh.b;
+  const double w = sh.n_hi - sh.n_lo;
+  const double alpha = options_.velocity_coefficient;
+  // Q = alpha c w dmax^(5/3) fmax_inv^(5/3) B(p+1, q+1)
+  const double c = options_.discharge_m3s /
+                   (alpha * w * std::pow(sh.dmax * sh.fmax_inv, 5.0 / 3.0) * std::beta(p + 1.0, q + 1.0));
+  const double u_s = c * std::pow(h, 2.0 / 3.0);
+  const double ds = 1e-4;
+  const double dpsi_ds = (StreamFunction(s + ds, n) - StreamFunction(s - ds, n)) / (2.0 * ds);
+  const double u_n = -dpsi_ds / (alpha * h);
+  return {u_s, u_n};
+}
+
+Eigen::Vector2d VirtualRiver::SurfaceVelocity(double easting, double northing) const {
+  const Eigen::Vector2d sn = ToRiver(easting, northing);
+  const Eigen::Vector2d v = SurfaceVelocityRiver(sn.x(), sn.y());
+  return v.x() * dir_s_ + v.y() * dir_n_;
+}
+
+TerrainHit VirtualRiver::IntersectRay(const Ray& ray_in_world, bool refract) const {
+  TerrainHit out;
+  const Eigen::Vector3d o = ray_in_world.origin;
+  const Eigen::Vector3d d0 = ray_in_world.direction.normalized();
+  const double level = options_.water_level_m;
+  constexpr double kSlopeBound = 1.5;  // bound on the terrain slope (bank <= ~0.7, bed <= ~0.8)
+  constexpr double kMinStep = 0.004;
+  constexpr double kMaxT = 1e5;
+
+  // Finds the first t in [t0, t1] where the ray point is at or below the terrain.
+  auto march = [&](const Eigen::Vector3d& org, const Eigen::Vector3d& d, double t0, double t1, double* t_hit) {
+    auto g = [&](double t) {
+      const Eigen::Vector3d x = org + t * d;
+      return x.z() - BedElevation(x.x(), x.y());
+    };
+    const double rate = std::abs(d.z()) + kSlopeBound * std::hypot(d.x(), d.y());
+    double ta = t0, ga = g(t0);
+    if (ga <= 0) {
+      *t_hit = t0;
+      return true;
+    }
+    while (ta < t1) {
+      const double tb = std::min(t1, ta + std::max(ga / rate, kMinStep));
+      const double gb = g(tb);
+      if (gb <= 0) {
+        // Illinois regula falsi on [ta, tb].
+        double lo = ta, glo = ga, hi = tb, ghi = gb;
+        int side = 0;
+        for (int it = 0; it < 100 && hi - lo > 1e-9; ++it) {
+          const double tm = (lo * ghi - hi * glo) / (ghi - glo);
+          const double gm = g(tm);
+          if (gm > 0) {
+            lo = tm, glo = gm;
+            if (side == 1) ghi *= 0.5;
+            side = 1;
+          } else {
+            hi = tm, ghi = gm;
+            if (side == -1) glo *= 0.5;
+            side = -1;
+          }
+          if (std::abs(gm) < 1e-10) break;
+        }
+        *t_hit = std::abs(glo) < std::abs(ghi) ? lo : hi;
+        return true;
+      }
+      ta = tb, ga = gb;
+    }
+    return false;
+  };
+
+  if (d0.z() >= -1e-12) {
+    // Horizontal or upward: only possible to hit when starting below the terrain top.
+    if (o.z() > MaxElevation()) return out;
+  }
+  const double z_top = MaxElevation() + 1e-3;
+  double t_start = 0.0;
+  if (o.z() > z_top) t_start = (z_top - o.z()) / d0.z();
+  if (o.z() > level) {
+    const double t_water = d0.z() < 0 ? (level - o.z()) / d0.z() : kMaxT;
+    double t_hit;
+    if (march(o, d0, t_start, t_water, &t_hit) && t_hit < t_water) {
+      out.hit = true;
+      out.point_in_world = o + t_hit * d0;
+      out.path_in_air_m = t_hit;
+      return out;
+    }
+    if (d0.z() >= 0) return out;
+    const Eigen::Vector3d entry = o + t_water * d0;
+    if (BedElevation(entry.x(), entry.y()) >= level) {  // exactly at the water edge
+      out.hit = true;
+      out.point_in_world = entry;
+      out.path_in_air_m = t_water;
+      return out;
+    }
+    Eigen::Vector3d dw = d0;
+    if (refract && !RefractDirection(d0, Eigen::Vector3d::UnitZ(), 1.0, options_.refractive_index, &dw)) return out;
+    out.underwater = true;
+    out.water_entry_in_world = entry;
+    out.direction_in_water = dw;
+    out.path_in_air_m = t_water;
+    const double t_max = (MinElevation() - 1e-3 - level) / dw.z() + 1.0;
+    double tw;
+    if (!march(entry, dw, 0.0, std::min(t_max, kMaxT), &tw)) return out;
+    out.hit = true;
+    out.point_in_world = entry + tw * dw;
+    out.path_in_water_m = tw;
+    return out;
+  }
+  // Origin at or below the water surface: straight march in water.
+  double t_hit;
+  if (march(o, d0, 0.0, kMaxT, &t_hit)) {
+    out.hit = true;
+    out.underwater = true;
+    out.water_entry_in_world = o;
+    out.direction_in_water = d0;
+    out.point_in_world = o + t_hit * d0;
+    out.path_in_water_m = t_hit;
+  }
+  return out;
+}
+
+std::vector<Gcp> VirtualRiver::Gcps() const {
+  std::vector<Gcp> gcps;
+  const double stations[] = {3.0, 12.0, 21.0, 30.0, 38.0};
+  const double scale = options_.reach_length_m / 40.0;
+  int k = 0;
+  for (double s0 : stations) {
+    for (int side : {-1, 1}) {
+      const double s = s0 * scale + (side > 0 ? 1.5 : 0.0);
+      const Shape sh = ShapeAt(s);
+      const double n = side < 0 ? sh.n_lo - 2.5 : sh.n_hi + 2.5;
+      const Eigen::Vector2d en = FromRiver(s, n);
+      Gcp g;
+      ++k;
+      g.id = fmt::format("GCP{:02d}", k);
+      g.point_in_world = Eigen::Vector3d(en.x(), en.y(), BedElevation(en.x(), en.y()));
+      g.sigma_xy_m = 0.005;
+      g.sigma_z_m = 0.01;
+      g.is_check = (k == 3 || k == 8);
+      gcps.push_back(g);
+    }
+  }
+  return gcps;
+}
+
+std::vector<SectionLine> VirtualRiver::TruthSections() const {
+  std::vector<SectionLine> lines;
+  const double scale = options_.reach_length_m / 40.0;
+  const double half = 0.5 * options_.mean_width_m + 4.0;
+  int k = 0;
+  for (double s0 : {6.0, 14.0, 22.0, 30.0}) {
+    const double s = s0 * scale;
+    lines.push_back({fmt::format("XS{}", ++k), FromRiver(s, -half), FromRiver(s, half)});
+  }
+  // An oblique line through the channel centre at s = 18, rotated 25 degrees.
+  const double s = 18.0 * scale, ang = 25.0 * kPi / 180.0;
+  const double l = half / std::cos(ang);
+  const Eigen::Vector2d c = FromRiver(s, 0.0);
+  const Eigen::Vector2d u = std::cos(ang) * dir_n_ + std::sin(ang) * dir_s_;
+  lines.push_back({fmt::format("XS{}", ++k), c - l * u, c + l * u});
+  return lines;
+}
+
+namespace {
+// Intervals of [0, length] where wet(l) holds, with boundaries refined by bisection.
+template <typename F>
+std::vector<std::pair<double, double>> WetIntervals(F&& below, double length) {
+  std::vector<std::pair<double, double>> out;
+  const int n = std::max(2, int(std::ceil(length / 0.01)));
+  auto refine = [&](double lo, double hi) {  // below(lo) != below(hi)
+    const bool blo = below(lo);
+    for (int i = 0; i < 64; ++i) {
+      const double m = 0.5 * (lo + hi);
+      (below(m) == blo ? lo : hi) = m;
+    }
+    return 0.5 * (lo + hi);
+  };
+  bool prev = below(0.0);
+  double start = 0.0;
+  double lprev = 0.0;
+  for (int i = 1; i <= n; ++i) {
+    const double l = length * i / n;
+    const bool cur = below(l);
+    if (cur != prev) {
+      const double x = refine(lprev, l);
+      if (cur) start = x;
+      else out.emplace_back(start, x);
+    }
+    prev = cur;
+    lprev = l;
+  }
+  if (prev) out.emplace_back(start, length);
+  return out;
+}
+}  // namespace
+
+SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_level_m) const {
+  const Eigen::Vector2d ab = line.b - line.a;
+  const double length = ab.norm();
+  if (!(length > 0.0)) ThrowInput("section {}: end points coincide", line.id);
+  const Eigen::Vector2d u = ab / length;
+  Eigen::Vector2d normal(-u.y(), u.x());
+  if (normal.dot(dir_s_) < 0) normal = -normal;
+  auto at = [&](double l) { return Eigen::Vector2d(line.a + l * u); };
+  auto bed = [&](double l) {
+    const Eigen::Vector2d p = at(l);
+    return BedElevation(p.x(), p.y());
+  };
+
+  SectionTruth t;
+  t.id = line.id;
+  t.water_level_m = water_level_m;
+  const auto wet = WetIntervals([&](double l) { return bed(l) < water_level_m; }, length);
+  for (const auto& [l0, l1] : wet) {
+    const int panels = std::max(8, int(std::ceil((l1 - l0) / 0.02)));
+    t.top_width_m += l1 - l0;
+    t.wetted_area_m2 += Integrate([&](double l) { return std::max(0.0, water_level_m - bed(l)); }, l0, l1, panels);
+    t.wetted_perimeter_m += Integrate(
+        [&](double l) {
+          const double hstep = 1e-6;
+          const double dz = (bed(std::min(l1, l + hstep)) - bed(std::max(l0, l - hstep))) /
+                            (std::min(l1, l + hstep) - std::max(l0, l - hstep));
+          return std::sqrt(1.0 + dz * dz);
+        },
+        l0, l1, panels);
+    for (int i = 0; i <= 2000; ++i) t.max_depth_m = std::max(t.max_depth_m, water_level_m - bed(l0 + (l1 - l0) * i / 2000.0));
+  }
+  // Discharge of the true flow (true level).
+  const auto wet_true = WetIntervals([&](double l) { return bed(l) < WaterLevel(); }, length);
+  for (const auto& [l0, l1] : wet_true) {
+    const int panels = std::max(8, int(std::ceil((l1 - l0) / 0.05)));
+    t.discharge_m3s += Integrate(
+        [&](double l) {
+          const Eigen::Vector2d p = at(l);
+          return options_.velocity_coefficient * Depth(p.x(), p.y()) * SurfaceVelocity(p.x(), p.y()).dot(normal);
+        },
+        l0, l1, panels);
+  }
+  if (t.wetted_perimeter_m > 0) t.hydraulic_radius_m = t.wetted_area_m2 / t.wetted_perimeter_m;
+  if (t.top_width_m > 0) t.mean_depth_m = t.wetted_area_m2 / t.top_width_m;
+  if (t.wetted_area_m2 > 0) t.mean_velocity_ms = t.discharge_m3s / t.wetted_area_m2;
+  return t;
+}
+
+std::vector<SectionSample> VirtualRiver::SampleSection(const SectionLine& line, double step_m) const {
+  if (!(step_m > 0)) ThrowInput("section {}: sample step {} must be > 0", line.id, step_m);
+  const Eigen::Vector2d ab = line.b - line.a;
+  const double length = ab.norm();
+  if (!(length > 0.0)) ThrowInput("section {}: end points coincide", line.id);
+  const Eigen::Vector2d u = ab / length;
+  Eigen::Vector2d normal(-u.y(), u.x());
+  if (normal.dot(dir_s_) < 0) normal = -normal;
+  std::vector<SectionSample> out;
+  const int n = int(std::ceil(length / step_m));
+  for (int i = 0; i <= n; ++i) {
+    SectionSample smp;
+    smp.station_m = std::min(length, i * step_m);
+    const Eigen::Vector2d p = line.a + smp.station_m * u;
+    smp.point_in_world = Eigen::Vector3d(p.x(), p.y(), BedElevation(p.x(), p.y()));
+    smp.depth_m = Depth(p.x(), p.y());
+    smp.surface_velocity_ms = SurfaceVelocity(p.x(), p.y());
+    smp.normal_velocity_ms = smp.surface_velocity_ms.dot(normal);
+    out.push_back(smp);
+  }
+  return out;
+}
+
+}  // namespace rivermetry

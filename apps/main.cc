@@ -39,6 +39,15 @@ int main(int argc, char** argv) {
     CLI::App* sub = app.add_subcommand(c.name, c.description);
     c.setup(sub);
   }
+  // An unknown first word gets a clear message instead of CLI11's "A subcommand is required".
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    for (const auto& c : cmds) known = known || c.name == argv[1];
+    if (!known) {
+      std::fprintf(stderr, "rivermetry: error: unknown subcommand '%s'. Run 'rivermetry --help' for the list.\n", argv[1]);
+      return 1;
+    }
+  }
   app.parse_complete_callback([&]() { SetLogLevel(ParseLogLevel(log_level)); });
   try {
     app.parse(argc, argv);

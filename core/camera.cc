@@ -83,14 +83,14 @@ Eigen::Vector2d Camera::Project(const Eigen::Vector3d& p) const {
   return NormalizedToPixel({p.x() / p.z(), p.y() / p.z()});
 }
 
-Eigen::Vector2d Camera::PixelToNormalized(const Eigen::Vector2d& pixel) const {
+Eigen::Vector2d Camera::PixelToNormalized(const Eigen::Vector2d& pixel, bool* ok) const {
   const double yd = (pixel.y() - cy) / fy;
   const double xd = (pixel.x() - cx - skew * yd) / fx;
-  return Undistort({xd, yd});
+  return Undistort({xd, yd}, ok);
 }
 
-Eigen::Vector3d Camera::PixelToRay(const Eigen::Vector2d& pixel) const {
-  const Eigen::Vector2d n = PixelToNormalized(pixel);
+Eigen::Vector3d Camera::PixelToRay(const Eigen::Vector2d& pixel, bool* ok) const {
+  const Eigen::Vector2d n = PixelToNormalized(pixel, ok);
   return Eigen::Vector3d(n.x(), n.y(), 1.0).normalized();
 }
 

@@ -39,11 +39,13 @@ struct Camera {
 
   // point_in_cam -> pixel. Points at or behind the camera (Z <= 0) give NaN.
   Eigen::Vector2d Project(const Eigen::Vector3d& point_in_cam) const;
-  // Pixel -> undistorted normalised coordinates (x, y) with z = 1 implied.
-  Eigen::Vector2d PixelToNormalized(const Eigen::Vector2d& pixel) const;
+  // Pixel -> undistorted normalised coordinates (x, y) with z = 1 implied. `ok` (optional) is false where
+  // the distortion model has no inverse (strong barrel distortion whose radial polynomial stops increasing
+  // before the image corner, e.g. k1 = -0.36, k2 = 0.05): such pixels cannot be turned into rays.
+  Eigen::Vector2d PixelToNormalized(const Eigen::Vector2d& pixel, bool* ok = nullptr) const;
   Eigen::Vector2d NormalizedToPixel(const Eigen::Vector2d& normalized) const;
   // Pixel -> unit ray direction in the camera frame.
-  Eigen::Vector3d PixelToRay(const Eigen::Vector2d& pixel) const;
+  Eigen::Vector3d PixelToRay(const Eigen::Vector2d& pixel, bool* ok = nullptr) const;
   // Removes lens distortion from pixel coordinates: the pixel the ideal pinhole camera would have seen.
   Eigen::Vector2d UndistortPixel(const Eigen::Vector2d& pixel) const;
   bool IsInImage(const Eigen::Vector2d& pixel, double margin_px = 0.0) const;

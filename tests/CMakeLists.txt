@@ -24,3 +24,8 @@ endforeach()
 # A test that fails if any header includes PCL or CGAL, or does not compile alone.
 add_test(NAME headers.compile_alone COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target header_check)
 add_test(NAME headers.no_pcl_cgal COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_headers.sh ${CMAKE_SOURCE_DIR})
+
+# The CLI's exit codes and messages on bad input.
+add_test(NAME cli.exit_codes_and_messages
+         COMMAND ${CMAKE_SOURCE_DIR}/scripts/test_cli.sh $<TARGET_FILE:rivermetry> ${CMAKE_BINARY_DIR}/test_tmp/cli)
+set_tests_properties(cli.exit_codes_and_messages PROPERTIES LABELS apps)

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package rivermetry needs to build, test and run. Idempotent: safe to re-run.
+# Run as root (or with sudo). Nothing is downloaded at build time.
+set -euo pipefail
+PACKAGES=(
+  build-essential cmake ninja-build ccache pkg-config git
+  libeigen3-dev libceres-dev libopencv-dev libpcl-dev libcgal-dev libgeographiclib-dev libgdal-dev
+  libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtbb-dev
+  libgtest-dev libgmock-dev
+  colmap ffmpeg
+  clang-14 libclang-rt-14-dev
+  chromium
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#PACKAGES[@]} packages already installed"
+  exit 0
+fi
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install_deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install_deps: done"

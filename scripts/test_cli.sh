@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# CLI contract: exit 0 on success, 1 on bad input (with a one-line message naming the problem), --help and
+# --version everywhere. Usage: test_cli.sh <path-to-rivermetry> <tmpdir>
+set -u
+bin=$1; tmp=$2; fail=0
+mkdir -p "$tmp"
+expect() {  # expect <code> <pattern> <args...>
+  local code=$1 pat=$2; shift 2
+  out=$("$bin" "$@" 2>&1); rc=$?
+  if [ "$rc" -ne "$code" ] || ! grep -qE -- "$pat" <<<"$out"; then
+    echo "FAIL: rivermetry $* -> rc=$rc (want $code), output: $out"; fail=1
+  else
+    echo "ok: rivermetry $* -> $rc"
+  fi
+}
+expect 0 "rivermetry [0-9]" --version
+expect 0 "Subcommands" --help
+expect 1 "unknown subcommand 'frobnicate'" frobnicate
+for sub in $("$bin" --help | awk '/^Subcommands:/{f=1;next} f && NF {print $1}'); do
+  expect 0 "Usage|usage" "$sub" --help
+done
+printf 'ply\nformat binary_little_endian 1.0\nelement vertex 200000000\nproperty float x\nproperty float y\nproperty float z\nend_header\nabc' > "$tmp/lie.ply"
+expect 1 "lie.ply: header declares" inspect "$tmp/lie.ply"
+printf 'ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n' > "$tmp/trunc.ply"
+expect 1 "trunc.ply" inspect "$tmp/trunc.ply"
+printf 'ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\nnan 2 3\n' > "$tmp/nan.ply"
+expect 1 "non-finite" inspect "$tmp/nan.ply"
+printf 'id,X,Y\nA,1,2\n' > "$tmp/gcp_missing.csv"
+expect 1 "missing column 'Z'" inspect "$tmp/gcp_missing.csv"
+printf 'id,X,Y,Z\nA,1,x2,3\n' > "$tmp/gcp_text.csv"
+expect 1 "column 'Y'.*'x2' is not a number" inspect "$tmp/gcp_text.csv"
+printf 'principal_distance_mm: [1]\nsensor_width_mm: 6\nsensor_height_mm: 4\nwidth_px: 600\nheight_px: 400\n' > "$tmp/io.yaml"
+expect 1 "principal_distance_mm.*wrong type" inspect "$tmp/io.yaml"
+expect 1 "no such file" inspect "$tmp/does_not_exist.ply"
+printf 'id,X,Y,Z\nA,1,2,3\n' > "$tmp/ok.csv"
+expect 0 "1 GCPs" inspect "$tmp/ok.csv"
+exit $fail

@@ -9,8 +9,9 @@ PACKAGES=(
   libgtest-dev libgmock-dev
   colmap ffmpeg
   clang-14 libclang-rt-14-dev
-  chromium
 )
+# --with-browser: also Debian's Chromium, used only by scripts/screenshot_report.sh to render the HTML report.
+for a in "$@"; do [ "$a" = "--with-browser" ] && PACKAGES+=(chromium); done
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,6 +1,12 @@
-# One binary; every subcommand lives in its own cmd_*.cc and registers itself (see apps/command.h).
+# One binary. Every subcommand lives in its own cmd_*.cc and registers itself (see apps/command.h).
+# The command and pipeline code is an OBJECT library so static registration survives linking and the
+# apps tests link exactly the same objects as the binary.
 file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cc)
-add_executable(rivermetry ${_srcs})
-target_link_libraries(rivermetry PRIVATE
+list(REMOVE_ITEM _srcs ${CMAKE_SOURCE_DIR}/apps/main.cc)
+add_library(rivermetry_apps OBJECT ${_srcs})
+target_link_libraries(rivermetry_apps PUBLIC
   rivermetry_core rivermetry_simulation rivermetry_sfm rivermetry_refraction
   rivermetry_bathymetry rivermetry_velocimetry rivermetry_discharge CLI11::CLI11)
+target_include_directories(rivermetry_apps PUBLIC ${CMAKE_SOURCE_DIR})
+add_executable(rivermetry ${CMAKE_SOURCE_DIR}/apps/main.cc)
+target_link_libraries(rivermetry PRIVATE rivermetry_apps)

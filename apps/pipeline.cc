@@ -1,0 +1,160 @@
+#include "apps/pipeline.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+
+namespace fs = std::filesystem;
+
+namespace rivermetry {
+namespace {
+
+constexpr uint64_t kFnvOffset = 1469598103934665603ull;
+constexpr uint64_t kFnvPrime = 1099511628211ull;
+
+uint64_t Fnv(uint64_t h, const void* data, size_t n) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * kFnvPrime;
+  return h;
+}
+
+uint64_t HashFile(uint64_t h, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) ThrowInput("{}: cannot be read", path);
+  std::vector<char> buf(1 << 20);
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    h = Fnv(h, buf.data(), static_cast<size_t>(in.gcount()));
+  }
+  return h;
+}
+
+}  // namespace
+
+uint64_t HashPath(const std::string& path) {
+  uint64_t h = kFnvOffset;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) ThrowInput("{}: no such file or folder", path);
+  if (fs::is_directory(path)) {
+    std::vector<std::string> files;
+    for (const auto& e : fs::recursive_directory_iterator(path))
+      if (e.is_regular_file()) files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      const std::string rel = fs::relative(f, path).string();
+      h = Fnv(h, rel.data(), rel.size());
+      h = HashFile(h, f);
+    }
+    return h;
+  }
+  return HashFile(h, path);
+}
+
+std::string HexKey(uint64_t h) { return fmt::format("{:016x}", h); }
+
+void Pipeline::AddStage(StageSpec spec) {
+  for (const auto& d : spec.depends_on) {
+    bool found = false;
+    for (const auto& s : stages_) found = found || s.name == d;
+    if (!found) ThrowProcessing("stage '{}' depends on unknown or later stage '{}'", spec.name, d);
+  }
+  stages_.push_back(std::move(spec));
+}
+
+std::string Pipeline::StageDir(const std::string& name) const { return JoinPath(project_dir_, name); }
+
+Json Pipeline::CompletedSummary(const std::string& name) const {
+  const std::string f = JoinPath(StageDir(name), "stage.json");
+  if (!FileExists(f)) return Json();
+  return LoadJsonFile(f).value("summary", Json());
+}
+
+std::vector<StageOutcome> Pipeline::Run(const PipelineRunOptions& opt) {
+  for (const auto& o : opt.only) {
+    bool found = false;
+    for (const auto& s : stages_) found = found || s.name == o;
+    if (!found) {
+      std::string names;
+      for (const auto& s : stages_) names += (names.empty() ? "" : ", ") + s.name;
+      ThrowInput("unknown stage '{}' (stages: {})", o, names);
+    }
+  }
+  std::map<std::string, std::string> keys;
+  std::map<std::string, bool> reran;
+  std::vector<StageOutcome> out;
+  int index = 0;
+  for (const auto& s : stages_) {
+    ++index;
+    uint64_t h = Fnv(kFnvOffset, s.name.data(), s.name.size());
+    const std::string opts = s.options.dump();
+    h = Fnv(h, opts.data(), opts.size());
+    for (const auto& p : s.input_paths) {
+      h = Fnv(h, p.data(), p.size());
+      const uint64_t ph = HashPath(p);
+      h = Fnv(h, &ph, sizeof(ph));
+    }
+    bool upstream_reran = false;
+    for (const auto& d : s.depends_on) {
+      h = Fnv(h, keys[d].data(), keys[d].size());
+      upstream_reran = upstream_reran || reran[d];
+    }
+    const std::string key = HexKey(h);
+    keys[s.name] = key;
+    const std::string dir = StageDir(s.name);
+    const std::string marker = JoinPath(dir, "stage.json");
+    StageOutcome oc;
+    oc.name = s.name;
+    const bool selected = opt.only.empty() || std::find(opt.only.begin(), opt.only.end(), s.name) != opt.only.end();
+    bool complete = false;
+    if (FileExists(marker)) {
+      try {
+        complete = LoadJsonFile(marker).value("key", "") == key;
+      } catch (const InputError&) {
+        complete = false;
+      }
+    }
+    if (!selected) {
+      if (!complete)
+        ThrowInput("stage '{}' has not completed with the current inputs; run it (or the whole project) first", s.name);
+      oc.skipped = true;
+      oc.summary = CompletedSummary(s.name);
+      LogInfo("[{}/{}] {}: not selected, using its completed outputs", index, stages_.size(), s.name);
+      out.push_back(oc);
+      continue;
+    }
+    if (complete && !opt.force && !upstream_reran) {
+      oc.skipped = true;
+      oc.summary = CompletedSummary(s.name);
+      LogInfo("[{}/{}] {}: unchanged (inputs and options identical), skipped", index, stages_.size(), s.name);
+      out.push_back(oc);
+      continue;
+    }
+    LogInfo("[{}/{}] {}: running", index, stages_.size(), s.name);
+    std::error_code ec;
+    fs::remove(marker, ec);
+    EnsureDirectory(dir);
+    StageContext ctx{s.name, dir, s.options, Json::object()};
+    WriteEffectiveOptions(dir, "run:" + s.name, s.options);
+    Timer t;
+    s.run(ctx);
+    oc.seconds = t.Seconds();
+    oc.summary = ctx.summary;
+    Json m;
+    m["stage"] = s.name;
+    m["key"] = key;
+    m["seconds"] = oc.seconds;
+    m["summary"] = ctx.summary;
+    WriteJsonFile(marker, m);
+    reran[s.name] = true;
+    LogInfo("[{}/{}] {}: done in {:.1f} s", index, stages_.size(), s.name, oc.seconds);
+    out.push_back(oc);
+  }
+  return out;
+}
+
+}  // namespace rivermetry

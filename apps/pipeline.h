@@ -1,0 +1,66 @@
+// The stage runner behind `rivermetry run`: each stage writes into its own folder of the project and is
+// skipped when neither its options, its input files nor any upstream stage changed.
+//
+// A stage's key is a hash of: its name, its options (canonical JSON), the content of each declared input
+// file (or every file of a declared input folder), and the keys of the stages it depends on. When a
+// stage finishes, `<stage dir>/stage.json` is written last (atomically) with the key, the time taken and
+// the stage's summary; a stage whose stage.json is missing (interrupted run) or has another key runs
+// again, and so does everything downstream of it.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace rivermetry {
+
+struct StageContext {
+  std::string name;
+  std::string dir;   // the stage's output folder (created before Run)
+  Json options;      // the stage's effective options (also written to dir/options.json)
+  Json summary;      // the stage fills this; stored in stage.json and gathered into summary.json
+};
+
+struct StageSpec {
+  std::string name;
+  std::vector<std::string> depends_on;   // names of earlier stages
+  std::vector<std::string> input_paths;  // files or folders whose content keys the stage
+  Json options;
+  std::function<void(StageContext&)> run;
+};
+
+struct PipelineRunOptions {
+  std::vector<std::string> only;  // run just these stages (their inputs must be complete); empty = all
+  bool force = false;             // re-run even when unchanged
+};
+
+struct StageOutcome {
+  std::string name;
+  bool skipped = false;
+  double seconds = 0;
+  Json summary;
+};
+
+class Pipeline {
+ public:
+  explicit Pipeline(std::string project_dir) : project_dir_(std::move(project_dir)) {}
+  void AddStage(StageSpec spec);
+  // Runs the stages in order; returns one outcome per stage. Exceptions from a stage propagate (the
+  // stage's stage.json is not written, so the next run resumes there).
+  std::vector<StageOutcome> Run(const PipelineRunOptions& options);
+  std::string StageDir(const std::string& name) const;
+  // Summary of a completed stage from its stage.json (empty if the stage has not completed).
+  Json CompletedSummary(const std::string& name) const;
+
+ private:
+  std::string project_dir_;
+  std::vector<StageSpec> stages_;
+};
+
+// 64-bit FNV-1a over a file's bytes (streamed) or over every regular file of a folder (sorted names).
+uint64_t HashPath(const std::string& path);
+std::string HexKey(uint64_t h);
+
+}  // namespace rivermetry

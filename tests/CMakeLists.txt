@@ -1,4 +1,4 @@
-foreach(m core simulation sfm refraction bathymetry velocimetry discharge)
+foreach(m core simulation sfm refraction bathymetry velocimetry discharge apps)
   file(GLOB _t CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/${m}/*.cc)
   if(_t)
     rivermetry_add_test(${m})

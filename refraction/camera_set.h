@@ -1,0 +1,67 @@
+// The camera network a cloud was triangulated from: one entry per registered image with its interior
+// orientation and pose. Input of the refraction stage (the SfM stage's output, or hand-made for clouds
+// from other software).
+//
+// JSON layout read by ReadCameraSetJson (documented in docs/refraction.md):
+//   {
+//     "cameras": { "1": {"width": 4000, "height": 3000, "fx": 3000, "fy": 3000, "cx": 1999.5, "cy": 1499.5,
+//                        "skew": 0, "k1": 0, "k2": 0, "k3": 0, "p1": 0, "p2": 0} },      (optional, shared)
+//     "images": [ {"image_id": 7, "name": "DJI_0007.JPG",
+//                  "camera_id": 1,                       (or an inline "camera": {...} object)
+//                  "cam_from_world": {"qw": 1, "qx": 0, "qy": 0, "qz": 0, "tx": 0, "ty": 0, "tz": 0}} ]
+//   }
+// Pixels follow rivermetry's convention (centre of the top-left pixel at (0, 0)); cam_from_world maps
+// world points into the camera frame (x right, y down, z forward). Only k1, k2, k3, p1, p2 and skew may
+// be omitted (default 0).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera.h"
+#include "core/config.h"
+#include "core/geometry.h"
+
+namespace rivermetry {
+
+struct RegisteredImage {
+  int image_id = -1;       // the id used by Observation::image_id
+  std::string name;        // image file name (informative)
+  Camera camera;           // interior orientation
+  Rigid3d cam_from_world;  // pose
+};
+
+// Registered images with a fast id lookup and precomputed centres / rotations.
+class CameraSet {
+ public:
+  CameraSet() = default;
+  // Throws InputError on duplicate ids, negative ids, invalid cameras or non-finite poses.
+  explicit CameraSet(std::vector<RegisteredImage> images);
+
+  size_t size() const { return images_.size(); }
+  bool empty() const { return images_.empty(); }
+  const std::vector<RegisteredImage>& images() const { return images_; }
+  const RegisteredImage& image(size_t index) const { return images_[index]; }
+  // Index into images() of an image id, or -1 when the id is unknown.
+  int IndexOf(int image_id) const;
+  const Eigen::Vector3d& center_in_world(size_t index) const { return centers_in_world_[index]; }
+  const Eigen::Matrix3d& world_from_cam_rotation(size_t index) const { return world_from_cam_rotations_[index]; }
+  // The world ray of a pixel of image `index` (as PixelRayInWorld).
+  Ray PixelRay(size_t index, const Eigen::Vector2d& pixel) const;
+
+ private:
+  std::vector<RegisteredImage> images_;
+  std::vector<Eigen::Vector3d> centers_in_world_;
+  std::vector<Eigen::Matrix3d> world_from_cam_rotations_;
+  std::vector<int> dense_index_;  // image_id -> index for ids below dense_index_.size()
+  std::vector<std::pair<int, int>> sparse_index_;  // sorted (id, index) for larger ids
+};
+
+CameraSet CameraSetFromJson(const Json& j, const std::string& what);
+CameraSet ReadCameraSetJson(const std::string& path);
+Json CameraSetToJson(const CameraSet& set);
+void WriteCameraSetJson(const std::string& path, const CameraSet& set);
+
+}  // namespace rivermetry

@@ -1,0 +1,583 @@
+#include "refraction/refraction_stage.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <thread>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "core/ply.h"
+
+namespace rivermetry {
+
+namespace {
+
+// Runs fn(begin, end, thread_index) over [0, n) in contiguous chunks on `threads` threads.
+template <typename Fn>
+void ParallelChunks(size_t n, int threads, Fn fn) {
+  const size_t t = std::max<size_t>(1, std::min<size_t>(threads, (n + 1023) / 1024));
+  if (t <= 1) {
+    fn(size_t(0), n, 0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::exception_ptr error;
+  std::mutex mu;
+  for (size_t k = 0; k < t; ++k) {
+    pool.emplace_back([&, k]() {
+      try {
+        fn(n * k / t, n * (k + 1) / t, static_cast<int>(k));
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!error) error = std::current_exception();
+      }
+    });
+  }
+  for (auto& th : pool) th.join();
+  if (error) std::rethrow_exception(error);
+}
+
+int ThreadCount(int requested) {
+  return requested > 0 ? requested : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+bool IsSpecificDryClass(uint8_t c) {
+  return c != 0 && c != static_cast<uint8_t>(PointClass::kUnclassified) &&
+         c != static_cast<uint8_t>(PointClass::kUnderwater) && c != static_cast<uint8_t>(PointClass::kNearSurface) &&
+         c != static_cast<uint8_t>(PointClass::kUncorrected);
+}
+
+double Percentile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return 0;
+  const double pos = q * (sorted.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(sorted.size() - 1, lo + 1);
+  return sorted[lo] + (pos - lo) * (sorted[hi] - sorted[lo]);
+}
+
+enum PointState : uint8_t { kDry, kNear, kUnder, kDropped };
+
+}  // namespace
+
+const char* ToString(RefractionMethod m) {
+  switch (m) {
+    case RefractionMethod::kMultimedia: return "multimedia";
+    case RefractionMethod::kAngle: return "angle";
+    case RefractionMethod::kConstant: return "constant";
+    case RefractionMethod::kNone: return "none";
+  }
+  return "?";
+}
+
+RefractionMethod ParseRefractionMethod(const std::string& name) {
+  if (name == "multimedia") return RefractionMethod::kMultimedia;
+  if (name == "angle") return RefractionMethod::kAngle;
+  if (name == "constant") return RefractionMethod::kConstant;
+  if (name == "none") return RefractionMethod::kNone;
+  ThrowInput("invalid option method = '{}' (expected multimedia, angle, constant or none)", name);
+}
+
+const char* ToString(NearSurfaceTreatment t) {
+  switch (t) {
+    case NearSurfaceTreatment::kKeep: return "keep";
+    case NearSurfaceTreatment::kCorrect: return "correct";
+    case NearSurfaceTreatment::kDrop: return "drop";
+  }
+  return "?";
+}
+
+NearSurfaceTreatment ParseNearSurfaceTreatment(const std::string& name) {
+  if (name == "keep") return NearSurfaceTreatment::kKeep;
+  if (name == "correct") return NearSurfaceTreatment::kCorrect;
+  if (name == "drop") return NearSurfaceTreatment::kDrop;
+  ThrowInput("invalid option near_surface = '{}' (expected keep, correct or drop)", name);
+}
+
+void RefractionOptions::Check() const {
+  RM_CHECK_OPTION(std::isfinite(water_level_m), "water_level_m", water_level_m);
+  indices.Check();
+  RM_CHECK_OPTION(std::isfinite(near_surface_band_m) && near_surface_band_m >= 0, "near_surface_band_m",
+                  near_surface_band_m);
+  multimedia.Check();
+  angle.Check();
+  if (filter) filters.Check();
+  RM_CHECK_OPTION(num_threads >= 0 && num_threads <= 256, "num_threads", num_threads);
+}
+
+Json RefractionOptionsToJson(const RefractionOptions& o) {
+  return Json{
+      {"method", ToString(o.method)},
+      {"water_level_m", o.water_level_m},
+      {"refractive_index_air", o.indices.air},
+      {"refractive_index_water", o.indices.water},
+      {"near_surface_band_m", o.near_surface_band_m},
+      {"near_surface", ToString(o.near_surface)},
+      {"max_incidence_deg", o.multimedia.max_incidence_deg},
+      {"min_rays", o.multimedia.min_rays},
+      {"min_triangulation_angle_deg", o.multimedia.min_triangulation_angle_deg},
+      {"max_ray_distance_m", o.multimedia.max_ray_distance_m},
+      {"refine_reprojection", o.multimedia.refine_reprojection},
+      {"compute_reprojection_error", o.multimedia.compute_reprojection_error},
+      {"max_view_angle_deg", o.angle.max_view_angle_deg},
+      {"max_distance_m", o.angle.max_distance_m},
+      {"angle_aggregation", ToString(o.angle.aggregation)},
+      {"image_margin_px", o.angle.image_margin_px},
+      {"min_cameras", o.angle.min_cameras},
+      {"fallback_to_angle", o.fallback_to_angle},
+      {"filter", o.filter},
+      {"dedup_cell_m", o.filters.dedup_cell_m},
+      {"sor", o.filters.sor},
+      {"sor_mean_k", o.filters.sor_mean_k},
+      {"sor_std_mul", o.filters.sor_std_mul},
+      {"mls", o.filters.mls},
+      {"mls_radius_m", o.filters.mls_radius_m},
+      {"mls_polynomial_order", o.filters.mls_polynomial_order},
+      {"mls_keep_unfitted", o.filters.mls_keep_unfitted},
+      {"keep_observations", o.keep_observations},
+      {"num_threads", o.num_threads},
+  };
+}
+
+RefractionOptions RefractionOptionsFromYaml(const YamlReader& r, bool require_water_level) {
+  const RefractionOptions d;
+  RefractionOptions o;
+  r.RejectUnknownKeys({"method", "water_level_m", "refractive_index_air", "refractive_index_water",
+                       "near_surface_band_m", "near_surface", "max_incidence_deg", "min_rays",
+                       "min_triangulation_angle_deg", "max_ray_distance_m", "refine_reprojection",
+                       "compute_reprojection_error", "max_view_angle_deg", "max_distance_m", "angle_aggregation",
+                       "image_margin_px", "min_cameras", "fallback_to_angle", "filter", "dedup_cell_m", "sor",
+                       "sor_mean_k", "sor_std_mul", "mls", "mls_radius_m", "mls_polynomial_order",
+                       "mls_keep_unfitted", "keep_observations", "num_threads"});
+  o.method = ParseRefractionMethod(r.Optional<std::string>("method", ToString(d.method)));
+  o.water_level_m = require_water_level ? r.Required<double>("water_level_m")
+                                        : r.Optional<double>("water_level_m", d.water_level_m);
+  o.indices.air = r.Optional<double>("refractive_index_air", d.indices.air);
+  o.indices.water = r.Optional<double>("refractive_index_water", d.indices.water);
+  o.near_surface_band_m = r.Optional<double>("near_surface_band_m", d.near_surface_band_m);
+  o.near_surface = ParseNearSurfaceTreatment(r.Optional<std::string>("near_surface", ToString(d.near_surface)));
+  o.multimedia.max_incidence_deg = r.Optional<double>("max_incidence_deg", d.multimedia.max_incidence_deg);
+  o.multimedia.min_rays = r.Optional<int>("min_rays", d.multimedia.min_rays);
+  o.multimedia.min_triangulation_angle_deg =
+      r.Optional<double>("min_triangulation_angle_deg", d.multimedia.min_triangulation_angle_deg);
+  o.multimedia.max_ray_distance_m = r.Optional<double>("max_ray_distance_m", d.multimedia.max_ray_distance_m);
+  o.multimedia.refine_reprojection = r.Optional<bool>("refine_reprojection", d.multimedia.refine_reprojection);
+  o.multimedia.compute_reprojection_error =
+      r.Optional<bool>("compute_reprojection_error", d.multimedia.compute_reprojection_error);
+  o.angle.max_view_angle_deg = r.Optional<double>("max_view_angle_deg", d.angle.max_view_angle_deg);
+  o.angle.max_distance_m = r.Optional<double>("max_distance_m", d.angle.max_distance_m);
+  o.angle.aggregation = ParseDepthAggregation(r.Optional<std::string>("angle_aggregation", ToString(d.angle.aggregation)));
+  o.angle.image_margin_px = r.Optional<double>("image_margin_px", d.angle.image_margin_px);
+  o.angle.min_cameras = r.Optional<int>("min_cameras", d.angle.min_cameras);
+  o.fallback_to_angle = r.Optional<bool>("fallback_to_angle", d.fallback_to_angle);
+  o.filter = r.Optional<bool>("filter", d.filter);
+  o.filters.dedup_cell_m = r.Optional<double>("dedup_cell_m", d.filters.dedup_cell_m);
+  o.filters.sor = r.Optional<bool>("sor", d.filters.sor);
+  o.filters.sor_mean_k = r.Optional<int>("sor_mean_k", d.filters.sor_mean_k);
+  o.filters.sor_std_mul = r.Optional<double>("sor_std_mul", d.filters.sor_std_mul);
+  o.filters.mls = r.Optional<bool>("mls", d.filters.mls);
+  o.filters.mls_radius_m = r.Optional<double>("mls_radius_m", d.filters.mls_radius_m);
+  o.filters.mls_polynomial_order = r.Optional<int>("mls_polynomial_order", d.filters.mls_polynomial_order);
+  o.filters.mls_keep_unfitted = r.Optional<bool>("mls_keep_unfitted", d.filters.mls_keep_unfitted);
+  o.keep_observations = r.Optional<bool>("keep_observations", d.keep_observations);
+  o.num_threads = r.Optional<int>("num_threads", d.num_threads);
+  o.filters.num_threads = o.num_threads;
+  if (require_water_level) o.Check();
+  return o;
+}
+
+DepthStats DepthStats::Of(std::vector<double> v) {
+  DepthStats s;
+  s.count = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.min_m = v.front();
+  s.max_m = v.back();
+  s.mean_m = sum / v.size();
+  s.median_m = Percentile(v, 0.5);
+  s.p05_m = Percentile(v, 0.05);
+  s.p95_m = Percentile(v, 0.95);
+  return s;
+}
+
+Json DepthStats::ToJson() const {
+  return Json{{"count", count}, {"min", min_m},     {"p05", p05_m}, {"median", median_m},
+              {"mean", mean_m}, {"p95", p95_m},     {"max", max_m}};
+}
+
+Json RefractionReport::ToJson() const {
+  Json j{{"method", ToString(method)},
+         {"water_level_m", water_level_m},
+         {"points",
+          {{"input", input_points},
+           {"non_finite_removed", non_finite_removed},
+           {"dry", dry},
+           {"near_surface", near_surface},
+           {"near_surface_dropped", near_surface_dropped},
+           {"near_surface_corrected", near_surface_corrected},
+           {"underwater", underwater},
+           {"corrected", corrected},
+           {"corrected_by_fallback", corrected_by_fallback},
+           {"uncorrected", uncorrected},
+           {"output", output_points}}},
+         {"uncorrected_reasons",
+          {{"no_observations", no_observations},
+           {"too_few_rays", too_few_rays},
+           {"degenerate", degenerate},
+           {"above_surface", above_surface},
+           {"large_residual", large_residual},
+           {"no_camera", no_camera}}},
+         {"observations",
+          {{"used", observations_used},
+           {"unknown_image", observations_unknown_image},
+           {"grazing", observations_grazing},
+           {"other", observations_other}}},
+         {"residual_m", residual_m.ToJson()},
+         {"reprojection_px", reprojection_px.ToJson()},
+         {"apparent_depth_m", apparent_depth.ToJson()},
+         {"corrected_depth_m", corrected_depth.ToJson()},
+         {"median_depth_ratio", median_depth_ratio},
+         {"lowest_z_m", lowest_z_m},
+         {"highest_z_m", highest_z_m},
+         {"filtered", filtered},
+         {"filter", filter.ToJson()},
+         {"correction_seconds", correction_seconds},
+         {"points_per_second", points_per_second},
+         {"warnings", warnings}};
+  return j;
+}
+
+std::string RefractionReport::Summary() const {
+  std::string s = fmt::format("refraction ({}), water level {:.3f} m\n", ToString(method), water_level_m);
+  s += fmt::format("  points: {} in, {} non-finite removed, {} dry, {} near-surface ({} dropped, {} corrected), "
+                   "{} underwater\n",
+                   input_points, non_finite_removed, dry, near_surface, near_surface_dropped, near_surface_corrected,
+                   underwater);
+  s += fmt::format("  corrected {} ({} by the angle fallback), uncorrected (flagged) {}: no observations {}, too few "
+                   "rays {}, degenerate {}, above surface {}, large residual {}, no camera {}\n",
+                   corrected, corrected_by_fallback, uncorrected, no_observations, too_few_rays, degenerate,
+                   above_surface, large_residual, no_camera);
+  if (method == RefractionMethod::kMultimedia)
+    s += fmt::format("  observations used {}, rejected: unknown image {}, grazing {}, other {}; ray distance "
+                     "median {:.4f} m, p95 {:.4f} m\n",
+                     observations_used, observations_unknown_image, observations_grazing, observations_other,
+                     residual_m.median_m, residual_m.p95_m);
+  s += fmt::format("  depth before: median {:.3f} m, max {:.3f} m; after: median {:.3f} m, max {:.3f} m; median "
+                   "ratio {:.4f}\n",
+                   apparent_depth.median_m, apparent_depth.max_m, corrected_depth.median_m, corrected_depth.max_m,
+                   median_depth_ratio);
+  if (filtered)
+    s += fmt::format("  filters: {} in, {} duplicates, {} outliers (SOR), MLS {} fitted / {} unfitted kept / {} "
+                     "removed, median shift {:.4f} m, {} out\n",
+                     filter.input, filter.duplicates_removed, filter.sor_removed, filter.mls_output,
+                     filter.mls_unfitted_kept, filter.mls_unfitted_removed, filter.mls_median_shift_m, filter.output);
+  s += fmt::format("  output {} points; correction {:.3f} s ({:.0f} points/s)\n", output_points, correction_seconds,
+                   points_per_second);
+  for (const auto& w : warnings) s += "  warning: " + w + "\n";
+  return s;
+}
+
+RefractionResult CorrectRefraction(const PointCloud& input, const CameraSet& cameras, const RefractionOptions& opt) {
+  opt.Check();
+  input.CheckConsistent();
+  RefractionResult result;
+  RefractionReport& rep = result.report;
+  rep.method = opt.method;
+  rep.water_level_m = opt.water_level_m;
+  rep.input_points = input.size();
+  const bool need_cameras = opt.method == RefractionMethod::kMultimedia || opt.method == RefractionMethod::kAngle;
+  if (need_cameras && cameras.empty())
+    ThrowInput("refraction method '{}' needs the camera set (intrinsics and poses); none given", ToString(opt.method));
+  if (opt.method == RefractionMethod::kMultimedia && !input.HasObservations() && !opt.fallback_to_angle)
+    ThrowInput("the cloud has no per-point observations: multimedia triangulation is impossible (use method angle "
+               "or constant, or enable fallback_to_angle)");
+
+  // Non-finite points are removed (and counted), never passed on.
+  std::vector<bool> finite(input.size(), true);
+  for (size_t i = 0; i < input.size(); ++i) {
+    if (!input.xyz[i].allFinite()) {
+      finite[i] = false;
+      ++rep.non_finite_removed;
+    }
+  }
+  PointCloud cloud = rep.non_finite_removed > 0 ? input.Select(finite) : input;
+  if (rep.non_finite_removed > 0)
+    rep.warnings.push_back(fmt::format("{} points with NaN/Inf coordinates removed", rep.non_finite_removed));
+  if (!opt.keep_observations) cloud.observations.clear();
+  const size_t n = cloud.size();
+  if (n == 0) ThrowInput("the cloud has no finite points: nothing to correct");
+
+  const Plane plane = Plane::Horizontal(opt.water_level_m);
+  const double W = opt.water_level_m, band = opt.near_surface_band_m;
+  rep.lowest_z_m = rep.highest_z_m = cloud.xyz[0].z();
+  std::vector<uint8_t> state(n);
+  std::vector<bool> to_correct(n, false);
+  for (size_t i = 0; i < n; ++i) {
+    const double z = cloud.xyz[i].z();
+    rep.lowest_z_m = std::min(rep.lowest_z_m, z);
+    rep.highest_z_m = std::max(rep.highest_z_m, z);
+    if (z > W + band) {
+      state[i] = kDry;
+      ++rep.dry;
+    } else if (z >= W - band) {
+      ++rep.near_surface;
+      if (opt.near_surface == NearSurfaceTreatment::kDrop) {
+        state[i] = kDropped;
+        ++rep.near_surface_dropped;
+      } else {
+        state[i] = kNear;
+        to_correct[i] = opt.near_surface == NearSurfaceTreatment::kCorrect && z < W;
+      }
+    } else {
+      state[i] = kUnder;
+      ++rep.underwater;
+      to_correct[i] = true;
+    }
+  }
+  if (rep.lowest_z_m > W)
+    rep.warnings.push_back(fmt::format("nothing to correct: the water level {:.3f} m is below every point (lowest "
+                                       "z = {:.3f} m)", W, rep.lowest_z_m));
+  else if (rep.highest_z_m < W)
+    rep.warnings.push_back(fmt::format("the water level {:.3f} m is above every point (highest z = {:.3f} m): every "
+                                       "point is treated as underwater - check the water level",
+                                       W, rep.highest_z_m));
+  else if (rep.underwater == 0 && rep.near_surface > 0 && opt.near_surface != NearSurfaceTreatment::kCorrect)
+    rep.warnings.push_back(fmt::format("nothing to correct: no point lies below the near-surface band ({:.3f} m "
+                                       "below the water level)", band));
+
+  // ---- correction
+  std::vector<Eigen::Vector3d> corrected_xyz(n);
+  std::vector<uint8_t> status(n, 255);  // 0 corrected, else reason code below
+  std::vector<uint8_t> by_fallback(n, 0);
+  std::vector<int> support(n, 0);
+  std::vector<double> residual(n, 0.0), reproj(n, std::numeric_limits<double>::quiet_NaN());
+  const int threads = ThreadCount(opt.num_threads);
+  struct Counters {
+    size_t used = 0, unknown = 0, grazing = 0, other = 0;
+  };
+  std::vector<Counters> counters(threads);
+  enum Reason : uint8_t { kOk = 0, kNoObs, kFew, kDegen, kAbove, kResid, kNoCam };
+  Timer timer;
+  size_t n_to_correct = 0;
+  for (size_t i = 0; i < n; ++i) n_to_correct += to_correct[i];
+  ParallelChunks(n, threads, [&](size_t begin, size_t end, int t) {
+    MultimediaScratch scratch;
+    std::vector<double> depths;
+    for (size_t i = begin; i < end; ++i) {
+      if (!to_correct[i]) continue;
+      const Eigen::Vector3d& p = cloud.xyz[i];
+      uint8_t st = kNoObs;
+      if (opt.method == RefractionMethod::kMultimedia) {
+        const std::vector<Observation>* obs = cloud.HasObservations() ? &cloud.observations[i] : nullptr;
+        const MultimediaPoint mp = obs ? TriangulateMultimediaPoint(obs->data(), obs->size(), cameras, plane,
+                                                                     opt.indices, opt.multimedia, &scratch)
+                                       : MultimediaPoint{};
+        Counters& c = counters[t];
+        c.unknown += mp.rejected_unknown_image;
+        c.grazing += mp.rejected_grazing;
+        c.other += mp.rejected_other;
+        switch (mp.status) {
+          case MultimediaStatus::kCorrected: st = kOk; break;
+          case MultimediaStatus::kNoObservations: st = kNoObs; break;
+          case MultimediaStatus::kTooFewRays: st = kFew; break;
+          case MultimediaStatus::kDegenerate: st = kDegen; break;
+          case MultimediaStatus::kAboveSurface: st = kAbove; break;
+          case MultimediaStatus::kLargeResidual: st = kResid; break;
+        }
+        support[i] = mp.ray_count;
+        if (st == kOk) {
+          c.used += mp.ray_count;
+          corrected_xyz[i] = mp.point_in_world;
+          residual[i] = mp.rms_ray_distance_m;
+          reproj[i] = mp.reprojection_rms_px;
+        } else if (opt.fallback_to_angle && (st == kNoObs || st == kFew)) {
+          const AngleCorrectedPoint ap = AngleCorrectPoint(p, cameras, plane, opt.indices, opt.angle, &depths);
+          if (ap.ok()) {
+            st = kOk;
+            by_fallback[i] = 1;
+            corrected_xyz[i] = ap.point_in_world;
+            support[i] = ap.camera_count;
+          }
+        }
+      } else if (opt.method == RefractionMethod::kAngle) {
+        const AngleCorrectedPoint ap = AngleCorrectPoint(p, cameras, plane, opt.indices, opt.angle, &depths);
+        st = ap.ok() ? kOk : kNoCam;
+        support[i] = ap.camera_count;
+        if (ap.ok()) corrected_xyz[i] = ap.point_in_world;
+      } else if (opt.method == RefractionMethod::kConstant) {
+        const double h_a = W - p.z();
+        corrected_xyz[i] = Eigen::Vector3d(p.x(), p.y(), W - ConstantCorrectedDepth(h_a, opt.indices));
+        st = kOk;
+      } else {  // none: classification only
+        corrected_xyz[i] = p;
+        st = kOk;
+      }
+      status[i] = st;
+    }
+  });
+  rep.correction_seconds = timer.Seconds();
+  rep.points_per_second = rep.correction_seconds > 0 ? n_to_correct / rep.correction_seconds : 0.0;
+  for (const Counters& c : counters) {
+    rep.observations_used += c.used;
+    rep.observations_unknown_image += c.unknown;
+    rep.observations_grazing += c.grazing;
+    rep.observations_other += c.other;
+  }
+
+  // ---- apply, classify, attributes
+  const bool had_class = cloud.HasClassification();
+  std::vector<uint8_t> cls(n);
+  std::vector<double> apparent_depth(n, 0.0), correction(n, 0.0), correction3d(n, 0.0), res_out(n, 0.0),
+      support_out(n, 0.0), fallback_out(n, 0.0);
+  std::vector<double> residuals, reprojections;
+  for (size_t i = 0; i < n; ++i) {
+    const double z = cloud.xyz[i].z();
+    if (z < W) apparent_depth[i] = W - z;
+    switch (state[i]) {
+      case kDry:
+        cls[i] = had_class && IsSpecificDryClass(cloud.classification[i]) ? cloud.classification[i]
+                                                                          : static_cast<uint8_t>(PointClass::kGround);
+        break;
+      case kNear:
+        cls[i] = static_cast<uint8_t>(PointClass::kNearSurface);
+        break;
+      case kUnder:
+        cls[i] = static_cast<uint8_t>(PointClass::kUnderwater);
+        break;
+      case kDropped:
+        cls[i] = 0;
+        break;
+    }
+    if (!to_correct[i]) continue;
+    const uint8_t st = status[i];
+    if (st == kOk) {
+      ++rep.corrected;
+      if (state[i] == kNear) ++rep.near_surface_corrected;
+      rep.corrected_by_fallback += by_fallback[i];
+      fallback_out[i] = by_fallback[i];
+      const Eigen::Vector3d d = corrected_xyz[i] - cloud.xyz[i];
+      correction[i] = d.z();
+      correction3d[i] = d.norm();
+      cloud.xyz[i] = corrected_xyz[i];
+      res_out[i] = residual[i];
+      support_out[i] = support[i];
+      if (opt.method == RefractionMethod::kMultimedia && !by_fallback[i]) {
+        residuals.push_back(residual[i]);
+        if (std::isfinite(reproj[i])) reprojections.push_back(reproj[i]);
+      }
+    } else {
+      ++rep.uncorrected;
+      cls[i] = static_cast<uint8_t>(PointClass::kUncorrected);
+      support_out[i] = support[i];
+      switch (st) {
+        case kNoObs: ++rep.no_observations; break;
+        case kFew: ++rep.too_few_rays; break;
+        case kDegen: ++rep.degenerate; break;
+        case kAbove: ++rep.above_surface; break;
+        case kResid: ++rep.large_residual; break;
+        default: ++rep.no_camera; break;
+      }
+    }
+  }
+  if (rep.uncorrected > 0)
+    rep.warnings.push_back(fmt::format("{} of {} underwater points could not be corrected and are flagged (class {})",
+                                       rep.uncorrected, rep.corrected + rep.uncorrected,
+                                       static_cast<int>(PointClass::kUncorrected)));
+  rep.residual_m = DepthStats::Of(residuals);
+  rep.reprojection_px = DepthStats::Of(reprojections);
+  cloud.classification = std::move(cls);
+  cloud.scalars["apparent_depth_m"] = std::move(apparent_depth);
+  cloud.scalars["correction_m"] = std::move(correction);
+  cloud.scalars["correction_3d_m"] = std::move(correction3d);
+  if (opt.method == RefractionMethod::kMultimedia) {
+    cloud.scalars["ray_count"] = std::move(support_out);
+    cloud.scalars["residual_m"] = std::move(res_out);
+    if (opt.fallback_to_angle) cloud.scalars["fallback"] = std::move(fallback_out);
+  } else if (opt.method == RefractionMethod::kAngle) {
+    cloud.scalars["camera_count"] = std::move(support_out);
+  }
+
+  // Remove dropped near-surface points.
+  std::vector<bool> keep(n, true);
+  bool any_dropped = false;
+  for (size_t i = 0; i < n; ++i)
+    if (state[i] == kDropped) keep[i] = false, any_dropped = true;
+  if (any_dropped) cloud = cloud.Select(keep);
+
+  // ---- filters on the corrected underwater points
+  std::vector<bool> select(cloud.size(), false);
+  size_t n_select = 0;
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    select[i] = cloud.classification[i] == static_cast<uint8_t>(PointClass::kUnderwater);
+    n_select += select[i];
+  }
+  if (opt.filter && n_select > 0 && opt.method != RefractionMethod::kNone) {
+    BedFilterOptions fo = opt.filters;
+    if (fo.num_threads == 0) fo.num_threads = opt.num_threads;
+    rep.filter = FilterBed(&cloud, &select, fo);
+    rep.filtered = true;
+  } else if (cloud.scalars.find("mls_shift_m") == cloud.scalars.end()) {
+    cloud.scalars["mls_shift_m"].assign(cloud.size(), 0.0);
+  }
+
+  // ---- depth statistics of the corrected points (before: apparent, after: final)
+  std::vector<double> before, after, ratio;
+  std::vector<double> depth(cloud.size(), 0.0);
+  const auto& app = cloud.scalars.at("apparent_depth_m");
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    const double z = cloud.xyz[i].z();
+    if (z < W) depth[i] = W - z;
+    const uint8_t c = cloud.classification[i];
+    const bool corrected_point = (c == static_cast<uint8_t>(PointClass::kUnderwater)) ||
+                                 (c == static_cast<uint8_t>(PointClass::kNearSurface) &&
+                                  cloud.scalars.at("correction_3d_m")[i] > 0);
+    if (!corrected_point || !(app[i] > 0)) continue;
+    before.push_back(app[i]);
+    after.push_back(depth[i]);
+    ratio.push_back(depth[i] / app[i]);
+  }
+  cloud.scalars["depth_m"] = std::move(depth);
+  rep.apparent_depth = DepthStats::Of(before);
+  rep.corrected_depth = DepthStats::Of(after);
+  rep.median_depth_ratio = DepthStats::Of(ratio).median_m;
+  rep.output_points = cloud.size();
+  result.cloud = std::move(cloud);
+  return result;
+}
+
+void WriteRefractionOutputs(const std::string& dir, const RefractionResult& result, const RefractionOptions& options) {
+  EnsureDirectory(dir);
+  PlyWriteOptions wo;
+  wo.comment = fmt::format("rivermetry refraction method {} water_level_m {}", ToString(options.method),
+                           options.water_level_m);
+  WritePlyPointCloud(JoinPath(dir, "refraction_cloud.ply"), result.cloud, wo);
+  WriteJsonFile(JoinPath(dir, "refraction_report.json"), result.report.ToJson());
+  WriteFileAtomic(JoinPath(dir, "refraction_summary.txt"), result.report.Summary());
+  WriteEffectiveOptions(dir, "refraction", RefractionOptionsToJson(options));
+}
+
+RefractionReport RunRefraction(const std::string& cloud_ply, const std::string& cameras_json,
+                               const std::string& output_dir, const RefractionOptions& options) {
+  options.Check();
+  PlyReadOptions ro;
+  ro.allow_nonfinite = true;
+  LogInfo("refraction: reading {}", cloud_ply);
+  const PointCloud cloud = ReadPlyPointCloud(cloud_ply, ro);
+  CameraSet cameras;
+  if (!cameras_json.empty()) cameras = ReadCameraSetJson(cameras_json);
+  LogInfo("refraction: {} points, {} images, method {}, water level {:.3f} m", cloud.size(), cameras.size(),
+          ToString(options.method), options.water_level_m);
+  RefractionResult result = CorrectRefraction(cloud, cameras, options);
+  for (const auto& w : result.report.warnings) LogWarning("refraction: {}", w);
+  WriteRefractionOutputs(output_dir, result, options);
+  LogInfo("refraction: {} corrected, {} flagged, median depth {:.3f} -> {:.3f} m; wrote {}", result.report.corrected,
+          result.report.uncorrected, result.report.apparent_depth.median_m, result.report.corrected_depth.median_m,
+          output_dir);
+  return result.report;
+}
+
+}  // namespace rivermetry

@@ -1,0 +1,28 @@
+// Surface-velocity observations on the water plane, as the discharge stage consumes them.
+//
+// One record per track (or per track segment): its position on the water surface and its velocity, both in
+// the projected world frame (E, N). The velocimetry stage writes its own, richer files; the discharge stage
+// reads this minimal CSV:
+//
+//   x,y,vx,vy            (E, N in m; vE, vN in m/s)   aliases accepted: e|east|easting|x_m, n|north|northing|y_m,
+//                                                     ve|v_e|vx_mps, vn|v_n|vy_mps
+//
+// '#' comment lines are allowed (core CSV rules). Non-finite values are an error naming file and line.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace rivermetry::discharge {
+
+struct SurfaceTrack {
+  Eigen::Vector2d position_in_world = Eigen::Vector2d::Zero();  // E, N on the water plane (m)
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();       // vE, vN (m/s)
+};
+
+std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path);
+void WriteTracksCsv(const std::string& path, const std::vector<SurfaceTrack>& tracks);
+
+}  // namespace rivermetry::discharge

@@ -10,20 +10,6 @@
 #include "core/error.h"
 #include "core/log.h"
 
-namespace rivermetry {
-
-std::vector<CommandSpec>& Registry() {
-  static std::vector<CommandSpec> r;
-  return r;
-}
-bool RegisterCommand(CommandSpec spec) {
-  Registry().push_back(std::move(spec));
-  return true;
-}
-const std::vector<CommandSpec>& RegisteredCommands() { return Registry(); }
-
-}  // namespace rivermetry
-
 int main(int argc, char** argv) {
   using namespace rivermetry;
   CLI::App app{"rivermetry " RIVERMETRY_VERSION

@@ -1,0 +1,145 @@
+#include "velocimetry/ncc.h"
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace rivermetry {
+
+SubpixelMethod ParseSubpixelMethod(const std::string& name) {
+  if (name == "parabola") return SubpixelMethod::kParabola;
+  if (name == "gaussian") return SubpixelMethod::kGaussian;
+  if (name == "centroid") return SubpixelMethod::kCentroid;
+  ThrowInput("unknown sub-pixel method '{}' (expected parabola, gaussian or centroid)", name);
+}
+
+const char* ToString(SubpixelMethod m) {
+  switch (m) {
+    case SubpixelMethod::kParabola: return "parabola";
+    case SubpixelMethod::kGaussian: return "gaussian";
+    case SubpixelMethod::kCentroid: return "centroid";
+  }
+  return "?";
+}
+
+bool ExtractTemplate(const cv::Mat& gray, cv::Point2d center, int size_px, cv::Mat* templ) {
+  const double h = (size_px - 1) / 2.0;
+  if (center.x - h < 0 || center.y - h < 0 || center.x + h > gray.cols - 1 || center.y + h > gray.rows - 1)
+    return false;
+  cv::getRectSubPix(gray, cv::Size(size_px, size_px), cv::Point2f(float(center.x), float(center.y)), *templ, CV_8U);
+  return true;
+}
+
+double TemplateStdDev(const cv::Mat& templ) {
+  cv::Scalar mean, std;
+  cv::meanStdDev(templ, mean, std);
+  return std[0];
+}
+
+namespace {
+
+double Parabola(double l, double c, double r) {
+  const double d = l - 2 * c + r;
+  if (!(std::abs(d) > 1e-12)) return 0.0;
+  const double off = 0.5 * (l - r) / d;
+  return std::abs(off) <= 1.0 ? off : 0.0;
+}
+
+double Gaussian(double l, double c, double r) {
+  if (l <= 0 || c <= 0 || r <= 0) return Parabola(l, c, r);
+  return Parabola(std::log(l), std::log(c), std::log(r));
+}
+
+
+// 2D quadratic through the 3x3 neighbourhood of the peak (with the cross term: the correlation peak of a
+// real texture is tilted, and separable 1D fits are then biased). On log scores for the Gaussian variant.
+template <typename F>
+void Quadratic2d(const F& R, bool log_scores, double* ox, double* oy) {
+  double v[3][3];
+  bool positive = true;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) {
+      v[dy + 1][dx + 1] = R(dx, dy);
+      positive = positive && v[dy + 1][dx + 1] > 0;
+    }
+  if (log_scores && positive)
+    for (auto& row : v)
+      for (double& x : row) x = std::log(x);
+  const double gx = 0.5 * (v[1][2] - v[1][0]);
+  const double gy = 0.5 * (v[2][1] - v[0][1]);
+  const double hxx = v[1][2] - 2 * v[1][1] + v[1][0];
+  const double hyy = v[2][1] - 2 * v[1][1] + v[0][1];
+  const double hxy = 0.25 * (v[2][2] - v[2][0] - v[0][2] + v[0][0]);
+  const double det = hxx * hyy - hxy * hxy;
+  if (hxx < 0 && det > 1e-12) {
+    const double x = -(hyy * gx - hxy * gy) / det;
+    const double y = -(hxx * gy - hxy * gx) / det;
+    if (std::abs(x) <= 1 && std::abs(y) <= 1) {
+      *ox = x;
+      *oy = y;
+      return;
+    }
+  }
+  *ox = Parabola(v[1][0], v[1][1], v[1][2]);
+  *oy = Parabola(v[0][1], v[1][1], v[2][1]);
+}
+
+}  // namespace
+
+NccMatch MatchTemplateNcc(const cv::Mat& gray, const cv::Mat& templ, cv::Point2d predicted_center, int margin_px,
+                          SubpixelMethod method) {
+  NccMatch m;
+  const int t = templ.cols;
+  const int half = (t - 1) / 2;
+  const int cx = int(std::lround(predicted_center.x)), cy = int(std::lround(predicted_center.y));
+  const int x0 = cx - half - margin_px, y0 = cy - half - margin_px;
+  const int w = t + 2 * margin_px;
+  if (x0 < 0 || y0 < 0 || x0 + w > gray.cols || y0 + w > gray.rows) return m;
+  const cv::Mat window = gray(cv::Rect(x0, y0, w, w));
+  cv::Mat result;
+  cv::matchTemplate(window, templ, result, cv::TM_CCOEFF_NORMED);
+  double max_v;
+  cv::Point max_loc;
+  cv::minMaxLoc(result, nullptr, &max_v, nullptr, &max_loc);
+  m.score = max_v;
+  const int n = result.cols;
+  if (max_loc.x == 0 || max_loc.y == 0 || max_loc.x == n - 1 || max_loc.y == n - 1) {
+    m.at_border = true;
+    return m;
+  }
+  auto R = [&](int dx, int dy) { return double(result.at<float>(max_loc.y + dy, max_loc.x + dx)); };
+  double ox = 0, oy = 0;
+  switch (method) {
+    case SubpixelMethod::kParabola:
+      Quadratic2d(R, false, &ox, &oy);
+      break;
+    case SubpixelMethod::kGaussian:
+      Quadratic2d(R, true, &ox, &oy);
+      break;
+    case SubpixelMethod::kCentroid: {
+      double lo = 1e9;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) lo = std::min(lo, R(dx, dy));
+      double sw = 0, sx = 0, sy = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const double v = R(dx, dy) - lo;
+          sw += v;
+          sx += v * dx;
+          sy += v * dy;
+        }
+      if (sw > 0) {
+        ox = sx / sw;
+        oy = sy / sw;
+      }
+      break;
+    }
+  }
+  m.center = cv::Point2d(x0 + max_loc.x + ox + half, y0 + max_loc.y + oy + half);
+  m.ok = true;
+  return m;
+}
+
+}  // namespace rivermetry

@@ -1,0 +1,597 @@
+#include "velocimetry/ptv.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "core/svg_plot.h"
+
+namespace rivermetry {
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const size_t i = size_t(std::floor(pos));
+  const double f = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
+
+double AzimuthDeg(const Eigen::Vector2d& v) {
+  double a = std::atan2(v.x(), v.y()) * 180 / M_PI;
+  if (a < 0) a += 360;
+  return a;
+}
+
+double AngleDiffDeg(double a, double b) {
+  double d = std::fmod(a - b, 360.0);
+  if (d > 180) d -= 360;
+  if (d < -180) d += 360;
+  return std::abs(d);
+}
+
+}  // namespace
+
+void PtvOptions::Check() const {
+  frames.Check();
+  detection.Check();
+  tracker.Check();
+  filters.Check();
+  coregistration.Check();
+  RM_CHECK_OPTION(min_registered_fraction >= 0 && min_registered_fraction <= 1, "min_registered_fraction",
+                  min_registered_fraction);
+  RM_CHECK_OPTION(max_incidence_deg > 0 && max_incidence_deg < 90, "max_incidence_deg", max_incidence_deg);
+  RM_CHECK_OPTION(velocity_method == "fit" || velocity_method == "endpoints", "velocity_method", velocity_method);
+}
+
+Json PtvOptions::ToJson() const {
+  Json j;
+  j["frames"] = {{"path", frames.path},
+                 {"frame_rate_override_hz", frames.frame_rate_override_hz},
+                 {"folder_frame_rate_hz", frames.folder_frame_rate_hz},
+                 {"first_frame", frames.first_frame},
+                 {"max_frames", frames.max_frames},
+                 {"max_read_retries", frames.max_read_retries},
+                 {"queue_frames", frames.queue_frames},
+                 {"skip_duplicates", frames.skip_duplicates},
+                 {"duplicate_max_mean_abs_diff", frames.duplicate_max_mean_abs_diff}};
+  j["detection"] = {{"detect_every_n_frames", detection.detect_every_n_frames},
+                    {"max_features", detection.max_features},
+                    {"quality_level", detection.quality_level},
+                    {"min_distance_px", detection.min_distance_px},
+                    {"block_size_px", detection.block_size_px},
+                    {"min_brightness", detection.min_brightness},
+                    {"cluster_radius_px", detection.cluster_radius_px},
+                    {"cluster_max_neighbours", detection.cluster_max_neighbours}};
+  j["tracker"] = {{"method", tracker.method},
+                  {"track_length_frames", tracker.track_length_frames},
+                  {"template_size_px", tracker.template_size_px},
+                  {"search_margin_px", tracker.search_margin_px},
+                  {"search_offset_px", {tracker.search_offset_px.x(), tracker.search_offset_px.y()}},
+                  {"predict", tracker.predict},
+                  {"subpixel", tracker.subpixel},
+                  {"min_score", tracker.min_score},
+                  {"min_template_std", tracker.min_template_std},
+                  {"forward_backward", tracker.forward_backward},
+                  {"forward_backward_max_px", tracker.forward_backward_max_px},
+                  {"lk_window_px", tracker.lk_window_px},
+                  {"lk_levels", tracker.lk_levels}};
+  j["filters"] = {{"min_tracked_fraction", filters.min_tracked_fraction},
+                  {"min_step_px", filters.min_step_px},
+                  {"max_step_px", filters.max_step_px},
+                  {"max_direction_std_deg", filters.max_direction_std_deg},
+                  {"max_direction_range_deg", filters.max_direction_range_deg},
+                  {"max_main_direction_deviation_deg", filters.max_main_direction_deviation_deg},
+                  {"statistical_k", filters.statistical_k},
+                  {"local_filter", filters.local_filter},
+                  {"local_radius_m", filters.local_radius_m},
+                  {"local_max_relative_deviation", filters.local_max_relative_deviation},
+                  {"local_min_neighbours", filters.local_min_neighbours}};
+  j["coregister"] = coregister;
+  j["coregistration"] = {{"detector", coregistration.detector},
+                         {"max_keypoints", coregistration.max_keypoints},
+                         {"ratio_test", coregistration.ratio_test},
+                         {"back_and_forth", coregistration.back_and_forth},
+                         {"frame_to_frame", coregistration.frame_to_frame},
+                         {"min_good_matches", coregistration.min_good_matches},
+                         {"min_inliers", coregistration.min_inliers},
+                         {"min_inlier_ratio", coregistration.min_inlier_ratio},
+                         {"ransac_threshold_px", coregistration.ransac_threshold_px},
+                         {"max_condition", coregistration.max_condition},
+                         {"max_area_change", coregistration.max_area_change},
+                         {"mask_dilate_px", coregistration.mask_dilate_px},
+                         {"num_check_templates", coregistration.num_check_templates},
+                         {"check_template_px", coregistration.check_template_px},
+                         {"check_search_px", coregistration.check_search_px}};
+  j["min_registered_fraction"] = min_registered_fraction;
+  j["max_incidence_deg"] = max_incidence_deg;
+  j["velocity_method"] = velocity_method;
+  return j;
+}
+
+Json PtvReport::ToJson() const {
+  Json j;
+  j["frames"] = {{"path", frames.path},
+                 {"is_folder", frames.is_folder},
+                 {"width", frames.width},
+                 {"height", frames.height},
+                 {"container_frame_rate_hz", frames.container_frame_rate_hz},
+                 {"container_frame_count", frames.container_frame_count},
+                 {"effective_frame_rate_hz", frames.effective_frame_rate_hz},
+                 {"timestamps_from_container", frames.timestamps_from_container},
+                 {"frames_read", frames.frames_read},
+                 {"frames_delivered", frames.frames_delivered},
+                 {"frames_skipped_before_first", frames.frames_skipped_before_first},
+                 {"duplicates_dropped", frames.duplicates_dropped},
+                 {"failed_reads_recovered", frames.failed_reads_recovered},
+                 {"non_monotonic_timestamps", frames.non_monotonic_timestamps},
+                 {"min_frame_gap_s", frames.min_frame_gap_s},
+                 {"max_frame_gap_s", frames.max_frame_gap_s}};
+  Json stops = Json::object();
+  for (const auto& [k, v] : tracking.stop_reasons) stops[k] = v;
+  j["detection_and_tracking"] = {{"detection_rounds", tracking.detection_rounds},
+                                 {"features_detected", tracking.features_detected},
+                                 {"features_rejected_dark", tracking.features_dark},
+                                 {"features_rejected_glare", tracking.features_glare},
+                                 {"tracks_started", tracking.tracks_started},
+                                 {"tracking_steps", tracking.matches},
+                                 {"track_stop_reasons", stops}};
+  j["coregistration"] = {{"frames", coregistration.frames},
+                         {"registered", coregistration.registered},
+                         {"failed", coregistration.failed},
+                         {"keypoints_reference", coregistration.keypoints_reference},
+                         {"stable_template_error_mean_px", coregistration.template_error_mean_px},
+                         {"stable_template_error_std_px", coregistration.template_error_std_px},
+                         {"stable_template_error_max_px", coregistration.template_error_max_px}};
+  Json failed = Json::array();
+  for (const auto& f : coregistration_frames)
+    failed.push_back({{"frame", f.frame_index}, {"reason", f.failure}, {"keypoints", f.keypoints},
+                      {"good_matches", f.good_matches}, {"inliers", f.inliers}});
+  j["coregistration"]["failed_frames"] = failed;
+  Json rej = Json::object();
+  for (const auto& [k, v] : rejected_by) rej[k] = v;
+  j["filters"] = {{"tracks_total", tracks_total}, {"tracks_kept", tracks_kept}, {"rejected_by", rej},
+                  {"points_behind_camera", points_behind}, {"points_grazing", points_grazing},
+                  {"points_unregistered", points_unregistered}, {"main_direction_deg", main_direction_deg}};
+  j["speed_m_s"] = {{"mean", speed_mean_m_s}, {"median", speed_median_m_s}, {"std", speed_std_m_s},
+                    {"p10", speed_p10_m_s}, {"p90", speed_p90_m_s}};
+  j["timing_s"] = {{"total", seconds_total}, {"waiting_for_frames", seconds_waiting_for_frames},
+                   {"decode_thread_busy", frames.decode_seconds}, {"coregistration", seconds_coregistration},
+                   {"detection", seconds_detection}, {"tracking", seconds_tracking},
+                   {"georeferencing", seconds_georeferencing}, {"frames_per_second", frames_per_second}};
+  return j;
+}
+
+std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, int total_frames,
+                                              const PtvInputs& inputs, const PtvOptions& options,
+                                              const std::map<int64_t, Eigen::Matrix3d>& homographies,
+                                              PtvReport* report) {
+  const Camera& cam = inputs.camera;
+  const Eigen::Matrix3d K_inv = cam.K().inverse();
+  const double min_cos = std::cos(options.max_incidence_deg * M_PI / 180);
+  const TrackFilterOptions& fo = options.filters;
+  std::vector<TrackVelocity> out(tracks.size());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (size_t k = 0; k < tracks.size(); ++k) {
+    const Track& t = tracks[k];
+    TrackVelocity& v = out[k];
+    v.track_id = t.id;
+    const int possible = std::min(options.tracker.track_length_frames, total_frames - t.start_seq);
+    v.rejected_by = ImageTrackFilter(t, possible, fo);
+    int behind = 0, grazing = 0, unregistered = 0;
+    std::vector<double> ts;
+    std::vector<Eigen::Vector3d> xs;
+    for (const auto& p : t.points) {
+      Eigen::Vector3d ray_in_cam;
+      Rigid3d cam_from_world = inputs.cam_from_world;
+      if (!homographies.empty()) {
+        const auto it = homographies.find(p.frame_index);
+        if (it == homographies.end()) {
+          ++unregistered;
+          v.points_in_world.push_back(Eigen::Vector3d::Constant(nan));
+          continue;
+        }
+        const Eigen::Vector2d u_ref = ApplyHomography(it->second, cam.UndistortPixel(p.pixel));
+        ray_in_cam = (K_inv * u_ref.homogeneous()).normalized();
+      } else {
+        const auto it = inputs.cam_from_world_per_frame.find(p.frame_index);
+        if (it != inputs.cam_from_world_per_frame.end()) cam_from_world = it->second;
+        ray_in_cam = cam.PixelToRay(p.pixel);
+      }
+      const Rigid3d world_from_cam = cam_from_world.Inverse();
+      Ray ray;
+      ray.origin = world_from_cam.translation;
+      ray.direction = world_from_cam.rotation * ray_in_cam;
+      const RayPlaneHit hit = IntersectRayPlane(ray, inputs.water_plane_in_world, min_cos);
+      if (hit.status == RayPlaneStatus::kBehind) ++behind;
+      if (hit.status == RayPlaneStatus::kParallel) ++grazing;
+      if (!hit.ok()) {
+        v.points_in_world.push_back(Eigen::Vector3d::Constant(nan));
+        continue;
+      }
+      v.points_in_world.push_back(hit.point);
+      ts.push_back(p.time_s);
+      xs.push_back(hit.point);
+    }
+    if (report) {
+      report->points_behind += behind;
+      report->points_grazing += grazing;
+      report->points_unregistered += unregistered;
+    }
+    v.points = int(xs.size());
+    if (v.rejected_by.empty() && (behind > 0 || grazing > 0)) v.rejected_by = "ray_behind_or_grazing";
+    if (v.rejected_by.empty() &&
+        (xs.size() < 2 || double(xs.size()) < fo.min_tracked_fraction * double(possible)))
+      v.rejected_by = "unregistered_frames";
+    if (xs.size() < 2) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    double tm = 0;
+    for (size_t i = 0; i < xs.size(); ++i) {
+      mean += xs[i];
+      tm += ts[i];
+    }
+    mean /= double(xs.size());
+    tm /= double(xs.size());
+    v.center_in_world = mean;
+    v.duration_s = ts.back() - ts.front();
+    if (!(v.duration_s > 0)) {
+      if (v.rejected_by.empty()) v.rejected_by = "zero_duration";
+      continue;
+    }
+    if (options.velocity_method == "endpoints") {
+      const Eigen::Vector3d d = xs.back() - xs.front();
+      v.velocity_m_s = d.head<2>() / v.duration_s;
+    } else {
+      double stt = 0;
+      Eigen::Vector3d stx = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < xs.size(); ++i) {
+        stt += (ts[i] - tm) * (ts[i] - tm);
+        stx += (ts[i] - tm) * (xs[i] - mean);
+      }
+      v.velocity_m_s = (stx / stt).head<2>();
+    }
+    v.speed_m_s = v.velocity_m_s.norm();
+    v.direction_deg = AzimuthDeg(v.velocity_m_s);
+  }
+
+  // Deviation from the main flow direction (object space): circular mean of the surviving tracks.
+  Eigen::Vector2d dir_sum = Eigen::Vector2d::Zero();
+  for (const auto& v : out)
+    if (v.rejected_by.empty() && v.speed_m_s > 0) dir_sum += v.velocity_m_s / v.speed_m_s;
+  const double main_dir = dir_sum.norm() > 0 ? AzimuthDeg(dir_sum) : 0.0;
+  if (report) report->main_direction_deg = main_dir;
+  for (auto& v : out)
+    if (v.rejected_by.empty() && AngleDiffDeg(v.direction_deg, main_dir) > fo.max_main_direction_deviation_deg)
+      v.rejected_by = "main_direction";
+
+  // Statistical filter: mean ± k σ of the speeds.
+  if (fo.statistical_k > 0) {
+    double s = 0, s2 = 0;
+    int n = 0;
+    for (const auto& v : out)
+      if (v.rejected_by.empty()) {
+        s += v.speed_m_s;
+        s2 += v.speed_m_s * v.speed_m_s;
+        ++n;
+      }
+    if (n >= 3) {
+      const double m = s / n, sd = std::sqrt(std::max(0.0, s2 / n - m * m));
+      for (auto& v : out)
+        if (v.rejected_by.empty() && std::abs(v.speed_m_s - m) > fo.statistical_k * sd) v.rejected_by = "statistical";
+    }
+  }
+
+  // Local filter: against the median speed of neighbouring kept tracks.
+  if (fo.local_filter) {
+    std::vector<size_t> kept;
+    for (size_t i = 0; i < out.size(); ++i)
+      if (out[i].rejected_by.empty()) kept.push_back(i);
+    std::vector<bool> reject(out.size(), false);
+    const double r2 = fo.local_radius_m * fo.local_radius_m;
+    for (size_t i : kept) {
+      std::vector<double> nb;
+      for (size_t j : kept)
+        if (j != i && (out[j].center_in_world - out[i].center_in_world).head<2>().squaredNorm() <= r2)
+          nb.push_back(out[j].speed_m_s);
+      if (int(nb.size()) < fo.local_min_neighbours) continue;
+      const double med = Quantile(nb, 0.5);
+      if (med > 0 && std::abs(out[i].speed_m_s - med) / med > fo.local_max_relative_deviation) reject[i] = true;
+    }
+    for (size_t i : kept)
+      if (reject[i]) out[i].rejected_by = "local";
+  }
+
+  if (report) {
+    report->tracks_total = int64_t(out.size());
+    report->tracks_kept = 0;
+    report->rejected_by.clear();
+    std::vector<double> speeds;
+    for (const auto& v : out) {
+      if (v.rejected_by.empty()) {
+        ++report->tracks_kept;
+        speeds.push_back(v.speed_m_s);
+      } else {
+        ++report->rejected_by[v.rejected_by];
+      }
+    }
+    if (!speeds.empty()) {
+      double s = 0, s2 = 0;
+      for (double x : speeds) {
+        s += x;
+        s2 += x * x;
+      }
+      report->speed_mean_m_s = s / speeds.size();
+      report->speed_std_m_s = std::sqrt(std::max(0.0, s2 / speeds.size() - report->speed_mean_m_s * report->speed_mean_m_s));
+      report->speed_median_m_s = Quantile(speeds, 0.5);
+      report->speed_p10_m_s = Quantile(speeds, 0.1);
+      report->speed_p90_m_s = Quantile(speeds, 0.9);
+    }
+  }
+  return out;
+}
+
+PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
+  options.Check();
+  inputs.camera.Check();
+  const auto t_start = std::chrono::steady_clock::now();
+  PtvResult result;
+  PtvReport& rep = result.report;
+  if (inputs.search_mask.empty()) ThrowInput("ptv: no search mask given");
+  if (inputs.search_mask.cols != inputs.camera.width || inputs.search_mask.rows != inputs.camera.height)
+    ThrowInput("ptv: search mask {}x{} differs from the camera's image size {}x{}", inputs.search_mask.cols,
+               inputs.search_mask.rows, inputs.camera.width, inputs.camera.height);
+  RequireNonEmptyMask(inputs.search_mask, "ptv");
+  result.search_mask = inputs.search_mask > 0;
+
+  // The water must lie in front of the camera where the mask is: sample the mask's pixels.
+  {
+    std::vector<cv::Point> nz;
+    cv::findNonZero(result.search_mask, nz);
+    const size_t step = std::max<size_t>(1, nz.size() / 500);
+    int hit = 0, behind = 0, parallel = 0;
+    const Rigid3d world_from_cam = inputs.cam_from_world.Inverse();
+    for (size_t i = 0; i < nz.size(); i += step) {
+      Ray ray;
+      ray.origin = world_from_cam.translation;
+      ray.direction = world_from_cam.rotation * inputs.camera.PixelToRay(Eigen::Vector2d(nz[i].x, nz[i].y));
+      const RayPlaneHit h =
+          IntersectRayPlane(ray, inputs.water_plane_in_world, std::cos(options.max_incidence_deg * M_PI / 180));
+      hit += h.ok();
+      behind += h.status == RayPlaneStatus::kBehind;
+      parallel += h.status == RayPlaneStatus::kParallel;
+    }
+    if (hit == 0)
+      ThrowInput("ptv: no ray of the search mask meets the water plane in front of the camera ({} behind, {} grazing "
+                 "of {} sampled): the pose puts the water behind the camera or the water level is wrong",
+                 behind, parallel, behind + parallel);
+    if (behind + parallel > 0)
+      LogWarning("ptv: {} of {} sampled mask pixels do not meet the water plane in front of the camera", behind + parallel,
+                 hit + behind + parallel);
+  }
+
+  FrameSource source(options.frames);
+  if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
+    ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
+               source.height(), inputs.camera.width, inputs.camera.height);
+  ParticleTracker tracker(options.detection, options.tracker, result.search_mask);
+  std::unique_ptr<Coregistration> coreg;
+  std::map<int64_t, Eigen::Matrix3d> homographies;
+  Frame frame;
+  int seq = 0;
+  auto t_wait = std::chrono::steady_clock::now();
+  while (source.Next(&frame)) {
+    rep.seconds_waiting_for_frames += Seconds(t_wait);
+    if (options.coregister) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray, result.search_mask);
+      const CoregistrationFrame cf = coreg->Register(frame.index, frame.gray);
+      if (cf.ok) homographies[frame.index] = cf.ref_from_frame;
+      else rep.coregistration_frames.push_back(cf);
+      rep.seconds_coregistration += Seconds(t0);
+    }
+    tracker.ProcessFrame(seq, frame.index, frame.time_s, frame.gray);
+    ++seq;
+    if (seq % 250 == 0) LogInfo("ptv: {} frames, {} tracks started", seq, tracker.counts().tracks_started);
+    t_wait = std::chrono::steady_clock::now();
+  }
+  rep.frames = source.report();
+  result.first_frame = source.first_color();
+  result.tracks = tracker.Finish();
+  rep.tracking = tracker.counts();
+  rep.seconds_tracking = rep.tracking.track_seconds;
+  rep.seconds_detection = rep.tracking.detect_seconds;
+  if (seq < 2) ThrowInput("{}: only {} usable frame(s); PTV needs at least 2", options.frames.path, seq);
+  if (coreg) {
+    rep.coregistration = coreg->Summary();
+    const double frac = double(rep.coregistration.registered) / std::max(1, rep.coregistration.frames);
+    if (rep.coregistration.failed > 0)
+      LogWarning("ptv: co-registration failed on {} of {} frames (first failure: frame {}: {})",
+                 rep.coregistration.failed, rep.coregistration.frames, rep.coregistration_frames.front().frame_index,
+                 rep.coregistration_frames.front().failure);
+    if (frac < options.min_registered_fraction)
+      ThrowProcessing("ptv: co-registration failed on {} of {} frames (registered fraction {:.2f} < "
+                      "min_registered_fraction = {}); first failure: {}",
+                      rep.coregistration.failed, rep.coregistration.frames, frac, options.min_registered_fraction,
+                      rep.coregistration_frames.empty() ? "" : rep.coregistration_frames.front().failure);
+  }
+  const auto t_geo = std::chrono::steady_clock::now();
+  result.velocities = GeoreferenceTracks(result.tracks, seq, inputs, options, homographies, &rep);
+  rep.seconds_georeferencing = Seconds(t_geo);
+  rep.seconds_total = Seconds(t_start);
+  rep.frames_per_second = rep.seconds_total > 0 ? seq / rep.seconds_total : 0;
+  if (rep.tracks_kept == 0) {
+    std::string why;
+    for (const auto& [k, v] : rep.rejected_by) why += fmt::format(" {}={}", k, v);
+    ThrowProcessing("ptv: no track survived the filters ({} tracks from {} frames; rejected:{})", rep.tracks_total, seq,
+                    why.empty() ? " none detected" : why);
+  }
+  LogInfo("ptv: {} frames, {} tracks, {} kept, median speed {:.3f} m/s, {:.1f} frames/s", seq, rep.tracks_total,
+          rep.tracks_kept, rep.speed_median_m_s, rep.frames_per_second);
+  return result;
+}
+
+namespace {
+
+std::string F(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : std::string(""); }
+
+void WriteTrackCsv(const std::string& path, const PtvResult& r, bool kept_only) {
+  std::vector<std::vector<std::string>> rows;
+  for (size_t k = 0; k < r.tracks.size(); ++k) {
+    const Track& t = r.tracks[k];
+    const TrackVelocity& v = r.velocities[k];
+    if (kept_only && !v.rejected_by.empty()) continue;
+    for (size_t i = 0; i < t.points.size(); ++i) {
+      const auto& p = t.points[i];
+      const Eigen::Vector3d w = i < v.points_in_world.size() ? v.points_in_world[i]
+                                                              : Eigen::Vector3d::Constant(std::nan(""));
+      rows.push_back({std::to_string(t.id), std::to_string(p.frame_index), F(p.time_s, 6), F(p.pixel.x(), 3),
+                      F(p.pixel.y(), 3), F(p.score, 3), F(w.x(), 4), F(w.y(), 4), F(w.z(), 4),
+                      v.rejected_by.empty() ? "kept" : v.rejected_by});
+    }
+  }
+  WriteCsv(path, {"track_id", "frame", "time_s", "x_px", "y_px", "ncc", "X", "Y", "Z", "status"}, rows);
+}
+
+cv::Scalar SpeedColor(double s, double lo, double hi) {
+  const double f = hi > lo ? std::clamp((s - lo) / (hi - lo), 0.0, 1.0) : 0.5;
+  cv::Mat one(1, 1, CV_8U, cv::Scalar(int(std::lround(f * 255))));
+  cv::Mat c;
+  cv::applyColorMap(one, c, cv::COLORMAP_JET);
+  const cv::Vec3b b = c.at<cv::Vec3b>(0, 0);
+  return cv::Scalar(b[0], b[1], b[2]);
+}
+
+void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
+  cv::Mat img = r.first_frame.empty() ? cv::Mat(r.search_mask.size(), CV_8UC3, cv::Scalar(0, 0, 0)) : r.first_frame.clone();
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(r.search_mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  cv::drawContours(img, contours, -1, cv::Scalar(255, 255, 0), 2);
+  const double lo = r.report.speed_p10_m_s, hi = r.report.speed_p90_m_s;
+  for (size_t k = 0; k < r.tracks.size(); ++k) {
+    const TrackVelocity& v = r.velocities[k];
+    const bool kept = v.rejected_by.empty();
+    if (kept_only && !kept) continue;
+    std::vector<cv::Point> pl;
+    for (const auto& p : r.tracks[k].points) pl.emplace_back(int(std::lround(p.pixel.x())), int(std::lround(p.pixel.y())));
+    if (pl.size() < 2) continue;
+    const cv::Scalar color = kept_only ? SpeedColor(v.speed_m_s, lo, hi) : (kept ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255));
+    cv::polylines(img, pl, false, color, 1, cv::LINE_AA);
+    cv::circle(img, pl.back(), 2, color, cv::FILLED);
+  }
+  const std::string title = kept_only ? fmt::format("filtered tracks: {} (colour: speed {:.2f}..{:.2f} m/s, blue..red)",
+                                                    r.report.tracks_kept, lo, hi)
+                                      : fmt::format("raw tracks: {} (green kept, red rejected)", r.report.tracks_total);
+  cv::putText(img, title, cv::Point(20, 40), cv::FONT_HERSHEY_SIMPLEX, 1.0, cv::Scalar(0, 0, 0), 4);
+  cv::putText(img, title, cv::Point(20, 40), cv::FONT_HERSHEY_SIMPLEX, 1.0, cv::Scalar(255, 255, 255), 2);
+  std::vector<uchar> buf;
+  if (!cv::imencode(".png", img, buf)) ThrowProcessing("{}: PNG encoding failed", path);
+  WriteFileAtomic(path, std::string(buf.begin(), buf.end()));
+}
+
+}  // namespace
+
+void WritePtvOutputs(const std::string& dir, const PtvOptions& options, const PtvResult& r, const std::string& crs,
+                     const Json& extra) {
+  EnsureDirectory(dir);
+  WriteTrackCsv(JoinPath(dir, "tracks_raw.csv"), r, false);
+  WriteTrackCsv(JoinPath(dir, "tracks_filtered.csv"), r, true);
+  {
+    std::vector<std::vector<std::string>> rows;
+    for (size_t k = 0; k < r.tracks.size(); ++k) {
+      const Track& t = r.tracks[k];
+      const TrackVelocity& v = r.velocities[k];
+      rows.push_back({std::to_string(t.id), F(v.center_in_world.x(), 4), F(v.center_in_world.y(), 4),
+                      F(v.center_in_world.z(), 4), F(v.velocity_m_s.x(), 5), F(v.velocity_m_s.y(), 5),
+                      F(v.speed_m_s, 5), F(v.direction_deg, 2), std::to_string(t.points.size()), std::to_string(v.points),
+                      F(v.duration_s, 4), F(t.points.front().pixel.x(), 2), F(t.points.front().pixel.y(), 2),
+                      F(t.points.back().pixel.x(), 2), F(t.points.back().pixel.y(), 2), t.stop_reason,
+                      v.rejected_by.empty() ? "kept" : v.rejected_by});
+    }
+    WriteCsv(JoinPath(dir, "velocities.csv"),
+             {"track_id", "X", "Y", "Z", "vx_m_s", "vy_m_s", "speed_m_s", "direction_deg", "points", "points_georef",
+              "duration_s", "x0_px", "y0_px", "x1_px", "y1_px", "stop_reason", "status"},
+             rows);
+  }
+  {
+    Json fc;
+    fc["type"] = "FeatureCollection";
+    fc["name"] = "ptv_tracks";
+    if (!crs.empty()) {
+      std::string urn = crs;
+      if (crs.rfind("EPSG:", 0) == 0) urn = "urn:ogc:def:crs:EPSG::" + crs.substr(5);
+      fc["crs"] = {{"type", "name"}, {"properties", {{"name", urn}}}};
+    }
+    Json feats = Json::array();
+    for (size_t k = 0; k < r.tracks.size(); ++k) {
+      const TrackVelocity& v = r.velocities[k];
+      if (!v.rejected_by.empty()) continue;
+      Json coords = Json::array();
+      for (const auto& w : v.points_in_world)
+        if (w.allFinite()) coords.push_back({std::round(w.x() * 1e4) / 1e4, std::round(w.y() * 1e4) / 1e4,
+                                             std::round(w.z() * 1e4) / 1e4});
+      feats.push_back({{"type", "Feature"},
+                       {"geometry", {{"type", "LineString"}, {"coordinates", coords}}},
+                       {"properties", {{"track_id", v.track_id}, {"speed_m_s", v.speed_m_s},
+                                       {"direction_deg", v.direction_deg}, {"vx_m_s", v.velocity_m_s.x()},
+                                       {"vy_m_s", v.velocity_m_s.y()}, {"points", v.points},
+                                       {"duration_s", v.duration_s}}}});
+    }
+    fc["features"] = feats;
+    WriteFileAtomic(JoinPath(dir, "tracks.geojson"), fc.dump(1));
+  }
+  Json summary = r.report.ToJson();
+  for (auto it = extra.begin(); it != extra.end(); ++it) summary[it.key()] = it.value();
+  WriteJsonFile(JoinPath(dir, "summary.json"), summary);
+  DrawTracks(JoinPath(dir, "tracks_raw.png"), r, false);
+  DrawTracks(JoinPath(dir, "tracks_filtered.png"), r, true);
+  {
+    std::vector<uchar> buf;
+    cv::imencode(".png", r.search_mask, buf);
+    WriteFileAtomic(JoinPath(dir, "search_mask.png"), std::string(buf.begin(), buf.end()));
+  }
+  {
+    // Plan view: arrows at the track centres, scaled so the median speed draws as ~1/20 of the extent.
+    std::vector<double> x, y, dx, dy;
+    double lo_x = 1e300, hi_x = -1e300, lo_y = 1e300, hi_y = -1e300;
+    for (const auto& v : r.velocities) {
+      if (!v.rejected_by.empty()) continue;
+      x.push_back(v.center_in_world.x());
+      y.push_back(v.center_in_world.y());
+      lo_x = std::min(lo_x, x.back());
+      hi_x = std::max(hi_x, x.back());
+      lo_y = std::min(lo_y, y.back());
+      hi_y = std::max(hi_y, y.back());
+    }
+    const double extent = std::max(hi_x - lo_x, hi_y - lo_y);
+    const double scale_s = r.report.speed_median_m_s > 0 && extent > 0 ? extent / 20 / r.report.speed_median_m_s : 1.0;
+    for (const auto& v : r.velocities) {
+      if (!v.rejected_by.empty()) continue;
+      dx.push_back(v.velocity_m_s.x() * scale_s);
+      dy.push_back(v.velocity_m_s.y() * scale_s);
+    }
+    SvgPlot plot(fmt::format("PTV surface velocities: {} tracks, median {:.3f} m/s (arrow = {:.2f} s of flow)",
+                             x.size(), r.report.speed_median_m_s, scale_s),
+                 "X (m)", "Y (m)");
+    plot.SetEqualAspect(true);
+    plot.AddPoints(x, y, "#1f77b4", 1.5);
+    plot.AddArrows(x, y, dx, dy, "#d62728");
+    plot.Save(JoinPath(dir, "velocity_plan.svg"), 1000, 800);
+  }
+  WriteEffectiveOptions(dir, "ptv", options.ToJson());
+}
+
+}  // namespace rivermetry

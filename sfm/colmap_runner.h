@@ -1,0 +1,60 @@
+// COLMAP 3.8 (binary only, CPU) driven through its command line: feature extraction, matching, mapping.
+//
+// Each call runs as a child process (sfm/process.h) with QT_QPA_PLATFORM=offscreen, GPU off, feature
+// count capped, its argument vector logged, stderr captured to <work>/logs/<stage>.log and attached to
+// errors, and a timeout. Images are validated before COLMAP sees them (unreadable or truncated JPEGs are
+// excluded and named, shared PITFALLS), and the counts COLMAP actually produced are checked afterwards in
+// its database (images with keypoints, verified pairs) and in the model (registered images).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+
+namespace rivermetry {
+
+struct ColmapOptions {
+  std::string colmap_binary = "colmap";   // program name or path
+  std::string camera_model = "OPENCV";    // COLMAP model for estimated intrinsics
+  bool single_camera = true;              // one camera shared by all images
+  bool known_intrinsics = false;          // use `intrinsics` and keep them fixed in COLMAP's BA
+  Camera intrinsics;                      // rivermetry convention; used when known_intrinsics
+  int max_num_features = 4000;            // SIFT features per image (caps CPU matching cost)
+  int max_image_size = 2000;              // SIFT on images downscaled to this longest side (px)
+  std::string matcher = "auto";           // auto, exhaustive, sequential, spatial
+  int exhaustive_max_images = 40;         // auto: exhaustive up to this many images
+  int sequential_overlap = 10;            // sequential matcher: neighbours in file order
+  int spatial_max_neighbors = 20;         // spatial matcher: neighbours by GNSS position
+  int num_threads = 2;                    // threads for every COLMAP stage
+  int nice_increment = 10;                // niceness of the COLMAP processes (shared machine)
+  double stage_timeout_s = 4 * 3600.0;    // per-stage wall-clock limit
+  double min_registered_fraction = 0.3;   // fewer registered images than this share of inputs -> error
+  void Check() const;
+};
+
+struct ColmapRunReport {
+  std::vector<std::string> input_images;       // usable image file names (sorted)
+  std::vector<std::string> rejected_images;    // names with the reason, "name: reason"
+  size_t images_with_keypoints = 0;            // from COLMAP's database
+  size_t verified_pairs = 0;                   // two-view geometries with >= 15 inliers
+  size_t registered_images = 0;                // in the chosen model
+  size_t num_models = 0;                       // sub-models COLMAP produced
+  size_t points3d = 0;
+  std::vector<std::string> unregistered_images;
+  std::string matcher;                         // matcher actually used
+  std::string model_dir;                       // <work>/sparse/<k>, the largest model
+  double extraction_s = 0, matching_s = 0, mapping_s = 0;
+};
+
+// Lists the image files in `images_dir` (jpg, jpeg, png, tif, tiff; sorted) and checks each can be
+// decoded (and that a JPEG is complete). Throws InputError when the folder has no usable image.
+std::vector<std::string> ListUsableImages(const std::string& images_dir, std::vector<std::string>* rejected);
+
+// Runs extraction, matching and mapping into `work_dir` (database.db, sparse/, logs/).
+// InputError: no usable images. ProcessingError: a COLMAP stage failed, or the mapper registered no or too
+// few images (the message names the images that do not overlap).
+ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std::string& work_dir,
+                                        const ColmapOptions& options);
+
+}  // namespace rivermetry

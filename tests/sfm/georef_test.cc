@@ -1,0 +1,196 @@
+#include "sfm/georef.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "tests/sfm/synthetic_scene.h"
+#include "tests/test_util.h"
+
+namespace rivermetry {
+namespace {
+
+using testing::MakeSyntheticSurvey;
+using testing::SomeSimilarity;
+using testing::ToArbitraryFrame;
+
+// Perturbs the model poses a little (as an imperfect SfM solution would be) in the model frame.
+void PerturbPoses(ColmapModel* m, double angle_rad, double shift, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0, 1);
+  for (auto& [id, im] : m->images) {
+    const Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+    const Eigen::Quaterniond dq(Eigen::AngleAxisd(angle_rad, axis.normalized()));
+    im.rotation = (dq * im.rotation).normalized();
+    im.translation += shift * Eigen::Vector3d(n(rng), n(rng), n(rng));
+  }
+}
+
+TEST(Georef, RansacSimilarityRejectsOutlier) {
+  std::vector<Eigen::Vector3d> src = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0.3}, {0.5, 0.2, 0.8}, {0.3, 0.9, 0.1}};
+  Sim3d truth;
+  truth.scale = 7.5;
+  truth.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(1.1, Eigen::Vector3d(1, 2, 3).normalized()));
+  truth.translation = {400000, 5600000, 50};
+  std::vector<Eigen::Vector3d> dst;
+  for (const auto& p : src) dst.push_back(truth.Apply(p));
+  dst[4] += Eigen::Vector3d(3, 0, 0);
+  Sim3d est;
+  std::vector<bool> inl;
+  ASSERT_TRUE(EstimateSim3dRansac(src, dst, 0.1, 1000, &est, &inl));
+  EXPECT_FALSE(inl[4]);
+  EXPECT_EQ(std::count(inl.begin(), inl.end(), true), 5);
+  EXPECT_NEAR(est.scale, 7.5, 1e-9);
+  EXPECT_LT((est.translation - truth.translation).norm(), 1e-6);
+}
+
+TEST(Georef, GcpAdjustmentRecoversTruthAndReportsCheckPoints) {
+  auto s = MakeSyntheticSurvey(500, 0.3, 11);
+  ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  PerturbPoses(&m, 0.002, 0.002, 3);
+  // Points stay where the perturbed SfM would have put them only approximately: the BA fixes both.
+  GeorefOptions o;
+  const GeorefReport rep = Georeference(&m, s.gcps, s.gcp_obs, {}, o, "gcps.csv", "obs.csv");
+  EXPECT_EQ(rep.reference, "gcp");
+  EXPECT_EQ(rep.control_points_used, 7u);
+  EXPECT_EQ(rep.check_points, 3u);
+  EXPECT_TRUE(rep.adjusted);
+  EXPECT_LT(rep.ba.tie_rms_px_after, 0.5);  // noise 0.3 px per coordinate -> ~0.42 px RMS
+  // Ground sample distance: 40 m / 850 px ≈ 4.7 cm. Check points well below one GSD.
+  EXPECT_LT(rep.check_rmse_xy_m, 0.01);
+  EXPECT_LT(rep.check_rmse_z_m, 0.02);
+  EXPECT_GT(rep.check_rmse_xy_m, 0.0);
+  // Camera centres against truth.
+  for (size_t i = 0; i < s.cam_from_world.size(); ++i) {
+    const auto& im = m.images.at(uint32_t(i + 1));
+    const Eigen::Vector3d c = CameraCenterInWorld(im.CamFromWorld());
+    EXPECT_LT((c - CameraCenterInWorld(s.cam_from_world[i])).norm(), 0.05) << im.name;
+  }
+  // Points back in world coordinates near the truth.
+  double worst = 0;
+  for (const auto& [pid, p] : m.points3d) worst = std::max(worst, (p.xyz - s.points[pid - 1]).norm());
+  EXPECT_LT(worst, 0.1);
+  const Json j = rep.ToJson();
+  EXPECT_EQ(j["gcps"].size(), 10u);
+  EXPECT_NE(rep.Summary().find("check points: 3"), std::string::npos) << rep.Summary();
+}
+
+TEST(Georef, GnssOnlyReferencesModelAndReportsCameraResiduals) {
+  auto s = MakeSyntheticSurvey(400, 0.3, 5);
+  ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  std::vector<GnssPosition> gnss;
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0, 0.03);
+  for (size_t i = 0; i < s.names.size(); ++i) {
+    GnssPosition g;
+    g.image = s.names[i];
+    g.center_in_world = CameraCenterInWorld(s.cam_from_world[i]) + Eigen::Vector3d(n(rng), n(rng), n(rng));
+    g.sigma_xy_m = 0.03;
+    g.sigma_z_m = 0.03;
+    gnss.push_back(g);
+  }
+  GeorefOptions o;
+  const GeorefReport rep = Georeference(&m, {}, {}, gnss, o);
+  EXPECT_EQ(rep.reference, "gnss");
+  ASSERT_EQ(rep.cameras.size(), 12u);
+  EXPECT_LT(rep.camera_rmse_xy_m, 0.05);
+  EXPECT_LT(rep.camera_rmse_z_m, 0.05);
+  // The GCPs (not used) land within a few cm.
+  for (const auto& g : s.gcps) {
+    std::vector<std::pair<uint32_t, Eigen::Vector2d>> obs;
+    for (const auto& ob : s.gcp_obs)
+      if (ob.id == g.id) obs.emplace_back(uint32_t(m.FindImage(ob.image)), ob.pixel);
+    Eigen::Vector3d p;
+    ASSERT_TRUE(TriangulateInModel(m, obs, &p, nullptr, nullptr));
+    EXPECT_LT((p - g.point_in_world).norm(), 0.25) << g.id;  // 3 cm GNSS noise over a 30 m block, 40 m high
+  }
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Georef, DegenerateInputsAreClearErrors) {
+  auto s = MakeSyntheticSurvey(200, 0.0, 9);
+  const ColmapModel base = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  GeorefOptions o;
+  o.bundle_adjust = false;
+  // Observation id without a GCP.
+  {
+    ColmapModel m = base;
+    auto obs = s.gcp_obs;
+    obs.push_back({s.names[0], "G99", {10, 10}});
+    const std::string e = ErrorOf([&]() { Georeference(&m, s.gcps, obs, {}, o, "gcps.csv", "obs.csv"); });
+    EXPECT_NE(e.find("G99"), std::string::npos) << e;
+    EXPECT_NE(e.find("obs.csv"), std::string::npos) << e;
+  }
+  // Fewer than three usable control GCPs: keep only G1 and G2 observed twice, G3 once.
+  {
+    ColmapModel m = base;
+    std::vector<Gcp> gcps(s.gcps.begin(), s.gcps.begin() + 3);
+    std::vector<ImageObservation> obs;
+    std::map<std::string, int> count;
+    for (const auto& ob : s.gcp_obs)
+      if ((ob.id == "G1" || ob.id == "G2" || ob.id == "G3") && count[ob.id] < (ob.id == "G3" ? 1 : 2)) {
+        obs.push_back(ob);
+        ++count[ob.id];
+      }
+    const std::string e = ErrorOf([&]() { Georeference(&m, gcps, obs, {}, o, "gcps.csv", "obs.csv"); });
+    EXPECT_NE(e.find("only 2 usable control GCP"), std::string::npos) << e;
+    EXPECT_NE(e.find("'G3': seen in 1 registered image"), std::string::npos) << e;
+  }
+  // Collinear GCPs.
+  {
+    ColmapModel m = base;
+    auto gcps = s.gcps;
+    std::vector<Gcp> line;
+    std::vector<ImageObservation> obs;
+    for (int i = 0; i < 4; ++i) {
+      Gcp g;
+      g.id = "L" + std::to_string(i);
+      const double x = 2.0 + 8.0 * i, y = 2.0 + 5.0 * i;
+      g.point_in_world = Eigen::Vector3d(x, y, 1.0 + 0.1 * i) + s.offset;
+      line.push_back(g);
+      for (const auto& [id, im] : s.model_true.images) {
+        const Eigen::Vector2d px = s.camera.Project(im.CamFromWorld().Apply(g.point_in_world));
+        if (px.allFinite() && s.camera.IsInImage(px)) obs.push_back({im.name, g.id, px});
+      }
+    }
+    const std::string e = ErrorOf([&]() { Georeference(&m, line, obs, {}, o, "gcps.csv", "obs.csv"); });
+    EXPECT_NE(e.find("collinear"), std::string::npos) << e;
+  }
+  // No reference at all.
+  {
+    ColmapModel m = base;
+    EXPECT_THROW(Georeference(&m, {}, {}, {}, o), InputError);
+  }
+  // GCPs but no observations.
+  {
+    ColmapModel m = base;
+    const std::string e = ErrorOf([&]() { Georeference(&m, s.gcps, {}, {}, o, "gcps.csv", "obs.csv"); });
+    EXPECT_NE(e.find("no observation"), std::string::npos) << e;
+  }
+}
+
+TEST(Georef, WrongObservationIsExcludedNotFatal) {
+  auto s = MakeSyntheticSurvey(300, 0.2, 13);
+  ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  auto obs = s.gcp_obs;
+  // Move every observation of G5 by 40 px: a mis-identified marker.
+  for (auto& ob : obs)
+    if (ob.id == "G5") ob.pixel += Eigen::Vector2d(40, -25);
+  GeorefOptions o;
+  const GeorefReport rep = Georeference(&m, s.gcps, obs, {}, o, "gcps.csv", "obs.csv");
+  const auto it = std::find_if(rep.gcps.begin(), rep.gcps.end(), [](const GcpResult& r) { return r.id == "G5"; });
+  ASSERT_NE(it, rep.gcps.end());
+  EXPECT_FALSE(it->used);
+  EXPECT_FALSE(it->excluded_reason.empty());
+  EXPECT_LT(rep.check_rmse_xy_m, 0.01);
+}
+
+}  // namespace
+}  // namespace rivermetry

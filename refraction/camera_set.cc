@@ -23,6 +23,20 @@ double Number(const Json& j, const char* key, const std::string& what, bool requ
   return x;
 }
 
+Eigen::VectorXd NumberArray(const Json& j, const char* key, int n, const std::string& what) {
+  if (!j.contains(key)) ThrowInput("{}: missing key '{}'", what, key);
+  const Json& a = j.at(key);
+  if (!a.is_array() || static_cast<int>(a.size()) != n)
+    ThrowInput("{}: key '{}' must be an array of {} numbers (got {})", what, key, n, a.dump());
+  Eigen::VectorXd v(n);
+  for (int k = 0; k < n; ++k) {
+    if (!a[k].is_number()) ThrowInput("{}: {}[{}] must be a number (got {})", what, key, k, a[k].dump());
+    v[k] = a[k].get<double>();
+    if (!std::isfinite(v[k])) ThrowInput("{}: {}[{}] = {} is not finite", what, key, k, v[k]);
+  }
+  return v;
+}
+
 Camera CameraFromJsonObject(const Json& c, const std::string& what) {
   if (!c.is_object()) ThrowInput("{}: camera must be an object", what);
   Camera cam;
@@ -118,7 +132,7 @@ CameraSet CameraSetFromJson(const Json& j, const std::string& what) {
     const std::string w = fmt::format("{}: images[{}]", what, k);
     if (!e.is_object()) ThrowInput("{} must be an object", w);
     RegisteredImage im;
-    const double id = Number(e, "image_id", w, true);
+    const double id = e.contains("image_id") || !e.contains("id") ? Number(e, "image_id", w, true) : Number(e, "id", w, true);
     if (id != std::floor(id) || id < 0 || id > 2147483647.0) ThrowInput("{}: image_id {} is not a non-negative integer", w, id);
     im.image_id = static_cast<int>(id);
     if (e.contains("name")) {
@@ -140,13 +154,21 @@ CameraSet CameraSetFromJson(const Json& j, const std::string& what) {
       ThrowInput("{}: missing object 'cam_from_world'", w);
     const Json& p = e.at("cam_from_world");
     const std::string wp = w + ".cam_from_world";
-    Eigen::Quaterniond q(Number(p, "qw", wp, true), Number(p, "qx", wp, true), Number(p, "qy", wp, true),
-                         Number(p, "qz", wp, true));
+    Eigen::Quaterniond q;
+    Eigen::Vector3d t;
+    if (p.contains("rotation_wxyz")) {  // sfm/camera_network.h layout
+      const Eigen::VectorXd r = NumberArray(p, "rotation_wxyz", 4, wp), tr = NumberArray(p, "translation", 3, wp);
+      q = Eigen::Quaterniond(r[0], r[1], r[2], r[3]);
+      t = Eigen::Vector3d(tr[0], tr[1], tr[2]);
+    } else {
+      q = Eigen::Quaterniond(Number(p, "qw", wp, true), Number(p, "qx", wp, true), Number(p, "qy", wp, true),
+                             Number(p, "qz", wp, true));
+      t = Eigen::Vector3d(Number(p, "tx", wp, true), Number(p, "ty", wp, true), Number(p, "tz", wp, true));
+    }
     const double qn = q.norm();
     if (!(qn > 1e-6)) ThrowInput("{}: quaternion has zero length", wp);
     if (std::abs(qn - 1.0) > 1e-3) ThrowInput("{}: quaternion is not unit length (norm {})", wp, qn);
-    im.cam_from_world = Rigid3d(q.normalized(), Eigen::Vector3d(Number(p, "tx", wp, true), Number(p, "ty", wp, true),
-                                                                Number(p, "tz", wp, true)));
+    im.cam_from_world = Rigid3d(q.normalized(), t);
     images.push_back(std::move(im));
   }
   if (images.empty()) ThrowInput("{}: 'images' is empty", what);
@@ -164,14 +186,15 @@ Json CameraSetToJson(const CameraSet& set) {
   for (const RegisteredImage& im : set.images()) {
     const Eigen::Quaterniond& q = im.cam_from_world.rotation;
     const Eigen::Vector3d& t = im.cam_from_world.translation;
-    images.push_back(Json{{"image_id", im.image_id},
+    const Eigen::Vector3d c = CameraCenterInWorld(im.cam_from_world);
+    images.push_back(Json{{"id", im.image_id},
                           {"name", im.name},
                           {"camera", CameraToJsonObject(im.camera)},
                           {"cam_from_world",
-                           {{"qw", q.w()}, {"qx", q.x()}, {"qy", q.y()}, {"qz", q.z()},
-                            {"tx", t.x()}, {"ty", t.y()}, {"tz", t.z()}}}});
+                           {{"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"translation", {t.x(), t.y(), t.z()}}}},
+                          {"center", {c.x(), c.y(), c.z()}}});
   }
-  return Json{{"images", images}};
+  return Json{{"format", "rivermetry.cameras/1"}, {"images", images}};
 }
 
 void WriteCameraSetJson(const std::string& path, const CameraSet& set) { WriteJsonFile(path, CameraSetToJson(set)); }

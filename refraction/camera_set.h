@@ -2,17 +2,18 @@
 // orientation and pose. Input of the refraction stage (the SfM stage's output, or hand-made for clouds
 // from other software).
 //
-// JSON layout read by ReadCameraSetJson (documented in docs/refraction.md):
-//   {
-//     "cameras": { "1": {"width": 4000, "height": 3000, "fx": 3000, "fy": 3000, "cx": 1999.5, "cy": 1499.5,
-//                        "skew": 0, "k1": 0, "k2": 0, "k3": 0, "p1": 0, "p2": 0} },      (optional, shared)
-//     "images": [ {"image_id": 7, "name": "DJI_0007.JPG",
-//                  "camera_id": 1,                       (or an inline "camera": {...} object)
-//                  "cam_from_world": {"qw": 1, "qx": 0, "qy": 0, "qz": 0, "tx": 0, "ty": 0, "tz": 0}} ]
-//   }
+// JSON layouts read by ReadCameraSetJson (documented in docs/refraction.md). The SfM stage's cameras.json
+// (sfm/camera_network.h, "rivermetry.cameras/1"; also what WriteCameraSetJson writes):
+//   { "format": "rivermetry.cameras/1",
+//     "images": [ { "id": 1, "name": "img_0001.jpg",
+//                   "camera": {"width": 4000, "height": 3000, "fx": 3000, "fy": 3000, "cx": 1999.5, "cy": 1499.5,
+//                              "skew": 0, "k1": 0, "k2": 0, "k3": 0, "p1": 0, "p2": 0},
+//                   "cam_from_world": {"rotation_wxyz": [w, x, y, z], "translation": [tx, ty, tz]} } ] }
+// and, equivalently, "image_id" for "id", a pose as {"qw","qx","qy","qz","tx","ty","tz"}, and intrinsics
+// shared through a top-level "cameras": {"1": {...}} object referenced by "camera_id".
 // Pixels follow rivermetry's convention (centre of the top-left pixel at (0, 0)); cam_from_world maps
-// world points into the camera frame (x right, y down, z forward). Only k1, k2, k3, p1, p2 and skew may
-// be omitted (default 0).
+// world points into the camera frame (x right, y down, z forward). skew and k1..p2 may be omitted (0).
+// Other keys ("center", "crs", "local_origin") are ignored.
 #pragma once
 
 #include <string>

@@ -13,7 +13,7 @@ void RefractiveIndices::Check() const {
   RM_CHECK_OPTION(water > air, "refractive_index_water (must exceed refractive_index_air)", water);
 }
 
-bool RefractDirection(const Eigen::Vector3d& incident, const Eigen::Vector3d& normal_toward_incident, double n_from,
+bool SnellRefract(const Eigen::Vector3d& incident, const Eigen::Vector3d& normal_toward_incident, double n_from,
                       double n_to, Eigen::Vector3d* refracted) {
   const double cos_i = -normal_toward_incident.dot(incident);
   if (!(cos_i > 0)) return false;
@@ -54,7 +54,7 @@ UnderwaterRay RefractRayAtSurface(const Ray& ray_in_world, const Plane& plane, c
     return out;
   }
   Eigen::Vector3d dir;
-  if (!RefractDirection(ray_in_world.direction, plane.normal, indices.air, indices.water, &dir)) {
+  if (!SnellRefract(ray_in_world.direction, plane.normal, indices.air, indices.water, &dir)) {
     out.status = SurfaceRayStatus::kMissesSurface;  // cannot happen from air (eta < 1)
     return out;
   }

@@ -33,7 +33,7 @@ struct RefractiveIndices {
 // (pointing back into the medium the ray comes from) from index n_from into index n_to. Returns false on
 // total internal reflection (only possible when n_from > n_to) or when the ray does not cross the surface
 // (incident.normal >= 0); `refracted` is then unchanged. The refracted direction is unit length.
-bool RefractDirection(const Eigen::Vector3d& incident, const Eigen::Vector3d& normal_toward_incident, double n_from,
+bool SnellRefract(const Eigen::Vector3d& incident, const Eigen::Vector3d& normal_toward_incident, double n_from,
                       double n_to, Eigen::Vector3d* refracted);
 
 // Why an air ray did or did not give an underwater ray.

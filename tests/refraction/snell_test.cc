@@ -18,7 +18,7 @@ Eigen::Vector3d DownwardAtIncidence(double incidence_rad, double azimuth_rad) {
 
 TEST(SnellRefraction, NormalIncidenceIsUnchanged) {
   Eigen::Vector3d t;
-  ASSERT_TRUE(RefractDirection(Eigen::Vector3d(0, 0, -1), Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
+  ASSERT_TRUE(SnellRefract(Eigen::Vector3d(0, 0, -1), Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
   EXPECT_NEAR((t - Eigen::Vector3d(0, 0, -1)).norm(), 0.0, 1e-15);
   RefractiveIndices ind;
   Ray air{Eigen::Vector3d(3, 4, 25), Eigen::Vector3d(0, 0, -1)};
@@ -37,7 +37,7 @@ TEST(SnellRefraction, KnownAnglePairs) {
   for (const auto& c : cases) {
     for (double az : {0.0, 1.0, 2.5, -2.0}) {
       Eigen::Vector3d t;
-      ASSERT_TRUE(RefractDirection(DownwardAtIncidence(c[0] * kDeg, az), Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
+      ASSERT_TRUE(SnellRefract(DownwardAtIncidence(c[0] * kDeg, az), Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
       EXPECT_NEAR(t.norm(), 1.0, 1e-14);
       const double t_deg = std::acos(-t.z()) / kDeg;
       EXPECT_NEAR(t_deg, c[1], 1e-6) << "incidence " << c[0];
@@ -51,24 +51,24 @@ TEST(SnellRefraction, KnownAnglePairs) {
 TEST(SnellRefraction, TotalInternalReflectionImpossibleFromAir) {
   for (double deg = 0.0; deg < 90.0; deg += 0.5) {
     Eigen::Vector3d t;
-    EXPECT_TRUE(RefractDirection(DownwardAtIncidence(deg * kDeg, 0.3), Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
+    EXPECT_TRUE(SnellRefract(DownwardAtIncidence(deg * kDeg, 0.3), Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
     EXPECT_LT(std::acos(-t.z()), std::asin(1.0 / 1.333) + 1e-12);  // never past the critical angle
   }
   // From water into air it does happen past the critical angle (48.6 deg).
   Eigen::Vector3d up_t;
   const double critical = std::asin(1.0 / 1.333);
   Eigen::Vector3d up(std::sin(critical + 0.01), 0, std::cos(critical + 0.01));
-  EXPECT_FALSE(RefractDirection(up, -Eigen::Vector3d::UnitZ(), 1.333, 1.0, &up_t));
+  EXPECT_FALSE(SnellRefract(up, -Eigen::Vector3d::UnitZ(), 1.333, 1.0, &up_t));
   Eigen::Vector3d up2(std::sin(critical - 0.01), 0, std::cos(critical - 0.01));
-  EXPECT_TRUE(RefractDirection(up2, -Eigen::Vector3d::UnitZ(), 1.333, 1.0, &up_t));
+  EXPECT_TRUE(SnellRefract(up2, -Eigen::Vector3d::UnitZ(), 1.333, 1.0, &up_t));
 }
 
 TEST(SnellRefraction, ReversibleLightPath) {
   // Refracting air->water then reversing the water ray water->air gives back the reversed air ray.
   Eigen::Vector3d t, back;
   const Eigen::Vector3d d = DownwardAtIncidence(37 * kDeg, 0.7);
-  ASSERT_TRUE(RefractDirection(d, Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
-  ASSERT_TRUE(RefractDirection(-t, -Eigen::Vector3d::UnitZ(), 1.333, 1.0, &back));
+  ASSERT_TRUE(SnellRefract(d, Eigen::Vector3d::UnitZ(), 1.0, 1.333, &t));
+  ASSERT_TRUE(SnellRefract(-t, -Eigen::Vector3d::UnitZ(), 1.333, 1.0, &back));
   EXPECT_NEAR((back + d).norm(), 0.0, 1e-14);
 }
 

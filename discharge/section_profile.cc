@@ -127,7 +127,8 @@ std::vector<std::pair<double, double>> SectionProfile::WettedIntervals(double w)
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id) {
   const CsvTable t = CsvTable::Read(path);
   const int cx = t.Column("X"), cy = t.Column("Y"), cz = t.Column("Z");
-  const int cs = t.Find("station");
+  int cs = t.Find("station");
+  if (cs < 0) cs = t.Find("station_m");
   int cid = t.Find("section");
   if (cid < 0) cid = t.Find("id");
   std::map<std::string, int> ids;

@@ -61,7 +61,8 @@ class SectionProfile {
   Eigen::Vector2d direction_in_world_ = Eigen::Vector2d::UnitX();
 };
 
-// Profile CSV: columns X, Y, Z (world, m) and optionally `station` (m). Without `station` the stations are the
+// Profile CSV: columns X, Y, Z (world, m) and optionally `station` or `station_m` (m; the bathymetry stage
+// writes station_m,x,y,z). Without `station` the stations are the
 // projections on the line through the first and last point. Extra columns are ignored. If the file has an
 // `id`/`section` column with several values, `section_id` selects one (empty: the file must hold one section).
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id = "");

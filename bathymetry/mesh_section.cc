@@ -85,7 +85,7 @@ size_t MeshSectionCutter::faces() const { return impl_->mesh.number_of_faces(); 
 size_t MeshSectionCutter::rejected_faces() const { return impl_->rejected; }
 double MeshSectionCutter::build_seconds() const { return impl_->build_seconds; }
 
-Profile MeshSectionCutter::Cut(const SectionLine& line, const SectionCutOptions& options,
+Profile MeshSectionCutter::Cut(const ProfileLine& line, const SectionCutOptions& options,
                                SectionCutReport* report) const {
   options.Check();
   const Timer timer;

@@ -48,7 +48,7 @@ class MeshSectionCutter {
 
   // The profile along `line` (InputError for a zero-length line). A line that misses the mesh gives a
   // profile with no points and one gap over the whole line (check profile.points.size() >= 2).
-  Profile Cut(const SectionLine& line, const SectionCutOptions& options = {}, SectionCutReport* report = nullptr) const;
+  Profile Cut(const ProfileLine& line, const SectionCutOptions& options = {}, SectionCutReport* report = nullptr) const;
 
   size_t faces() const;
   size_t rejected_faces() const;  // faces dropped when building the CGAL mesh (non-manifold)

@@ -229,9 +229,9 @@ void SurveyProfileOptions::Check() const {
   RM_CHECK_OPTION(std::isfinite(max_offset_m), "max_offset_m", max_offset_m);
 }
 
-SectionLine LineThroughEnds(const std::vector<Eigen::Vector3d>& pts, const std::string& name) {
+ProfileLine LineThroughEnds(const std::vector<Eigen::Vector3d>& pts, const std::string& name) {
   if (pts.size() < 2) ThrowInput("section line: needs at least 2 points (have {})", pts.size());
-  SectionLine l;
+  ProfileLine l;
   l.name = name;
   l.start_xy = pts.front().head<2>();
   l.end_xy = pts.back().head<2>();
@@ -241,7 +241,7 @@ SectionLine LineThroughEnds(const std::vector<Eigen::Vector3d>& pts, const std::
   return l;
 }
 
-Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& pts, const SectionLine& line_in,
+Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& pts, const ProfileLine& line_in,
                           const SurveyProfileOptions& options) {
   options.Check();
   if (pts.size() < 2) ThrowInput("survey profile: needs at least 2 points (have {})", pts.size());
@@ -289,7 +289,7 @@ std::vector<Eigen::Vector3d> ReadSurveyPointsCsv(const std::string& path) {
 
 namespace {
 
-SectionLine LineFromCoordinates(const Json& coords, const std::string& name, const std::string& path,
+ProfileLine LineFromCoordinates(const Json& coords, const std::string& name, const std::string& path,
                                 double max_bend_m) {
   if (!coords.is_array() || coords.size() < 2)
     ThrowInput("{}: LineString '{}' needs at least 2 coordinates", path, name);
@@ -301,7 +301,7 @@ SectionLine LineFromCoordinates(const Json& coords, const std::string& name, con
     v.emplace_back(c[0].get<double>(), c[1].get<double>());
     if (!v.back().allFinite()) ThrowInput("{}: LineString '{}' coordinate {} is not finite", path, name, k);
   }
-  SectionLine l;
+  ProfileLine l;
   l.name = name;
   l.start_xy = v.front();
   l.end_xy = v.back();
@@ -318,7 +318,7 @@ SectionLine LineFromCoordinates(const Json& coords, const std::string& name, con
 }
 
 void CollectLines(const Json& j, const std::string& name, const std::string& path, double max_bend_m,
-                  std::vector<SectionLine>* out) {
+                  std::vector<ProfileLine>* out) {
   if (!j.is_object() || !j.contains("type") || !j["type"].is_string())
     ThrowInput("{}: GeoJSON object without a 'type'", path);
   const std::string type = j["type"].get<std::string>();
@@ -352,15 +352,15 @@ void CollectLines(const Json& j, const std::string& name, const std::string& pat
 
 }  // namespace
 
-std::vector<SectionLine> ReadSectionLinesGeoJson(const std::string& path, double max_bend_m) {
+std::vector<ProfileLine> ReadSectionLinesGeoJson(const std::string& path, double max_bend_m) {
   const Json j = LoadJsonFile(path);
-  std::vector<SectionLine> out;
+  std::vector<ProfileLine> out;
   CollectLines(j, "", path, max_bend_m, &out);
   if (out.empty()) ThrowInput("{}: no LineString section lines found", path);
   return out;
 }
 
-SectionLine ParseSectionLine(const std::string& text, const std::string& name, const std::string& what) {
+ProfileLine ParseSectionLine(const std::string& text, const std::string& name, const std::string& what) {
   std::vector<double> v;
   size_t pos = 0;
   while (pos <= text.size()) {
@@ -371,7 +371,7 @@ SectionLine ParseSectionLine(const std::string& text, const std::string& name, c
     pos = comma + 1;
   }
   if (v.size() != 4) ThrowInput("{}: expected x0,y0,x1,y1 (4 numbers), got '{}'", what, text);
-  SectionLine l;
+  ProfileLine l;
   l.name = name;
   l.start_xy = {v[0], v[1]};
   l.end_xy = {v[2], v[3]};

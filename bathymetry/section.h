@@ -24,8 +24,10 @@
 
 namespace rivermetry {
 
-// A section line in the world's horizontal plane (X = easting, Y = northing).
-struct SectionLine {
+// A section line in the world's horizontal plane (X = easting, Y = northing). (Named ProfileLine because
+// simulation/scene.h's SectionLine {id, a, b} is the virtual river's truth line: convert a -> start_xy,
+// b -> end_xy, id -> name.)
+struct ProfileLine {
   std::string name;
   Eigen::Vector2d start_xy = Eigen::Vector2d::Zero();
   Eigen::Vector2d end_xy = Eigen::Vector2d::Zero();
@@ -47,7 +49,7 @@ struct ProfileGap {
 };
 
 struct Profile {
-  SectionLine line;                  // the section line (stations are measured along it)
+  ProfileLine line;                  // the section line (stations are measured along it)
   std::vector<ProfilePoint> points;  // increasing station
   std::vector<ProfileGap> gaps;      // intervals with no surface, increasing, non-overlapping
   std::string source;                // "mesh", "survey", ... (for reports and plots)
@@ -118,12 +120,12 @@ struct SurveyProfileOptions {
 // their stations, which may then be negative or beyond the end). If `line` has zero length, the line from
 // the first to the last point is used. Points are ordered by station (equal stations, a vertical wall,
 // are kept in survey order). X, Y of each profile point are the surveyed ones.
-Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& points_xyz, const SectionLine& line,
+Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& points_xyz, const ProfileLine& line,
                           const SurveyProfileOptions& options = {});
 // CSV with columns x, y, z (case-insensitive; also X,Y,Z / easting,northing,elevation). Throws InputError.
 std::vector<Eigen::Vector3d> ReadSurveyPointsCsv(const std::string& path);
 // Line from the first to the last point.
-SectionLine LineThroughEnds(const std::vector<Eigen::Vector3d>& points_xyz, const std::string& name = "");
+ProfileLine LineThroughEnds(const std::vector<Eigen::Vector3d>& points_xyz, const std::string& name = "");
 
 // ---- Section lines -------------------------------------------------------------------------------------
 
@@ -131,9 +133,9 @@ SectionLine LineThroughEnds(const std::vector<Eigen::Vector3d>& points_xyz, cons
 // parts become separate lines). The first and last vertex define each line; a vertex more than
 // `max_bend_m` off that chord is an InputError (sections are straight). Names come from
 // properties.name, then properties.id, then "section_<k>". Coordinates must be in the project CRS.
-std::vector<SectionLine> ReadSectionLinesGeoJson(const std::string& path, double max_bend_m = 0.5);
+std::vector<ProfileLine> ReadSectionLinesGeoJson(const std::string& path, double max_bend_m = 0.5);
 // "x0,y0,x1,y1" -> a line (InputError naming `what` on bad text).
-SectionLine ParseSectionLine(const std::string& text, const std::string& name, const std::string& what);
+ProfileLine ParseSectionLine(const std::string& text, const std::string& name, const std::string& what);
 
 // ---- Outputs -------------------------------------------------------------------------------------------
 

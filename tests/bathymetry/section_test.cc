@@ -169,7 +169,7 @@ TEST(SurveyProfile, ProjectsPointsOntoTheLine) {
     const Eigen::Vector2d xy = o + s * u + 0.02 * n;
     pts.emplace_back(xy.x(), xy.y(), std::abs(s - 2.0));
   }
-  SectionLine line;
+  ProfileLine line;
   line.name = "v";
   line.start_xy = o;
   line.end_xy = o + 4 * u;

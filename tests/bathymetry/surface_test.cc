@@ -29,8 +29,8 @@ struct Channel {
   }
   Eigen::Vector2d Xy(double s_along, double c) const { return origin + s_along * along() + c * across(); }
   // Section across the channel at `s_along`, from c = -6 to c = +6.
-  SectionLine Section(double s_along, const std::string& name = "xs") const {
-    SectionLine l;
+  ProfileLine Section(double s_along, const std::string& name = "xs") const {
+    ProfileLine l;
     l.name = name;
     l.start_xy = Xy(s_along, -6);
     l.end_xy = Xy(s_along, 6);
@@ -217,7 +217,7 @@ TEST(MeshSection, HolesAndMissesAreGapsNotBridged) {
   EXPECT_FALSE(g.complete);
   EXPECT_NEAR(g.unknown_wetted_width_m, 2.0, 0.15);
   // A line far from the mesh: no points, one gap over the whole line.
-  SectionLine far;
+  ProfileLine far;
   far.name = "far";
   far.start_xy = ch.Xy(50, -6);
   far.end_xy = ch.Xy(50, 6);
@@ -226,7 +226,7 @@ TEST(MeshSection, HolesAndMissesAreGapsNotBridged) {
   ASSERT_EQ(q.gaps.size(), 1u);
   EXPECT_NEAR(q.gaps[0].to_station_m, 12.0, 1e-9);
   // A line longer than the mesh: gaps at both ends.
-  SectionLine longer;
+  ProfileLine longer;
   longer.start_xy = ch.Xy(5, -8);
   longer.end_xy = ch.Xy(5, 8);
   const Profile r = cutter.Cut(ch.Section(3.0));

@@ -1,0 +1,215 @@
+// Water level, surface and sections on the virtual river (simulation/scene.h) against its exact truth.
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "bathymetry/mesh_section.h"
+#include "bathymetry/section.h"
+#include "bathymetry/surface.h"
+#include "bathymetry/water_level.h"
+#include "core/error.h"
+#include "simulation/scene.h"
+#include "tests/test_util.h"
+
+namespace rivermetry {
+namespace {
+
+PosedImage LookAt(const std::string& name, const Eigen::Vector3d& center, const Eigen::Vector3d& target) {
+  PosedImage im;
+  im.name = name;
+  im.camera.width = 2000;
+  im.camera.height = 1500;
+  im.camera.fx = im.camera.fy = 1400;
+  im.camera.cx = 999.5;
+  im.camera.cy = 749.5;
+  im.camera.k1 = -0.05;
+  const Eigen::Vector3d fwd = (target - center).normalized();
+  const Eigen::Vector3d right = fwd.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d down = fwd.cross(right);
+  Eigen::Matrix3d world_from_cam;
+  world_from_cam << right, down, fwd;
+  const Eigen::Matrix3d R = world_from_cam.transpose();
+  im.cam_from_world = Rigid3d::FromMatrix(R, -R * center);
+  return im;
+}
+
+// The terrain sampled on a jittered 5 cm grid (what a perfect survey and refraction correction give).
+PointCloud SampleTerrain(const VirtualRiver& river, double s0, double s1, double n0, double n1, double step,
+                         uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jit(-0.5 * step, 0.5 * step);
+  PointCloud cloud;
+  for (double s = s0; s <= s1; s += step)
+    for (double n = n0; n <= n1; n += step) {
+      const Eigen::Vector2d en = river.FromRiver(s + jit(rng), n + jit(rng));
+      const double z = river.BedElevation(en.x(), en.y());
+      cloud.xyz.emplace_back(en.x(), en.y(), z);
+      cloud.classification.push_back(static_cast<uint8_t>(z < river.WaterLevel() ? PointClass::kUnderwater
+                                                                                  : PointClass::kGround));
+    }
+  return cloud;
+}
+
+class VirtualRiverTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    river_ = new VirtualRiver(SceneOptions());
+    const PointCloud cloud = SampleTerrain(*river_, -2, 42, -14, 14, 0.05, 11);
+    DemOptions opt;
+    opt.cell_size_m = 0.1;
+    opt.epsg = 32633;
+    dem_ = new Dem(BuildDem(cloud, opt));
+    mesh_ = new TriangleMesh(MeshFromDem(*dem_));
+    // A dense (1.5 cm) sample of the true bed in a 1 m buffer around each truth section, triangulated.
+    std::vector<Eigen::Vector3d> dense;
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u01(0, 1);
+    const double step = 0.015;
+    for (const SectionLine& l : river_->TruthSections()) {
+      const Eigen::Vector2d d = (l.b - l.a).normalized(), n(-d.y(), d.x());
+      const double len = (l.b - l.a).norm() + 1.0;
+      for (double t = -0.5; t <= len - 0.5; t += step)
+        for (double o = -0.5; o <= 0.5; o += step) {
+          const Eigen::Vector2d xy = l.a + (t + step * (u01(rng) - 0.5)) * d + (o + step * (u01(rng) - 0.5)) * n;
+          dense.emplace_back(xy.x(), xy.y(), river_->BedElevation(xy.x(), xy.y()));
+        }
+    }
+    TinOptions tin;
+    tin.max_edge_m = 0.1;
+    point_mesh_ = new TriangleMesh(MeshFromPoints(dense, tin));
+    cloud_ = new PointCloud(cloud);
+  }
+  static void TearDownTestSuite() {
+    delete river_;
+    delete dem_;
+    delete mesh_;
+    delete point_mesh_;
+    delete cloud_;
+  }
+  static VirtualRiver* river_;
+  static Dem* dem_;
+  static TriangleMesh* mesh_;
+  static TriangleMesh* point_mesh_;
+  static PointCloud* cloud_;
+};
+VirtualRiver* VirtualRiverTest::river_ = nullptr;
+Dem* VirtualRiverTest::dem_ = nullptr;
+TriangleMesh* VirtualRiverTest::mesh_ = nullptr;
+TriangleMesh* VirtualRiverTest::point_mesh_ = nullptr;
+PointCloud* VirtualRiverTest::cloud_ = nullptr;
+
+TEST_F(VirtualRiverTest, WaterLevelFromWaterLineWithinOneCentimetre) {
+  const VirtualRiver& r = *river_;
+  const double level = r.WaterLevel();
+  // Four cameras, two on each bank, 7 m above the water, looking across the river.
+  std::vector<PosedImage> images;
+  int k = 0;
+  for (double s : {12.0, 28.0})
+    for (int side : {-1, 1}) {
+      const Eigen::Vector2d c = r.FromRiver(s, side * 11.0), t = r.FromRiver(s, -side * 3.0);
+      images.push_back(LookAt("img" + std::to_string(k++) + ".jpg", {c.x(), c.y(), level + 7}, {t.x(), t.y(), level}));
+    }
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  std::vector<ImageObservation> obs;
+  for (double s = 4; s <= 36; s += 1.0)
+    for (int side : {-1, 1}) {
+      const Eigen::Vector3d p = r.WaterEdgePoint(s, side);
+      const std::string id = "wl_" + std::to_string(static_cast<int>(s)) + (side < 0 ? "R" : "L");
+      const bool shared = static_cast<int>(s) % 2 == 0;  // half the ids identified across images
+      for (const PosedImage& im : images) {
+        const Eigen::Vector3d pc = im.cam_from_world.Apply(p);
+        if (pc.z() <= 0) continue;
+        const Eigen::Vector2d px = im.camera.Project(pc) + Eigen::Vector2d(noise(rng), noise(rng));
+        if (!im.camera.IsInImage(px, 5)) continue;
+        obs.push_back({im.name, shared ? id : id + "@" + im.name, px});
+      }
+    }
+  // Three gross mistakes: the line marked 40 px too high, and an observation in an image without pose.
+  for (int m = 0; m < 3; ++m) {
+    ImageObservation bad = obs[5 + 17 * m];
+    bad.id += "_bad";
+    bad.pixel.y() -= 40;
+    obs.push_back(bad);
+  }
+  obs.push_back({"no_pose.jpg", "x", {100, 100}});
+  MeshRayCaster caster(*mesh_);
+  const WaterLevelReport rep = EstimateWaterLevel(obs, images, nullptr, &caster);
+  EXPECT_NEAR(rep.water_level_m, level, 0.01);
+  EXPECT_LT(std::abs(rep.water_level_m - level), 3 * rep.uncertainty_m + 1e-4);
+  EXPECT_LT(rep.uncertainty_m, 0.01);
+  EXPECT_GT(rep.uncertainty_m, 0.0002);
+  EXPECT_GT(rep.triangulated, 10);
+  EXPECT_GT(rep.single_ray, 10);
+  EXPECT_GE(rep.rejected, 3);
+  ASSERT_EQ(rep.images_without_pose.size(), 1u);
+  int bad_rejected = 0;
+  for (const auto& w : rep.points)
+    if (w.id.find("_bad") != std::string::npos) bad_rejected += !w.used;
+  EXPECT_EQ(bad_rejected, 3);
+  // Same with the DEM as the dry-bank surface.
+  const WaterLevelReport rep_dem = EstimateWaterLevel(obs, images, dem_, nullptr);
+  EXPECT_NEAR(rep_dem.water_level_m, level, 0.01);
+  EXPECT_LT(std::abs(rep_dem.water_level_m - level), 3 * rep_dem.uncertainty_m);
+  printf("water level error: mesh %+.4f m (u %.4f), DEM %+.4f m (u %.4f), used %d (%d triangulated), rejected %d\n",
+         rep.water_level_m - level, rep.uncertainty_m, rep_dem.water_level_m - level, rep_dem.uncertainty_m, rep.used,
+         rep.triangulated, rep.rejected);
+  // Without any surface, single-image observations cannot be used, shared ids still are.
+  const WaterLevelReport rep_tri = EstimateWaterLevel(obs, images, nullptr, nullptr);
+  EXPECT_NEAR(rep_tri.water_level_m, level, 0.01);
+  EXPECT_EQ(rep_tri.single_ray, 0);
+  // Fewer than three usable observations is an error, a missing pose can be made one.
+  std::vector<ImageObservation> two(obs.begin(), obs.begin() + 2);
+  for (auto& o : two) o.id += "@single";
+  EXPECT_THROW(EstimateWaterLevel(two, images, nullptr, &caster), ProcessingError);
+  WaterLevelOptions strict;
+  strict.error_on_missing_pose = true;
+  EXPECT_THROW(EstimateWaterLevel(obs, images, nullptr, &caster, strict), InputError);
+}
+
+TEST_F(VirtualRiverTest, WaterLevelFromClassifiedCloud) {
+  const CloudLevelReport rep = WaterLevelFromCloud(*cloud_);
+  EXPECT_NEAR(rep.water_level_m, river_->WaterLevel(), 0.01);
+  EXPECT_GT(rep.mixed_cells, 100u);
+  PointCloud unclassified = *cloud_;
+  unclassified.classification.clear();
+  EXPECT_THROW(WaterLevelFromCloud(unclassified), InputError);
+}
+
+TEST_F(VirtualRiverTest, SectionsMatchTruth) {
+  const VirtualRiver& r = *river_;
+  MeshSectionCutter cutter(*point_mesh_);
+  MeshSectionCutter dem_cutter(*mesh_);
+  const double level = r.WaterLevel();
+  for (const SectionLine& truth_line : r.TruthSections()) {
+    ProfileLine line;
+    line.name = truth_line.id;
+    line.start_xy = truth_line.a;
+    line.end_xy = truth_line.b;
+    const Profile p = cutter.Cut(line);
+    ASSERT_TRUE(p.gaps.empty()) << line.name;
+    const HydraulicGeometry g = ComputeHydraulicGeometry(p, level);
+    const SectionTruth t = r.TrueSection(truth_line, level);
+    EXPECT_NEAR(g.area_m2, t.wetted_area_m2, 0.02 * t.wetted_area_m2) << line.name;
+    EXPECT_NEAR(g.top_width_m, t.top_width_m, 0.05) << line.name;
+    EXPECT_NEAR(g.wetted_perimeter_m, t.wetted_perimeter_m, 0.02 * t.wetted_perimeter_m) << line.name;
+    EXPECT_NEAR(g.max_depth_m, t.max_depth_m, 0.03) << line.name;
+    EXPECT_TRUE(g.complete) << line.name;
+    // The 10 cm DEM's mesh: the area holds; the width is limited by the cell size (the bed meets the
+    // water level nearly tangentially, so the edge moves by up to a cell per bank).
+    const HydraulicGeometry gd = ComputeHydraulicGeometry(dem_cutter.Cut(line), level);
+    EXPECT_NEAR(gd.area_m2, t.wetted_area_m2, 0.02 * t.wetted_area_m2) << line.name;
+    EXPECT_NEAR(gd.top_width_m, t.top_width_m, 2 * dem_->cell_size_m) << line.name;
+    // Sensitivity: the change of area with the level agrees with the truth's.
+    for (const SensitivityRow& row : AreaSensitivity(p, level)) {
+      if (row.delta_m == 0) continue;
+      const SectionTruth td = r.TrueSection(truth_line, level + row.delta_m);
+      const double d_true = td.wetted_area_m2 - t.wetted_area_m2, d_est = row.area_m2 - g.area_m2;
+      EXPECT_NEAR(d_est, d_true, 0.03 * std::abs(d_true)) << line.name << " delta " << row.delta_m;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rivermetry

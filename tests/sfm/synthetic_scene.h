@@ -35,13 +35,15 @@ inline Rigid3d NadirPose(const Eigen::Vector3d& center, double tilt_rad = 0.0) {
   return Rigid3d::FromMatrix(Rc, -Rc * center);
 }
 
-inline SyntheticSurvey MakeSyntheticSurvey(int n_points = 600, double pixel_noise = 0.0, unsigned seed = 7) {
+// `image_scale` scales the 1000x750 camera (f = 850 px) for cheaper rendering.
+inline SyntheticSurvey MakeSyntheticSurvey(int n_points = 600, double pixel_noise = 0.0, unsigned seed = 7,
+                                           double image_scale = 1.0) {
   SyntheticSurvey s;
-  s.camera.width = 1000;
-  s.camera.height = 750;
-  s.camera.fx = s.camera.fy = 850;
-  s.camera.cx = 499.5;
-  s.camera.cy = 374.5;
+  s.camera.width = static_cast<int>(std::lround(1000 * image_scale));
+  s.camera.height = static_cast<int>(std::lround(750 * image_scale));
+  s.camera.fx = s.camera.fy = 850 * image_scale;
+  s.camera.cx = (s.camera.width - 1) / 2.0;
+  s.camera.cy = (s.camera.height - 1) / 2.0;
   s.camera.k1 = -0.05;
   s.camera.k2 = 0.01;
   std::mt19937 rng(seed);

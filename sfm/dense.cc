@@ -1,0 +1,422 @@
+#include "sfm/dense.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <unordered_map>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+
+namespace rivermetry {
+
+void DenseOptions::Check() const {
+  RM_CHECK_OPTION(downscale > 0 && downscale <= 1, "downscale", downscale);
+  RM_CHECK_OPTION(pairs_per_image >= 1, "pairs_per_image", pairs_per_image);
+  RM_CHECK_OPTION(min_baseline_ratio > 0, "min_baseline_ratio", min_baseline_ratio);
+  RM_CHECK_OPTION(max_baseline_ratio > min_baseline_ratio, "max_baseline_ratio", max_baseline_ratio);
+  RM_CHECK_OPTION(min_shared_points >= 1, "min_shared_points", min_shared_points);
+  RM_CHECK_OPTION(block_size >= 1 && block_size % 2 == 1 && block_size <= 21, "block_size", block_size);
+  RM_CHECK_OPTION(uniqueness_ratio >= 0 && uniqueness_ratio <= 100, "uniqueness_ratio", uniqueness_ratio);
+  RM_CHECK_OPTION(depth_margin >= 0 && depth_margin < 1, "depth_margin", depth_margin);
+  RM_CHECK_OPTION(sample_step_px >= 1, "sample_step_px", sample_step_px);
+  RM_CHECK_OPTION(min_ray_angle_deg >= 0 && min_ray_angle_deg < 90, "min_ray_angle_deg", min_ray_angle_deg);
+  RM_CHECK_OPTION(max_ray_distance_px > 0, "max_ray_distance_px", max_ray_distance_px);
+  RM_CHECK_OPTION(consistency_rel > 0 && consistency_rel < 1, "consistency_rel", consistency_rel);
+  RM_CHECK_OPTION(min_agreeing_views >= 0, "min_agreeing_views", min_agreeing_views);
+  RM_CHECK_OPTION(voxel_m >= 0, "voxel_m", voxel_m);
+  RM_CHECK_OPTION(num_threads >= 1, "num_threads", num_threads);
+}
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Camera Scaled(const Camera& c, double s) {
+  Camera o = c;
+  o.fx *= s;
+  o.fy *= s;
+  o.skew *= s;
+  o.cx = (c.cx + 0.5) * s - 0.5;
+  o.cy = (c.cy + 0.5) * s - 0.5;
+  o.width = std::max(1, static_cast<int>(std::lround(c.width * s)));
+  o.height = std::max(1, static_cast<int>(std::lround(c.height * s)));
+  return o;
+}
+
+struct View {
+  const NetworkImage* image = nullptr;
+  Camera scaled;
+  Eigen::Matrix3d R;        // cam_from_world rotation
+  Eigen::Vector3d center;   // world
+  cv::Mat colour;           // scaled, BGR
+  cv::Mat grey;
+  cv::Mat depth;            // CV_32F, scaled geometry, 0 = none
+  std::set<uint64_t> sparse_ids;
+  double median_depth = 0;
+  std::vector<double> depths;
+};
+
+struct Candidate {
+  float xyz[3];      // local frame
+  int32_t a, b;      // view indices
+  float pa[2], pb[2];
+  uint8_t rgb[3];
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+cv::Mat CvK(const Camera& c) {
+  return (cv::Mat_<double>(3, 3) << c.fx, c.skew, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+}
+cv::Mat CvD(const Camera& c) { return (cv::Mat_<double>(1, 5) << c.k1, c.k2, c.p1, c.p2, c.k3); }
+
+void Splat(cv::Mat* depth, const Eigen::Vector2d& px_scaled, float z) {
+  const int u = static_cast<int>(std::lround(px_scaled.x())), v = static_cast<int>(std::lround(px_scaled.y()));
+  if (u < 0 || v < 0 || u >= depth->cols || v >= depth->rows) return;
+  float& d = depth->at<float>(v, u);
+  if (d == 0 || z < d) d = z;
+}
+
+}  // namespace
+
+PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& sparse, const std::string& images_dir,
+                            const DenseOptions& o, DenseReport* report_out) {
+  o.Check();
+  DenseReport rep;
+  Timer timer;
+  cv::setNumThreads(o.num_threads);
+  const int n = static_cast<int>(network.images.size());
+  if (n < 2) ThrowProcessing("dense: the camera network has {} image(s); at least 2 are needed", n);
+
+  // ---- views and sparse statistics
+  std::vector<View> views(n);
+  std::map<int32_t, int> index_of;
+  std::vector<Eigen::Vector3d> centers;
+  std::vector<double> gsds;
+  for (int i = 0; i < n; ++i) {
+    View& v = views[i];
+    v.image = &network.images[i];
+    v.scaled = Scaled(v.image->camera, o.downscale);
+    v.R = v.image->cam_from_world.R();
+    v.center = CameraCenterInWorld(v.image->cam_from_world);
+    index_of[v.image->image_id] = i;
+    centers.push_back(v.center);
+  }
+  for (const auto& [pid, p] : sparse.points3d)
+    for (const auto& t : p.track) {
+      const auto it = index_of.find(static_cast<int32_t>(t.image_id));
+      if (it == index_of.end()) continue;
+      View& v = views[it->second];
+      v.sparse_ids.insert(pid);
+      const double z = (v.R * (p.xyz - v.center)).z();
+      if (z > 0) v.depths.push_back(z);
+    }
+  for (auto& v : views) {
+    v.median_depth = Median(v.depths);
+    if (v.median_depth > 0) gsds.push_back(v.median_depth / v.image->camera.fx);
+  }
+  rep.median_gsd_m = Median(gsds);
+  if (!(rep.median_gsd_m > 0)) ThrowProcessing("dense: no sparse point in front of any camera (depth range unknown)");
+  rep.voxel_m = o.voxel_m > 0 ? o.voxel_m : rep.median_gsd_m / o.downscale;
+  const LocalFrame frame = LocalFrame::AroundPoints(centers);
+
+  // ---- pair selection
+  std::set<std::pair<int, int>> pair_set;
+  std::map<std::pair<int, int>, std::pair<int, double>> pair_info;
+  for (int i = 0; i < n; ++i) {
+    std::vector<std::tuple<double, int, int, double>> cand;  // score, j, shared, ratio
+    for (int j = 0; j < n; ++j) {
+      if (j == i || views[i].median_depth <= 0) continue;
+      int shared = 0;
+      for (uint64_t id : views[i].sparse_ids) shared += views[j].sparse_ids.count(id);
+      if (shared < o.min_shared_points) continue;
+      const double ratio = (views[i].center - views[j].center).norm() / views[i].median_depth;
+      if (ratio < o.min_baseline_ratio || ratio > o.max_baseline_ratio) continue;
+      cand.emplace_back(shared * std::min(1.0, ratio / 0.15), j, shared, ratio);
+    }
+    std::sort(cand.begin(), cand.end(), [](const auto& a, const auto& b) { return std::get<0>(a) > std::get<0>(b); });
+    for (int k = 0; k < static_cast<int>(cand.size()) && k < o.pairs_per_image; ++k) {
+      const int j = std::get<1>(cand[k]);
+      const auto key = std::make_pair(std::min(i, j), std::max(i, j));
+      if (pair_set.insert(key).second) pair_info[key] = {std::get<2>(cand[k]), std::get<3>(cand[k])};
+    }
+  }
+  if (pair_set.empty())
+    ThrowProcessing("dense: no image pair shares >= {} sparse points with a baseline/depth ratio in [{}, {}]",
+                    o.min_shared_points, o.min_baseline_ratio, o.max_baseline_ratio);
+
+  // ---- images (only those in a pair)
+  std::set<int> used;
+  for (const auto& [a, b] : pair_set) {
+    used.insert(a);
+    used.insert(b);
+  }
+  for (int i : used) {
+    View& v = views[i];
+    const std::string path = JoinPath(images_dir, v.image->name);
+    cv::Mat im = cv::imread(path, cv::IMREAD_COLOR);
+    if (im.empty()) ThrowInput("dense: image {} cannot be read", path);
+    if (im.cols != v.image->camera.width || im.rows != v.image->camera.height)
+      ThrowInput("dense: image {} is {}x{} but its camera is {}x{}", path, im.cols, im.rows, v.image->camera.width,
+                 v.image->camera.height);
+    if (o.downscale < 1)
+      cv::resize(im, v.colour, cv::Size(v.scaled.width, v.scaled.height), 0, 0, cv::INTER_AREA);
+    else
+      v.colour = im;
+    cv::cvtColor(v.colour, v.grey, cv::COLOR_BGR2GRAY);
+    v.depth = cv::Mat::zeros(v.grey.size(), CV_32F);
+  }
+
+  // ---- pass 1: rectify, match, triangulate, splat depths
+  std::vector<Candidate> cands;
+  const double min_cos = std::cos(o.min_ray_angle_deg * kPi / 180.0);
+  Progress progress("sfm: dense matching", static_cast<int64_t>(pair_set.size()), "pairs");
+  for (const auto& key : pair_set) {
+    Timer pt;
+    const int ia = key.first, ib = key.second;
+    View& A = views[ia];
+    View& B = views[ib];
+    DensePair dp;
+    dp.image_a = A.image->image_id;
+    dp.image_b = B.image->image_id;
+    dp.shared_points = pair_info[key].first;
+    dp.baseline_ratio = pair_info[key].second;
+    const Eigen::Matrix3d Rrel = B.R * A.R.transpose();
+    const Eigen::Vector3d Trel = B.image->cam_from_world.translation - Rrel * A.image->cam_from_world.translation;
+    cv::Mat R, T, R1, R2, P1, P2, Q;
+    cv::eigen2cv(Rrel, R);
+    cv::eigen2cv(Trel, T);
+    const cv::Size size(A.scaled.width, A.scaled.height);
+    if (B.scaled.width != A.scaled.width || B.scaled.height != A.scaled.height) {
+      LogWarning("dense: pair {}-{} skipped: different image sizes", A.image->name, B.image->name);
+      continue;
+    }
+    cv::stereoRectify(CvK(A.scaled), CvD(A.scaled), CvK(B.scaled), CvD(B.scaled), size, R, T, R1, R2, P1, P2, Q,
+                      cv::CALIB_ZERO_DISPARITY, 1.0, size);
+    cv::Mat m1x, m1y, m2x, m2y, ra, rb, mask1, mask2;
+    cv::initUndistortRectifyMap(CvK(A.scaled), CvD(A.scaled), R1, P1, size, CV_32FC1, m1x, m1y);
+    cv::initUndistortRectifyMap(CvK(B.scaled), CvD(B.scaled), R2, P2, size, CV_32FC1, m2x, m2y);
+    cv::remap(A.grey, ra, m1x, m1y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    cv::remap(B.grey, rb, m2x, m2y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+    const cv::Mat ones = cv::Mat(size, CV_8U, cv::Scalar(255));
+    cv::remap(ones, mask1, m1x, m1y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    cv::remap(ones, mask2, m2x, m2y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+    const double f = P1.at<double>(0, 0), pcx = P1.at<double>(0, 2), pcy = P1.at<double>(1, 2);
+    const double tx = P2.at<double>(0, 3), ty = P2.at<double>(1, 3);
+    const bool vertical = std::fabs(ty) > std::fabs(tx);
+    const bool standard = vertical ? ty < 0 : tx < 0;  // camera A is the "left" (or "upper") image
+    const double baseline = std::hypot(tx, ty) / f;
+    // rectified rotations: ray_in_rect = Ri * ray_in_cam
+    Eigen::Matrix3d eR1, eR2;
+    cv::cv2eigen(R1, eR1);
+    cv::cv2eigen(R2, eR2);
+    // disparity range from the sparse depths seen by A
+    std::vector<double> zs = A.depths;
+    const double zmin = Percentile(zs, 0.02) * (1 - o.depth_margin), zmax = Percentile(zs, 0.98) * (1 + o.depth_margin);
+    const double dmin = f * baseline / zmax, dmax = f * baseline / std::max(zmin, 1e-6);
+    const int min_disp = static_cast<int>(std::floor(dmin));
+    int num_disp = static_cast<int>(std::ceil((dmax - min_disp) / 16.0)) * 16;
+    num_disp = std::clamp(num_disp, 16, 16 * 40);
+    cv::Mat left = standard ? ra : rb, right = standard ? rb : ra;
+    cv::Mat lmask = standard ? mask1 : mask2, rmask = standard ? mask2 : mask1;
+    if (vertical) {
+      cv::transpose(left, left);
+      cv::transpose(right, right);
+      cv::transpose(lmask, lmask);
+      cv::transpose(rmask, rmask);
+    }
+    const int bs = o.block_size;
+    auto sgbm = cv::StereoSGBM::create(min_disp, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
+                                       o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
+    cv::Mat disp16;
+    sgbm->compute(left, right, disp16);
+    // Pixels of the left image map back to camera (standard ? A : B).
+    View& L = standard ? A : B;
+    View& Rv = standard ? B : A;
+    const Eigen::Matrix3d& RL = standard ? eR1 : eR2;
+    const Eigen::Matrix3d& RR = standard ? eR2 : eR1;
+    const int il = standard ? ia : ib, ir = standard ? ib : ia;
+    size_t matched = 0;
+    for (int y = 0; y < disp16.rows; ++y) {
+      const short* drow = disp16.ptr<short>(y);
+      for (int x = 0; x < disp16.cols; ++x) {
+        const short d16 = drow[x];
+        if (d16 < (min_disp) * 16 || d16 <= 0) continue;
+        if (!lmask.at<uint8_t>(y, x)) continue;
+        const double d = d16 / 16.0;
+        const double xr = x - d;
+        if (xr < 0 || !rmask.at<uint8_t>(y, static_cast<int>(xr))) continue;
+        // rectified pixel coordinates (untransposed)
+        Eigen::Vector2d pl(x, y), pr(xr, y);
+        if (vertical) {
+          pl = {static_cast<double>(y), static_cast<double>(x)};
+          pr = {static_cast<double>(y), xr};
+        }
+        const Eigen::Vector3d rayl_rect((pl.x() - pcx) / f, (pl.y() - pcy) / f, 1.0);
+        const Eigen::Vector3d rayr_rect((pr.x() - pcx) / f, (pr.y() - pcy) / f, 1.0);
+        const Eigen::Vector3d rayl_cam = RL.transpose() * rayl_rect, rayr_cam = RR.transpose() * rayr_rect;
+        const Eigen::Vector3d dl = (L.R.transpose() * rayl_cam).normalized(), dr = (Rv.R.transpose() * rayr_cam).normalized();
+        const double c = dl.dot(dr);
+        if (c > min_cos) continue;
+        // closest points of the two rays
+        const Eigen::Vector3d w0 = L.center - Rv.center;
+        const double bq = dl.dot(dr), dq = dl.dot(w0), eq = dr.dot(w0);
+        const double den = 1 - bq * bq;
+        if (den < 1e-12) continue;
+        const double sl = (bq * eq - dq) / den, sr = (eq - bq * dq) / den;
+        if (sl <= 0 || sr <= 0) continue;
+        const Eigen::Vector3d ql = L.center + sl * dl, qr = Rv.center + sr * dr;
+        const Eigen::Vector3d X = 0.5 * (ql + qr);
+        const double zl = (L.R * (X - L.center)).z(), zr = (Rv.R * (X - Rv.center)).z();
+        if (zl <= 0 || zr <= 0) continue;
+        if ((ql - qr).norm() > o.max_ray_distance_px * zl / L.scaled.fx) continue;
+        const Eigen::Vector2d full_l = L.image->camera.Project(rayl_cam), full_r = Rv.image->camera.Project(rayr_cam);
+        if (!full_l.allFinite() || !full_r.allFinite()) continue;
+        const Eigen::Vector2d sc_l = (full_l.array() + 0.5) * o.downscale - 0.5;
+        const Eigen::Vector2d sc_r = (full_r.array() + 0.5) * o.downscale - 0.5;
+        Splat(&L.depth, sc_l, static_cast<float>(zl));
+        Splat(&Rv.depth, sc_r, static_cast<float>(zr));
+        ++matched;
+        if (x % o.sample_step_px != 0 || y % o.sample_step_px != 0) continue;
+        Candidate cd;
+        const Eigen::Vector3d loc = frame.ToLocal(X);
+        for (int k = 0; k < 3; ++k) cd.xyz[k] = static_cast<float>(loc[k]);
+        cd.a = il;
+        cd.b = ir;
+        cd.pa[0] = static_cast<float>(full_l.x());
+        cd.pa[1] = static_cast<float>(full_l.y());
+        cd.pb[0] = static_cast<float>(full_r.x());
+        cd.pb[1] = static_cast<float>(full_r.y());
+        const int u = std::clamp(static_cast<int>(std::lround(sc_l.x())), 0, L.colour.cols - 1);
+        const int v = std::clamp(static_cast<int>(std::lround(sc_l.y())), 0, L.colour.rows - 1);
+        const cv::Vec3b bgr = L.colour.at<cv::Vec3b>(v, u);
+        cd.rgb[0] = bgr[2];
+        cd.rgb[1] = bgr[1];
+        cd.rgb[2] = bgr[0];
+        cands.push_back(cd);
+      }
+    }
+    dp.matched_pixels = matched;
+    dp.seconds = pt.Seconds();
+    rep.pairs.push_back(dp);
+    progress.Increment();
+  }
+  progress.Finish();
+  rep.candidate_points = cands.size();
+  rep.seconds_matching = timer.Seconds();
+  Timer ft;
+
+  // ---- pass 2: third-view consistency and voxel fusion
+  // Voxel fusion: the mean of the consistent candidates in a voxel, seen by the union of their views; the
+  // observations are the projections of that point into those original (distorted, full-resolution) images.
+  struct VoxelEntry {
+    double x = 0, y = 0, z = 0, r = 0, g = 0, b = 0;
+    int count = 0;
+    std::vector<int> views;
+  };
+  std::unordered_map<int64_t, VoxelEntry> voxels;
+  voxels.reserve(cands.size() / 4 + 16);
+  auto key_of = [&](const float* p) {
+    const int64_t ix = static_cast<int64_t>(std::floor(p[0] / rep.voxel_m)) + (1 << 20);
+    const int64_t iy = static_cast<int64_t>(std::floor(p[1] / rep.voxel_m)) + (1 << 20);
+    const int64_t iz = static_cast<int64_t>(std::floor(p[2] / rep.voxel_m)) + (1 << 20);
+    return (ix << 42) | (iy << 21) | iz;
+  };
+  std::vector<int> agreeing;
+  for (size_t ci = 0; ci < cands.size(); ++ci) {
+    const Candidate& cd = cands[ci];
+    const Eigen::Vector3d X = frame.ToWorld(Eigen::Vector3d(cd.xyz[0], cd.xyz[1], cd.xyz[2]));
+    agreeing.clear();
+    int disagree = 0;
+    for (int k : used) {
+      if (k == cd.a || k == cd.b) continue;
+      const View& V = views[k];
+      const Eigen::Vector3d pc = V.R * (X - V.center);
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d full = V.image->camera.Project(pc);
+      if (!full.allFinite() || !V.image->camera.IsInImage(full)) continue;
+      const Eigen::Vector2d sc = (full.array() + 0.5) * o.downscale - 0.5;
+      const int u = static_cast<int>(std::lround(sc.x())), v = static_cast<int>(std::lround(sc.y()));
+      if (u < 0 || v < 0 || u >= V.depth.cols || v >= V.depth.rows) continue;
+      const float dk = V.depth.at<float>(v, u);
+      if (dk <= 0) continue;
+      if (std::fabs(pc.z() - dk) / pc.z() < o.consistency_rel)
+        agreeing.push_back(k);
+      else
+        ++disagree;
+    }
+    if (disagree > 0 && static_cast<int>(agreeing.size()) < o.min_agreeing_views) {
+      ++rep.rejected_inconsistent;
+      continue;
+    }
+    VoxelEntry& e = voxels[key_of(cd.xyz)];
+    e.x += cd.xyz[0];
+    e.y += cd.xyz[1];
+    e.z += cd.xyz[2];
+    e.r += cd.rgb[0];
+    e.g += cd.rgb[1];
+    e.b += cd.rgb[2];
+    ++e.count;
+    agreeing.push_back(cd.a);
+    agreeing.push_back(cd.b);
+    for (int k : agreeing)
+      if (std::find(e.views.begin(), e.views.end(), k) == e.views.end()) e.views.push_back(k);
+  }
+  std::vector<std::pair<int64_t, VoxelEntry*>> ordered;
+  ordered.reserve(voxels.size());
+  for (auto& [k, e] : voxels) ordered.emplace_back(k, &e);
+  std::sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  PointCloud cloud;
+  cloud.Reserve(ordered.size());
+  cloud.rgb.reserve(ordered.size());
+  cloud.observations.reserve(ordered.size());
+  for (const auto& [k, e] : ordered) {
+    const Eigen::Vector3d X = frame.ToWorld(Eigen::Vector3d(e->x, e->y, e->z) / e->count);
+    std::vector<Observation> obs;
+    std::sort(e->views.begin(), e->views.end());
+    for (int vi : e->views) {
+      const View& V = views[vi];
+      const Eigen::Vector3d pc = V.R * (X - V.center);
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d px = V.image->camera.Project(pc);
+      if (!px.allFinite() || !V.image->camera.IsInImage(px)) continue;
+      obs.push_back({V.image->image_id, static_cast<float>(px.x()), static_cast<float>(px.y())});
+    }
+    if (obs.size() < 2) continue;
+    cloud.xyz.push_back(X);
+    cloud.rgb.push_back(Rgb(static_cast<uint8_t>(std::lround(e->r / e->count)),
+                            static_cast<uint8_t>(std::lround(e->g / e->count)),
+                            static_cast<uint8_t>(std::lround(e->b / e->count))));
+    cloud.observations.push_back(std::move(obs));
+  }
+  rep.fused_points = cloud.size();
+  rep.seconds_fusion = ft.Seconds();
+  LogInfo("sfm: dense {} pairs, {} candidates, {} rejected by third views, {} fused points (voxel {:.3f} m), "
+          "matching {:.1f} s, fusion {:.1f} s",
+          rep.pairs.size(), rep.candidate_points, rep.rejected_inconsistent, rep.fused_points, rep.voxel_m,
+          rep.seconds_matching, rep.seconds_fusion);
+  if (report_out) *report_out = rep;
+  return cloud;
+}
+
+}  // namespace rivermetry

@@ -1,0 +1,78 @@
+// Dense matching on the CPU (COLMAP's dense stereo needs CUDA): pairwise rectified semi-global matching
+// (OpenCV StereoSGBM), triangulation from the original camera rays, and fusion across pairs with
+// geometric consistency (depth agreement in third views) and colour.
+//
+//  1. Pairs: for every image, the partners with the most shared sparse points whose baseline / median depth
+//     lies in [min_baseline_ratio, max_baseline_ratio] (at most `pairs_per_image` each).
+//  2. Each pair (images scaled by `downscale`) is stereo-rectified (cv::stereoRectify with the calibrated
+//     cameras; vertical baselines are matched transposed), matched by StereoSGBM within the disparity range
+//     given by the sparse depths, and every valid disparity is turned into two ORIGINAL, distorted pixels
+//     (rivermetry convention, full resolution) whose camera rays are triangulated.
+//  3. Per image a depth map is splatted from all its pairs; a point from pair (i, j) is checked against the
+//     depth maps of every third image k that sees it: agreement (|dz| / z < consistency_rel) adds the
+//     observation in k, disagreement counts against it. A point is kept when it has at least
+//     `min_agreeing_views` agreements, or when no third image has a depth there and the pair itself is
+//     consistent (left-right check) — so areas seen by two images only are covered too.
+//  4. Fusion on a voxel grid (`voxel_m`): the mean of the consistent candidates of a voxel, colour averaged;
+//     its observations are its projections into the union of the candidates' views (original, distorted,
+//     full-resolution pixels), so the rays of a point intersect exactly in it.
+// Every dense point keeps its observations (image ids + pixels in the original images) for the
+// refraction stage.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/point_cloud.h"
+#include "sfm/camera_network.h"
+#include "sfm/colmap_model.h"
+
+namespace rivermetry {
+
+struct DenseOptions {
+  double downscale = 0.5;            // image scale for matching (1 = full resolution)
+  int pairs_per_image = 2;           // stereo partners per image
+  double min_baseline_ratio = 0.04;  // baseline / median depth, lower bound of a usable pair
+  double max_baseline_ratio = 0.8;   // upper bound
+  int min_shared_points = 30;        // sparse points two images must share to form a pair
+  int block_size = 5;                // SGBM block size (odd)
+  int uniqueness_ratio = 10;         // SGBM uniqueness (%)
+  int disp12_max_diff = 1;           // SGBM left-right consistency (px)
+  int speckle_window = 100;          // SGBM speckle filter window (0 = off)
+  double depth_margin = 0.25;        // relative margin around the sparse depth range
+  int sample_step_px = 1;            // every n-th matched pixel (matching resolution) becomes a point
+  double min_ray_angle_deg = 1.5;    // triangulation angle lower bound
+  double max_ray_distance_px = 1.0;  // closest-approach distance of the two rays, in matching pixels
+  double consistency_rel = 0.01;     // depth agreement in a third view: |dz| / z
+  int min_agreeing_views = 1;        // third-view agreements needed when a third view has a depth there
+  double voxel_m = 0.0;              // fusion voxel; 0 = the median ground sampling distance / downscale
+  int num_threads = 2;               // OpenCV threads
+  void Check() const;
+};
+
+struct DensePair {
+  int32_t image_a = -1, image_b = -1;
+  int shared_points = 0;
+  double baseline_ratio = 0;
+  size_t matched_pixels = 0;
+  double seconds = 0;
+};
+
+struct DenseReport {
+  std::vector<DensePair> pairs;
+  size_t candidate_points = 0;      // triangulated before consistency and fusion
+  size_t rejected_inconsistent = 0; // contradicted by third views
+  size_t fused_points = 0;
+  double voxel_m = 0;
+  double median_gsd_m = 0;          // at full resolution
+  double seconds_matching = 0, seconds_fusion = 0;
+};
+
+// Dense cloud of the scene. `network` gives the cameras (world coordinates); `sparse` the tie points used
+// for pair selection and depth ranges (same world frame); images are read from `images_dir` by name.
+// The cloud is in world coordinates (double) with rgb and observations (image ids of `network`).
+// Throws InputError for unreadable images or bad options, ProcessingError when no pair qualifies.
+PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& sparse, const std::string& images_dir,
+                            const DenseOptions& options, DenseReport* report);
+
+}  // namespace rivermetry

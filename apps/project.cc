@@ -1,0 +1,126 @@
+#include "apps/project.h"
+
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/file_util.h"
+
+namespace fs = std::filesystem;
+
+namespace rivermetry {
+
+Json YamlToJson(const YAML::Node& n) {
+  if (!n || n.IsNull()) return Json::object();
+  if (n.IsScalar()) {
+    const std::string s = n.Scalar();
+    if (n.Tag() == "!") return s;  // quoted
+    try {
+      size_t p = 0;
+      const long long i = std::stoll(s, &p);
+      if (p == s.size()) return i;
+    } catch (...) {
+    }
+    try {
+      size_t p = 0;
+      const double d = std::stod(s, &p);
+      if (p == s.size()) return d;
+    } catch (...) {
+    }
+    if (s == "true") return true;
+    if (s == "false") return false;
+    return s;
+  }
+  if (n.IsSequence()) {
+    Json a = Json::array();
+    for (const auto& e : n) a.push_back(YamlToJson(e));
+    return a;
+  }
+  Json o = Json::object();
+  for (const auto& kv : n) o[kv.first.as<std::string>()] = YamlToJson(kv.second);
+  return o;
+}
+
+std::vector<std::string> Project::InputFiles() const {
+  std::vector<std::string> v;
+  for (const auto* p : {&photos, &camera, &gcps, &gcp_observations, &gnss, &waterline_observations, &sections})
+    if (!p->empty()) v.push_back(*p);
+  for (const auto& vid : videos)
+    for (const auto* p : {&vid.file, &vid.camera, &vid.gcp_observations, &vid.pose})
+      if (!p->empty()) v.push_back(*p);
+  return v;
+}
+
+Project ReadProject(const std::string& path) {
+  Project p;
+  p.file = path;
+  p.base_dir = fs::absolute(path).parent_path().string();
+  const YamlReader root(LoadYamlFile(path), path);
+  root.RejectUnknownKeys({"project", "inputs", "sfm", "refraction", "surface", "water_level", "sections", "ptv",
+                          "discharge"});
+  auto resolve = [&](const std::string& rel, const std::string& key, bool must_exist) -> std::string {
+    if (rel.empty()) return "";
+    const std::string full = fs::path(rel).is_absolute() ? rel : (fs::path(p.base_dir) / rel).lexically_normal().string();
+    if (must_exist && !FileExists(full)) ThrowInput("{}: {} = '{}': no such file or folder ({})", path, key, rel, full);
+    return full;
+  };
+  const YamlReader pr = root.Child("project");
+  pr.RejectUnknownKeys({"name", "crs", "output_dir"});
+  p.name = pr.Optional<std::string>("name", fs::path(path).stem().string());
+  p.crs = pr.Optional<std::string>("crs", "");
+  p.output_dir = resolve(pr.Optional<std::string>("output_dir", "out"), "project.output_dir", false);
+
+  const YamlReader in = root.Child("inputs");
+  in.RejectUnknownKeys({"photos", "camera", "gcps", "gcp_observations", "gnss", "waterline_observations",
+                        "water_level_m", "water_level_std_m", "sections", "videos"});
+  p.photos = resolve(in.Optional<std::string>("photos", ""), "inputs.photos", true);
+  p.camera = resolve(in.Optional<std::string>("camera", ""), "inputs.camera", true);
+  p.gcps = resolve(in.Optional<std::string>("gcps", ""), "inputs.gcps", true);
+  p.gcp_observations = resolve(in.Optional<std::string>("gcp_observations", ""), "inputs.gcp_observations", true);
+  p.gnss = resolve(in.Optional<std::string>("gnss", ""), "inputs.gnss", true);
+  p.waterline_observations =
+      resolve(in.Optional<std::string>("waterline_observations", ""), "inputs.waterline_observations", true);
+  if (in.Has("water_level_m")) p.water_level_m = in.Required<double>("water_level_m");
+  p.water_level_std_m = in.Optional<double>("water_level_std_m", p.water_level_std_m);
+  if (!(p.water_level_std_m > 0)) ThrowInput("{}: inputs.water_level_std_m = {} must be positive", path, p.water_level_std_m);
+  p.sections = resolve(in.Optional<std::string>("sections", ""), "inputs.sections", true);
+  if (p.photos.empty()) ThrowInput("{}: inputs.photos is required (the folder of survey photos)", path);
+  if (p.gcps.empty() && p.gnss.empty())
+    ThrowInput("{}: inputs.gcps or inputs.gnss is required to georeference the survey", path);
+  if (!p.gcps.empty() && p.gcp_observations.empty())
+    ThrowInput("{}: inputs.gcps is given but inputs.gcp_observations (image,id,x,y) is missing", path);
+  if (p.waterline_observations.empty() && !p.water_level_m)
+    ThrowInput("{}: give inputs.waterline_observations or a known inputs.water_level_m", path);
+  if (p.sections.empty()) ThrowInput("{}: inputs.sections (GeoJSON LineStrings or CSV) is required", path);
+  if (in.Has("videos")) {
+    const YAML::Node vs = in.node()["videos"];
+    if (!vs.IsSequence()) ThrowInput("{}: inputs.videos must be a list", path);
+    for (size_t i = 0; i < vs.size(); ++i) {
+      const YamlReader v(vs[i], path, fmt::format("inputs.videos[{}]", i));
+      v.RejectUnknownKeys({"name", "file", "camera", "gcp_observations", "pose", "moving"});
+      ProjectVideo pv;
+      pv.name = v.Optional<std::string>("name", fmt::format("video{}", i + 1));
+      pv.file = resolve(v.Required<std::string>("file"), fmt::format("inputs.videos[{}].file", i), true);
+      pv.camera = resolve(v.Required<std::string>("camera"), fmt::format("inputs.videos[{}].camera", i), true);
+      pv.gcp_observations =
+          resolve(v.Optional<std::string>("gcp_observations", ""), fmt::format("inputs.videos[{}].gcp_observations", i), true);
+      pv.pose = resolve(v.Optional<std::string>("pose", ""), fmt::format("inputs.videos[{}].pose", i), true);
+      pv.moving = v.Optional<bool>("moving", false);
+      if (pv.gcp_observations.empty() && pv.pose.empty())
+        ThrowInput("{}: inputs.videos[{}] needs gcp_observations (for the resection) or a pose", path, i);
+      for (const auto& o : p.videos)
+        if (o.name == pv.name) ThrowInput("{}: two videos are named '{}'", path, pv.name);
+      p.videos.push_back(pv);
+    }
+  }
+  if (p.videos.empty()) ThrowInput("{}: inputs.videos is empty: discharge needs at least one river video", path);
+  p.sfm = root.node()["sfm"];
+  p.refraction = root.node()["refraction"];
+  p.surface = root.node()["surface"];
+  p.water_level = root.node()["water_level"];
+  p.sections_options = root.node()["sections"];
+  p.ptv = root.node()["ptv"];
+  p.discharge = root.node()["discharge"];
+  return p;
+}
+
+}  // namespace rivermetry

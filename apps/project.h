@@ -1,0 +1,52 @@
+// The project file of `rivermetry run` (YAML; a commented example is examples/project.yaml).
+// Paths are relative to the project file. Unknown keys are errors (they are almost always typos).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+
+namespace rivermetry {
+
+struct ProjectVideo {
+  std::string name;              // used for the output folder ptv/<name>
+  std::string file;              // video file (or a folder of frames)
+  std::string camera;            // intrinsics (OpenCV YAML / interior orientation / COLMAP line)
+  std::string gcp_observations;  // GCP pixels in the first frame (image,id,x,y) for the resection
+  std::string pose;              // optional: a given pose instead (cameras.json with one image)
+  bool moving = false;           // hovering UAV: co-register every frame to the first
+};
+
+struct Project {
+  std::string file;        // the project file itself
+  std::string base_dir;    // its folder
+  std::string name;
+  std::string crs;         // e.g. EPSG:32633
+  std::string output_dir;  // stage folders go here
+  // inputs
+  std::string photos;                  // folder of survey photos
+  std::string camera;                  // optional known intrinsics of the survey camera
+  std::string gcps;                    // id,X,Y,Z[,sigma_xy,sigma_z,check]
+  std::string gcp_observations;        // image,id,x,y
+  std::string gnss;                    // optional camera positions
+  std::string waterline_observations;  // image,id,x,y of water-line points
+  std::optional<double> water_level_m; // a known water level instead (its standard uncertainty below)
+  double water_level_std_m = 0.01;
+  std::string sections;                // GeoJSON LineStrings or CSV of end points
+  std::vector<ProjectVideo> videos;
+  // per-stage option blocks, passed to each stage's own reader
+  YAML::Node sfm, refraction, surface, water_level, sections_options, ptv, discharge;
+
+  // All input files named by the project (for stage keys).
+  std::vector<std::string> InputFiles() const;
+};
+
+// Throws InputError naming the file, line and key for every problem (missing files included).
+Project ReadProject(const std::string& path);
+
+// Options block as JSON (for stage keys and options.json).
+Json YamlToJson(const YAML::Node& node);
+
+}  // namespace rivermetry

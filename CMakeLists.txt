@@ -37,7 +37,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(MPI COMPONENTS C)   # must precede PCL (VTK's config refers to MPI::MPI_C)
-find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search filters surface)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search filters surface)
 find_package(CGAL REQUIRED)
 find_package(GDAL REQUIRED)
 

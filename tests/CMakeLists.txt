@@ -29,3 +29,10 @@ add_test(NAME headers.no_pcl_cgal COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_head
 add_test(NAME cli.exit_codes_and_messages
          COMMAND ${CMAKE_SOURCE_DIR}/scripts/test_cli.sh $<TARGET_FILE:rivermetry> ${CMAKE_BINARY_DIR}/test_tmp/cli)
 set_tests_properties(cli.exit_codes_and_messages PROPERTIES LABELS apps)
+
+# core's PLY interop test uses PCL's own reader and writer as the independent reference.
+if(TARGET core_tests)
+  target_link_libraries(core_tests PRIVATE ${PCL_LIBRARIES})
+  target_include_directories(core_tests PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(core_tests PRIVATE ${PCL_DEFINITIONS})
+endif()

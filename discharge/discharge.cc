@@ -6,7 +6,6 @@
 #include <random>
 
 #include "core/error.h"
-#include "core/log.h"
 
 namespace rivermetry::discharge {
 
@@ -541,9 +540,6 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   if (r.wetted_intervals > 1)
     r.warnings.push_back(fmt::format("the section has {} wetted sub-channels (islands or bars): verticals on dry "
                                      "ground carry no discharge", r.wetted_intervals));
-  LogInfo("discharge {}: Q = {:.4f} m^3/s ({}), u(Q) = {:.4f}, {} of {} stations measured, {} tracks used",
-          profile.id(), r.discharge_m3s, IntegrationMethodName(o.method), r.uncertainty.std_m3s,
-          r.measured_stations, n, r.tracks_used);
   return r;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <map>
 
@@ -154,8 +155,10 @@ SectionProfile ReadProfileCsv(const std::string& path, const std::string& sectio
     if (cs >= 0) pts.push_back({t.Number(r, cs), p});
   }
   const std::string name = want.empty() ? path : path + " section '" + want + "'";
-  if (cs >= 0) return SectionProfile::FromPoints(want, std::move(pts), name);
-  return SectionProfile::FromWorldPoints(want, world, name);
+  // A file with a single unnamed section is named after the file (stem).
+  const std::string id = want.empty() ? std::filesystem::path(path).stem().string() : want;
+  if (cs >= 0) return SectionProfile::FromPoints(id, std::move(pts), name);
+  return SectionProfile::FromWorldPoints(id, world, name);
 }
 
 }  // namespace rivermetry::discharge

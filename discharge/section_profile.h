@@ -64,7 +64,8 @@ class SectionProfile {
 // Profile CSV: columns X, Y, Z (world, m) and optionally `station` or `station_m` (m; the bathymetry stage
 // writes station_m,x,y,z). Without `station` the stations are the
 // projections on the line through the first and last point. Extra columns are ignored. If the file has an
-// `id`/`section` column with several values, `section_id` selects one (empty: the file must hold one section).
+// `id`/`section` column with several values, `section_id` selects one (empty: the file must hold one section;
+// an unnamed single section takes the file's stem as its id).
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id = "");
 
 }  // namespace rivermetry::discharge

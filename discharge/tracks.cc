@@ -26,8 +26,8 @@ std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path) {
   const CsvTable t = CsvTable::Read(path);
   const int cx = FindAny(t, {"x", "e", "east", "easting", "x_m"}, "easting");
   const int cy = FindAny(t, {"y", "n", "north", "northing", "y_m"}, "northing");
-  const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps"}, "east velocity");
-  const int cvy = FindAny(t, {"vy", "vn", "v_n", "vy_mps"}, "north velocity");
+  const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps", "vx_m_s"}, "east velocity");
+  const int cvy = FindAny(t, {"vy", "vn", "v_n", "vy_mps", "vy_m_s"}, "north velocity");
   std::vector<SurfaceTrack> out;
   out.reserve(t.rows());
   for (size_t r = 0; r < t.rows(); ++r) {

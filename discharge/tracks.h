@@ -5,7 +5,8 @@
 // reads this minimal CSV:
 //
 //   x,y,vx,vy            (E, N in m; vE, vN in m/s)   aliases accepted: e|east|easting|x_m, n|north|northing|y_m,
-//                                                     ve|v_e|vx_mps, vn|v_n|vy_mps
+//                                                     ve|v_e|vx_mps|vx_m_s, vn|v_n|vy_mps|vy_m_s
+// so the velocimetry stage's velocities.csv (track_id,X,Y,Z,vx_m_s,vy_m_s,...) is read directly.
 //
 // '#' comment lines are allowed (core CSV rules). Non-finite values are an error naming file and line.
 #pragma once

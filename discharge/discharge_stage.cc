@@ -1,0 +1,155 @@
+#include "discharge/discharge_stage.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+
+namespace rivermetry::discharge {
+
+WaterLevel ReadWaterLevelJson(const std::string& path) {
+  const Json j = LoadJsonFile(path, uint64_t(16) << 20);
+  auto number = [&](const std::vector<std::string>& keys, bool required) -> double {
+    for (const auto& k : keys)
+      if (j.is_object() && j.contains(k)) {
+        if (!j[k].is_number()) ThrowInput("{}: key '{}' must be a number", path, k);
+        const double v = j[k].get<double>();
+        if (!std::isfinite(v)) ThrowInput("{}: key '{}' is not finite", path, k);
+        return v;
+      }
+    if (required) ThrowInput("{}: missing key '{}'", path, keys.front());
+    return std::numeric_limits<double>::quiet_NaN();
+  };
+  WaterLevel w;
+  w.level_m = number({"water_level_m"}, true);
+  w.std_m = number({"standard_uncertainty_m", "water_level_std_m", "std_m", "uncertainty_m"}, true);
+  if (w.std_m < 0) ThrowInput("{}: standard uncertainty {} m is negative", path, w.std_m);
+  return w;
+}
+
+namespace {
+
+template <typename Get>
+DischargeOptions FromGetter(Get&& get) {
+  DischargeOptions o;
+  get("station_count", o.station_count);
+  get("station_spacing_m", o.station_spacing_m);
+  get("max_distance_to_section_m", o.max_distance_to_section_m);
+  get("station_window_m", o.station_window_m);
+  get("min_tracks_per_station", o.min_tracks_per_station);
+  std::string fill = FillMethodName(o.fill), method = o.method == IntegrationMethod::kMidSection ? "mid" : "mean";
+  get("fill", fill);
+  o.fill = ParseFillMethod(fill);
+  get("depth_law_exponent", o.depth_law_exponent);
+  get("method", method);
+  o.method = ParseIntegrationMethod(method);
+  get("auto_orient", o.auto_orient);
+  get("monte_carlo_draws", o.monte_carlo_draws);
+  get("seed", o.seed);
+  get("uncertainty_budget", o.uncertainty_budget);
+  get("bed_std_m", o.bed_std_m);
+  get("velocity_std_floor_mps", o.velocity_std_floor_mps);
+  get("fill_relative_std", o.fill_relative_std);
+  get("far_away_m", o.far_away_m);
+  get("max_subsection_share", o.max_subsection_share);
+  get("min_verticals", o.min_verticals);
+  get("max_filled_share", o.max_filled_share);
+  return o;
+}
+
+const std::vector<std::string> kKeys = {"station_count", "station_spacing_m", "max_distance_to_section_m",
+                                        "station_window_m", "min_tracks_per_station", "fill", "depth_law_exponent",
+                                        "coefficient", "method", "auto_orient", "monte_carlo_draws", "seed",
+                                        "uncertainty_budget", "bed_std_m", "velocity_std_floor_mps",
+                                        "fill_relative_std", "far_away_m", "max_subsection_share", "min_verticals",
+                                        "max_filled_share"};
+const std::vector<std::string> kCoefKeys = {"model", "constant", "power_law_exponent", "roughness_ks_m",
+                                            "standard_uncertainty"};
+
+}  // namespace
+
+DischargeOptions DischargeOptionsFromYaml(const YamlReader& y) {
+  y.RejectUnknownKeys(kKeys);
+  DischargeOptions o = FromGetter([&](const std::string& k, auto& v) { v = y.Optional(k, v); });
+  const YamlReader c = y.Child("coefficient");
+  c.RejectUnknownKeys(kCoefKeys);
+  o.coefficient.model = ParseCoefficientModel(c.Optional<std::string>("model", CoefficientModelName(o.coefficient.model)));
+  o.coefficient.constant = c.Optional("constant", o.coefficient.constant);
+  o.coefficient.power_law_exponent = c.Optional("power_law_exponent", o.coefficient.power_law_exponent);
+  o.coefficient.roughness_ks_m = c.Optional("roughness_ks_m", o.coefficient.roughness_ks_m);
+  o.coefficient.standard_uncertainty = c.Optional("standard_uncertainty", o.coefficient.standard_uncertainty);
+  o.Check();
+  return o;
+}
+
+DischargeOptions DischargeOptionsFromJson(const Json& j, const std::string& what) {
+  if (!j.is_object()) ThrowInput("{}: discharge options must be an object", what);
+  for (const auto& [k, v] : j.items())
+    if (std::find(kKeys.begin(), kKeys.end(), k) == kKeys.end()) ThrowInput("{}: unknown discharge option '{}'", what, k);
+  auto get_from = [&](const Json& obj, const std::string& prefix) {
+    return [&obj, prefix, what](const std::string& k, auto& v) {
+      if (!obj.contains(k)) return;
+      try {
+        v = obj[k].get<std::decay_t<decltype(v)>>();
+      } catch (const std::exception&) {
+        ThrowInput("{}: option '{}{}' has the wrong type ({})", what, prefix, k, obj[k].dump());
+      }
+    };
+  };
+  DischargeOptions o = FromGetter(get_from(j, ""));
+  if (j.contains("coefficient")) {
+    const Json& c = j["coefficient"];
+    if (!c.is_object()) ThrowInput("{}: option 'coefficient' must be an object", what);
+    for (const auto& [k, v] : c.items())
+      if (std::find(kCoefKeys.begin(), kCoefKeys.end(), k) == kCoefKeys.end())
+        ThrowInput("{}: unknown discharge option 'coefficient.{}'", what, k);
+    auto g = get_from(c, "coefficient.");
+    std::string model = CoefficientModelName(o.coefficient.model);
+    g("model", model);
+    o.coefficient.model = ParseCoefficientModel(model);
+    g("constant", o.coefficient.constant);
+    g("power_law_exponent", o.coefficient.power_law_exponent);
+    g("roughness_ks_m", o.coefficient.roughness_ks_m);
+    g("standard_uncertainty", o.coefficient.standard_uncertainty);
+  }
+  o.Check();
+  return o;
+}
+
+DischargeReport RunDischargeStage(const DischargeStageInputs& in, const DischargeOptions& options,
+                                  const std::string& out_dir) {
+  options.Check();
+  if (in.profile_csv.empty()) ThrowInput("discharge: no profile CSV given");
+  if (in.tracks_csv.empty()) ThrowInput("discharge: no tracks CSV given");
+  WaterLevel wl{std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+  if (!in.water_level_json.empty()) wl = ReadWaterLevelJson(in.water_level_json);
+  if (std::isfinite(in.water_level_m)) wl.level_m = in.water_level_m;
+  if (std::isfinite(in.water_level_std_m)) wl.std_m = in.water_level_std_m;
+  if (!std::isfinite(wl.level_m)) ThrowInput("discharge: no water level given (a value or the water-level JSON)");
+  if (!std::isfinite(wl.std_m))
+    ThrowInput("discharge: no standard uncertainty of the water level given (a value or the water-level JSON)");
+  Timer timer;
+  const SectionProfile profile = ReadProfileCsv(in.profile_csv, in.section_id);
+  const std::vector<SurfaceTrack> tracks = ReadTracksCsv(in.tracks_csv);
+  LogInfo("discharge: section '{}' ({} profile points), {} tracks, water level {:.3f} +- {:.3f} m", profile.id(),
+          profile.points().size(), tracks.size(), wl.level_m, wl.std_m);
+  const DischargeReport r = ComputeDischarge(profile, tracks, wl, options);
+  WriteDischargeOutputs(r, profile, out_dir);
+  Json eff;
+  eff["inputs"] = {{"profile_csv", in.profile_csv},
+                   {"section_id", in.section_id},
+                   {"tracks_csv", in.tracks_csv},
+                   {"water_level_json", in.water_level_json},
+                   {"water_level_m", wl.level_m},
+                   {"water_level_std_m", wl.std_m}};
+  eff["discharge"] = options.ToJson();
+  WriteEffectiveOptions(out_dir, "discharge", eff);
+  LogInfo("discharge: Q = {:.4f} m^3/s, u(Q) = {:.4f} m^3/s, 95 % [{:.4f}, {:.4f}] ({:.2f} s)", r.discharge_m3s,
+          r.uncertainty.std_m3s, r.uncertainty.p025_m3s, r.uncertainty.p975_m3s, timer.Seconds());
+  for (const auto& w : r.warnings) LogWarning("discharge: {}", w);
+  return r;
+}
+
+}  // namespace rivermetry::discharge

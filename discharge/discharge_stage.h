@@ -1,0 +1,41 @@
+// The discharge stage as the CLI (`rivermetry discharge`) and the pipeline (`rivermetry run`) call it:
+// read the inputs, compute, write the outputs and the effective options.
+//
+// Inputs
+//   profile CSV   station?,X,Y,Z (the bathymetry stage's profile CSV station_m,x,y,z works; see section_profile.h)
+//   tracks CSV    x,y,vx,vy or the velocimetry stage's velocities.csv (see tracks.h)
+//   water level   a number with its standard uncertainty, or the bathymetry water-level JSON
+//                 {"water_level_m": ..., "standard_uncertainty_m": ...}
+// Outputs in out_dir: discharge.json, stations.csv, discharge.svg, options.json.
+#pragma once
+
+#include <limits>
+#include <string>
+
+#include "core/config.h"
+#include "discharge/discharge.h"
+
+namespace rivermetry::discharge {
+
+struct DischargeStageInputs {
+  std::string profile_csv;        // section profile (required)
+  std::string section_id;         // selects one section when the profile CSV holds several (optional)
+  std::string tracks_csv;         // surface-velocity tracks (required)
+  std::string water_level_json;   // water-level stage output (optional if water_level_m is given)
+  double water_level_m = std::numeric_limits<double>::quiet_NaN();      // overrides the JSON when finite
+  double water_level_std_m = std::numeric_limits<double>::quiet_NaN();  // overrides the JSON when finite
+};
+
+// {"water_level_m", "standard_uncertainty_m"} (also "std_m" / "water_level_std_m"); InputError naming the file.
+WaterLevel ReadWaterLevelJson(const std::string& path);
+
+// Options from a YAML mapping with the keys of DischargeOptions::ToJson() (nested `coefficient:` mapping);
+// absent keys keep their defaults, unknown keys are an InputError.
+DischargeOptions DischargeOptionsFromYaml(const YamlReader& node);
+// Same from JSON (e.g. the pipeline's stage options).
+DischargeOptions DischargeOptionsFromJson(const Json& j, const std::string& what);
+
+DischargeReport RunDischargeStage(const DischargeStageInputs& inputs, const DischargeOptions& options,
+                                  const std::string& out_dir);
+
+}  // namespace rivermetry::discharge

@@ -108,10 +108,43 @@ int CameraSet::IndexOf(int image_id) const {
   return (it != sparse_index_.end() && it->first == image_id) ? it->second : -1;
 }
 
+namespace {
+// Undistortion by plain Newton from the distorted point (a few iterations for realistic lenses), the hot
+// path of the triangulation; false when it has not converged to 1e-13 (the caller then uses
+// Camera::Undistort, which is damped and slower).
+bool FastUndistort(const Camera& c, const Eigen::Vector2d& d, Eigen::Vector2d* out) {
+  double x = d.x(), y = d.y();
+  for (int it = 0; it < 10; ++it) {
+    const double r2 = x * x + y * y;
+    const double rad = 1.0 + r2 * (c.k1 + r2 * (c.k2 + r2 * c.k3));
+    const double drad = c.k1 + 2.0 * c.k2 * r2 + 3.0 * c.k3 * r2 * r2;
+    const double fx = x * rad + 2.0 * c.p1 * x * y + c.p2 * (r2 + 2.0 * x * x) - d.x();
+    const double fy = y * rad + c.p1 * (r2 + 2.0 * y * y) + 2.0 * c.p2 * x * y - d.y();
+    if (fx * fx + fy * fy < 1e-26) {
+      *out = Eigen::Vector2d(x, y);
+      return true;
+    }
+    const double j00 = rad + 2.0 * x * x * drad + 2.0 * c.p1 * y + 6.0 * c.p2 * x;
+    const double j01 = 2.0 * x * y * drad + 2.0 * c.p1 * x + 2.0 * c.p2 * y;
+    const double j11 = rad + 2.0 * y * y * drad + 6.0 * c.p1 * y + 2.0 * c.p2 * x;
+    const double det = j00 * j11 - j01 * j01;
+    if (!(std::abs(det) > 1e-12)) return false;
+    x -= (j11 * fx - j01 * fy) / det;
+    y -= (j00 * fy - j01 * fx) / det;
+  }
+  return false;
+}
+}  // namespace
+
 Ray CameraSet::PixelRay(size_t index, const Eigen::Vector2d& pixel) const {
+  const Camera& c = images_[index].camera;
+  const double yd = (pixel.y() - c.cy) / c.fy;
+  const double xd = (pixel.x() - c.cx - c.skew * yd) / c.fx;
+  Eigen::Vector2d n(xd, yd);
+  if (c.HasDistortion() && !FastUndistort(c, Eigen::Vector2d(xd, yd), &n)) n = c.Undistort(Eigen::Vector2d(xd, yd));
   Ray r;
   r.origin = centers_in_world_[index];
-  r.direction = (world_from_cam_rotations_[index] * images_[index].camera.PixelToRay(pixel)).normalized();
+  r.direction = (world_from_cam_rotations_[index] * Eigen::Vector3d(n.x(), n.y(), 1.0)).normalized();
   return r;
 }
 

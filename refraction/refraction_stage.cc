@@ -307,7 +307,6 @@ RefractionResult CorrectRefraction(const PointCloud& input, const CameraSet& cam
   PointCloud cloud = rep.non_finite_removed > 0 ? input.Select(finite) : input;
   if (rep.non_finite_removed > 0)
     rep.warnings.push_back(fmt::format("{} points with NaN/Inf coordinates removed", rep.non_finite_removed));
-  if (!opt.keep_observations) cloud.observations.clear();
   const size_t n = cloud.size();
   if (n == 0) ThrowInput("the cloud has no finite points: nothing to correct");
 
@@ -545,6 +544,7 @@ RefractionResult CorrectRefraction(const PointCloud& input, const CameraSet& cam
   rep.corrected_depth = DepthStats::Of(after);
   rep.median_depth_ratio = DepthStats::Of(ratio).median_m;
   rep.output_points = cloud.size();
+  if (!opt.keep_observations) cloud.observations.clear();
   result.cloud = std::move(cloud);
   return result;
 }

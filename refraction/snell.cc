@@ -49,7 +49,7 @@ UnderwaterRay RefractRayAtSurface(const Ray& ray_in_world, const Plane& plane, c
     return out;
   }
   out.incidence_angle_rad = std::acos(std::min(1.0, cos_i));
-  if (out.incidence_angle_rad > max_incidence_rad) {
+  if (!(out.incidence_angle_rad <= max_incidence_rad)) {
     out.status = SurfaceRayStatus::kGrazing;
     return out;
   }

@@ -145,9 +145,8 @@ struct Work {
 double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Work* w) {
   const DischargeOptions& o = *m.options;
   const double level = level_m + p.level_offset_m;
-  const auto intervals = m.profile->WettedIntervals(level);
-  if (intervals.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const double left = intervals.front().first, right = intervals.back().second;
+  double left = 0, right = 0;
+  if (!m.profile->WettedExtent(level, &left, &right)) return std::numeric_limits<double>::quiet_NaN();
   auto& vs = w->v;
   vs.clear();
   auto push = [&](int i, bool edge, double s, double bed) {

@@ -125,6 +125,27 @@ std::vector<std::pair<double, double>> SectionProfile::WettedIntervals(double w)
   return out;
 }
 
+bool SectionProfile::WettedExtent(double w, double* left, double* right) const {
+  const size_t n = points_.size();
+  bool found = false;
+  for (size_t i = 0; i + 1 < n; ++i) {
+    const double sa = points_[i].station_m, sb = points_[i + 1].station_m;
+    if (sb <= sa) continue;
+    const double za = points_[i].point_in_world.z(), zb = points_[i + 1].point_in_world.z();
+    if (za < w) { *left = sa; found = true; break; }
+    if (zb < w) { *left = sa + (w - za) / (zb - za) * (sb - sa); found = true; break; }
+  }
+  if (!found) return false;
+  for (size_t i = n - 1; i > 0; --i) {
+    const double sa = points_[i - 1].station_m, sb = points_[i].station_m;
+    if (sb <= sa) continue;
+    const double za = points_[i - 1].point_in_world.z(), zb = points_[i].point_in_world.z();
+    if (zb < w) { *right = sb; break; }
+    if (za < w) { *right = sa + (w - za) / (zb - za) * (sb - sa); break; }
+  }
+  return true;
+}
+
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id) {
   const CsvTable t = CsvTable::Read(path);
   const int cx = t.Column("X"), cy = t.Column("Y"), cz = t.Column("Z");

@@ -53,6 +53,9 @@ class SectionProfile {
   double LowestBed() const;
   // Station intervals where the bed lies below the water level, sorted and merged. Empty when dry.
   std::vector<std::pair<double, double>> WettedIntervals(double water_level_m) const;
+  // The outer water edges only (front of the first and back of the last wetted interval), scanning from both
+  // ends: the fast path of the Monte Carlo loop. False when dry.
+  bool WettedExtent(double water_level_m, double* left_station_m, double* right_station_m) const;
 
  private:
   std::string id_;

@@ -192,6 +192,32 @@ TEST(DischargeBadInput, BadProfiles) {
   EXPECT_THROW(SectionProfile::FromPoints("a", {{0, {0, 0, 1}}, {1, {1, 0, std::nan("")}}}, "p"), InputError);
 }
 
+TEST(SectionProfileGeometry, ExtentMatchesIntervalsOnRandomProfiles) {
+  std::srand(5);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<std::pair<double, double>> sz;
+    double s = 0;
+    for (int i = 0; i < 30; ++i) {
+      if (std::rand() % 7 != 0) s += 0.1 + (std::rand() % 100) / 100.0;  // sometimes a vertical wall
+      sz.push_back({s, 10.0 + (std::rand() % 1000) / 500.0});
+    }
+    const SectionProfile p = MakeProfile(sz);
+    const double w = 10.5 + (std::rand() % 100) / 100.0;
+    const auto iv = p.WettedIntervals(w);
+    double l = 0, r = 0;
+    ASSERT_EQ(p.WettedExtent(w, &l, &r), !iv.empty());
+    if (iv.empty()) continue;
+    EXPECT_DOUBLE_EQ(l, iv.front().first);
+    EXPECT_DOUBLE_EQ(r, iv.back().second);
+    double width = 0;
+    for (const auto& [a, b] : iv) {
+      width += b - a;
+      EXPECT_LT(p.BedElevation(0.5 * (a + b)), w + 1e-9);
+    }
+    EXPECT_LE(width, r - l + 1e-12);
+  }
+}
+
 // ---- readers and writers ----
 
 TEST(DischargeIo, TracksCsvRoundTripAndAliases) {

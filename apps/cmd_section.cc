@@ -1,0 +1,63 @@
+// `rivermetry section` — cross sections cut from the surface mesh and/or taken from a surveyed profile,
+// with the hydraulic geometry at the water level (area, top width, wetted perimeter, hydraulic radius,
+// mean and max depth, sub-channels, gaps) and its sensitivity to the level (+-1, 2, 3 cm).
+// Library: bathymetry/stages.h (RunSectionStage). Outputs in --out: <name>_profile.csv, <name>.svg,
+// [<name>_survey_profile.csv], sections.json, options.json.
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/command.h"
+#include "bathymetry/stages.h"
+#include "core/config.h"
+
+namespace rivermetry {
+namespace {
+
+void SetupSection(CLI::App* sub) {
+  struct Args {
+    SectionStageInputs in;
+    std::string out, lines_file, name = "section";
+    std::vector<std::string> lines;
+    std::vector<double> deltas;
+    double level = std::numeric_limits<double>::quiet_NaN(), max_offset = -1;
+  };
+  auto a = std::make_shared<Args>();
+  sub->add_option("--mesh", a->in.mesh_ply, "surface mesh PLY");
+  sub->add_option("--survey", a->in.survey_csv, "surveyed profile CSV with x,y,z (RTK / total station)");
+  sub->add_option("--line", a->lines, "section line x0,y0,x1,y1 (repeatable)");
+  sub->add_option("--name", a->name, "name of the --line section(s)")->capture_default_str();
+  sub->add_option("--lines", a->lines_file, "section lines: GeoJSON LineStrings or CSV name,x0,y0,x1,y1");
+  sub->add_option("--water-level", a->level, "water level, m (same datum as the mesh)");
+  sub->add_option("--water-level-json", a->in.water_level_json, "water_level.json of the water-level stage");
+  sub->add_option("--sensitivity", a->deltas, "level offsets for the area sensitivity, m (default 0.01 0.02 0.03)");
+  sub->add_option("--survey-max-offset", a->max_offset, "max distance of survey points from the line, m (default 5)");
+  sub->add_option("--out", a->out, "output directory")->required();
+  sub->callback([a]() {
+    SectionStageOptions o;
+    if (!a->deltas.empty()) o.sensitivity_deltas_m = a->deltas;
+    if (a->max_offset >= 0) o.survey.max_offset_m = a->max_offset;
+    a->in.water_level_m = a->level;
+    for (size_t k = 0; k < a->lines.size(); ++k)
+      a->in.lines.push_back(ParseSectionLine(a->lines[k], a->lines.size() == 1 ? a->name : fmt::format("{}_{}", a->name, k + 1),
+                                             "--line"));
+    if (!a->lines_file.empty())
+      for (const auto& l : ReadSectionLines(a->lines_file)) a->in.lines.push_back(l);
+    const SectionStageReport r = RunSectionStage(a->in, o, a->out);
+    for (const auto& s : r.sections)
+      std::cout << fmt::format("{}: A = {:.4f} m2, B = {:.3f} m, P = {:.3f} m, R = {:.4f} m, mean depth {:.3f} m, "
+                               "max depth {:.3f} m, {} sub-channel(s){}\n",
+                               s.profile.line.name, s.geometry.area_m2, s.geometry.top_width_m,
+                               s.geometry.wetted_perimeter_m, s.geometry.hydraulic_radius_m, s.geometry.mean_depth_m,
+                               s.geometry.max_depth_m, s.geometry.parts.size(),
+                               s.geometry.complete ? "" : " (INCOMPLETE: see warnings)");
+    std::cout << fmt::format("water level {:.4f} m, {} warning(s); wrote {}\n", r.water_level_m, r.warnings.size(), a->out);
+  });
+}
+
+const bool kSection = RegisterCommand(
+    {"section", "Cross sections from the mesh or a survey: wetted area, width, perimeter, sensitivity", SetupSection});
+
+}  // namespace
+}  // namespace rivermetry

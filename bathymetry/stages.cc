@@ -1,0 +1,387 @@
+#include "bathymetry/stages.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "core/ply.h"
+
+namespace rivermetry {
+namespace {
+
+std::string SafeName(const std::string& name) {
+  std::string s;
+  for (char c : name) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
+  return s.empty() ? std::string("section") : s;
+}
+
+bool EndsWith(const std::string& s, const std::string& suf) {
+  if (s.size() < suf.size()) return false;
+  for (size_t i = 0; i < suf.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - suf.size() + i])) != suf[i]) return false;
+  return true;
+}
+
+std::string F(double v, int digits = 4) { return fmt::format("{:.{}f}", v, digits); }
+
+}  // namespace
+
+// ---- Options ----------------------------------------------------------------------------------------------
+
+DemOptions DemOptionsFromYaml(const YamlReader& y, DemOptions o) {
+  y.RejectUnknownKeys({"cell_size_m", "statistic", "min_points_per_cell", "max_gap_fill_m", "epsg", "max_cells",
+                       "exclude_classes"});
+  o.cell_size_m = y.Optional("cell_size_m", o.cell_size_m);
+  if (y.Has("statistic")) o.statistic = ParseDemStatistic(y.Required<std::string>("statistic"));
+  o.min_points_per_cell = y.Optional("min_points_per_cell", o.min_points_per_cell);
+  o.max_gap_fill_m = y.Optional("max_gap_fill_m", o.max_gap_fill_m);
+  o.epsg = y.Optional("epsg", o.epsg);
+  o.max_cells = y.Optional<int64_t>("max_cells", o.max_cells);
+  if (y.Has("exclude_classes")) {
+    const auto v = y.Required<std::vector<int>>("exclude_classes");
+    o.exclude_classes.clear();
+    for (int c : v) {
+      if (c < 0 || c > 255) ThrowInput("{}: exclude_classes value {} is not a class code 0..255", y.file(), c);
+      o.exclude_classes.push_back(static_cast<uint8_t>(c));
+    }
+  }
+  o.Check();
+  return o;
+}
+
+TinOptions TinOptionsFromYaml(const YamlReader& y, TinOptions o) {
+  y.RejectUnknownKeys({"max_edge_cells", "max_edge_m"});
+  o.max_edge_cells = y.Optional("max_edge_cells", o.max_edge_cells);
+  o.max_edge_m = y.Optional("max_edge_m", o.max_edge_m);
+  o.Check();
+  return o;
+}
+
+WaterLevelOptions WaterLevelOptionsFromYaml(const YamlReader& y, WaterLevelOptions o) {
+  y.RejectUnknownKeys({"pixel_sigma_px", "min_triangulation_angle_deg", "max_ray_rms_m", "outlier_mad_factor",
+                       "min_robust_sigma_m", "surface_sigma_m", "max_ray_distance_m", "min_observations",
+                       "error_on_missing_pose"});
+  o.pixel_sigma_px = y.Optional("pixel_sigma_px", o.pixel_sigma_px);
+  o.min_triangulation_angle_deg = y.Optional("min_triangulation_angle_deg", o.min_triangulation_angle_deg);
+  o.max_ray_rms_m = y.Optional("max_ray_rms_m", o.max_ray_rms_m);
+  o.outlier_mad_factor = y.Optional("outlier_mad_factor", o.outlier_mad_factor);
+  o.min_robust_sigma_m = y.Optional("min_robust_sigma_m", o.min_robust_sigma_m);
+  o.surface_sigma_m = y.Optional("surface_sigma_m", o.surface_sigma_m);
+  o.max_ray_distance_m = y.Optional("max_ray_distance_m", o.max_ray_distance_m);
+  o.min_observations = y.Optional("min_observations", o.min_observations);
+  o.error_on_missing_pose = y.Optional("error_on_missing_pose", o.error_on_missing_pose);
+  o.Check();
+  return o;
+}
+
+Json ToJson(const DemOptions& o) {
+  Json j;
+  j["cell_size_m"] = o.cell_size_m;
+  j["statistic"] = ToString(o.statistic);
+  j["min_points_per_cell"] = o.min_points_per_cell;
+  j["max_gap_fill_m"] = o.max_gap_fill_m;
+  j["epsg"] = o.epsg;
+  j["max_cells"] = o.max_cells;
+  Json cls = Json::array();
+  for (uint8_t c : o.exclude_classes) cls.push_back(static_cast<int>(c));
+  j["exclude_classes"] = cls;
+  return j;
+}
+Json ToJson(const TinOptions& o) { return Json{{"max_edge_cells", o.max_edge_cells}, {"max_edge_m", o.max_edge_m}}; }
+Json ToJson(const WaterLevelOptions& o) {
+  return Json{{"pixel_sigma_px", o.pixel_sigma_px},
+              {"min_triangulation_angle_deg", o.min_triangulation_angle_deg},
+              {"max_ray_rms_m", o.max_ray_rms_m},
+              {"outlier_mad_factor", o.outlier_mad_factor},
+              {"min_robust_sigma_m", o.min_robust_sigma_m},
+              {"surface_sigma_m", o.surface_sigma_m},
+              {"max_ray_distance_m", o.max_ray_distance_m},
+              {"min_observations", o.min_observations},
+              {"error_on_missing_pose", o.error_on_missing_pose}};
+}
+
+std::vector<ProfileLine> ReadSectionLines(const std::string& path) {
+  if (EndsWith(path, ".geojson") || EndsWith(path, ".json")) return ReadSectionLinesGeoJson(path);
+  if (!EndsWith(path, ".csv")) ThrowInput("{}: section lines must be GeoJSON (.geojson/.json) or CSV (.csv)", path);
+  const CsvTable t = CsvTable::Read(path);
+  const int cn = t.Find("name") >= 0 ? t.Find("name") : t.Find("id");
+  const int x0 = t.Column("x0"), y0 = t.Column("y0"), x1 = t.Column("x1"), y1 = t.Column("y1");
+  std::vector<ProfileLine> out;
+  for (size_t r = 0; r < t.rows(); ++r) {
+    ProfileLine l;
+    l.name = cn >= 0 ? t.Cell(r, cn) : fmt::format("section_{}", r + 1);
+    l.start_xy = {t.Number(r, x0), t.Number(r, y0)};
+    l.end_xy = {t.Number(r, x1), t.Number(r, y1)};
+    if (!(l.length_m() > 0)) ThrowInput("{}:{}: section '{}' has coinciding end points", path, t.LineOf(r), l.name);
+    out.push_back(l);
+  }
+  if (out.empty()) ThrowInput("{}: no section lines", path);
+  return out;
+}
+
+// ---- Water level -----------------------------------------------------------------------------------------
+
+WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const WaterLevelOptions& options,
+                                         const CloudLevelOptions& cloud_options, const std::string& out_dir) {
+  options.Check();
+  if (in.observations_csv.empty()) ThrowInput("water level: the water-line observations CSV is required");
+  if (in.cameras_json.empty()) ThrowInput("water level: the cameras JSON is required");
+  const auto obs = ReadImageObservations(in.observations_csv);
+  const auto images = ReadPosedImagesJson(in.cameras_json);
+  std::unique_ptr<Dem> dem;
+  std::unique_ptr<MeshRayCaster> caster;
+  if (!in.mesh_ply.empty()) {
+    const TriangleMesh mesh = ReadPlyMesh(in.mesh_ply);
+    if (mesh.faces.empty()) ThrowInput("{}: the mesh has no faces", in.mesh_ply);
+    caster = std::make_unique<MeshRayCaster>(mesh);
+  } else if (!in.dem_tif.empty()) {
+    dem = std::make_unique<Dem>(ReadDemGeoTiff(in.dem_tif));
+  }
+  LogInfo("water level: {} observations in {} posed images{}", obs.size(), images.size(),
+          caster ? ", single rays on the mesh" : dem ? ", single rays on the DEM" : ", no surface for single rays");
+  EnsureDirectory(out_dir);
+  WaterLevelStageReport rep;
+  rep.level = EstimateWaterLevel(obs, images, dem.get(), caster.get(), options);
+  for (const auto& w : rep.level.warnings) LogWarning("water level: {}", w);
+  Json j = WaterLevelReportToJson(rep.level);
+  if (!in.cloud_ply.empty()) {
+    const PointCloud cloud = ReadPlyPointCloud(in.cloud_ply);
+    try {
+      rep.cloud = WaterLevelFromCloud(cloud, cloud_options);
+      rep.has_cloud_check = true;
+      rep.cloud_difference_m = rep.cloud.water_level_m - rep.level.water_level_m;
+      j["cloud_check"] = CloudLevelReportToJson(rep.cloud);
+      j["cloud_check"]["difference_m"] = rep.cloud_difference_m;
+      // 3 combined standard uncertainties plus 1 cm for the granularity of the classification.
+      const double tol = 3 * std::hypot(rep.level.uncertainty_m, rep.cloud.uncertainty_m) + 0.01;
+      if (std::abs(rep.cloud_difference_m) > tol) {
+        const std::string w = fmt::format("the cloud's dry/underwater boundary ({:.3f} m) differs from the water line "
+                                          "({:.3f} m) by {:+.3f} m",
+                                          rep.cloud.water_level_m, rep.level.water_level_m, rep.cloud_difference_m);
+        LogWarning("water level: {}", w);
+        j["warnings"].push_back(w);
+      }
+    } catch (const ProcessingError& e) {
+      LogWarning("water level: no cloud cross-check: {}", e.what());
+      j["cloud_check"] = Json{{"error", e.what()}};
+    }
+  }
+  WriteJsonFile(JoinPath(out_dir, "water_level.json"), j);
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& w : rep.level.points) {
+    std::string ims;
+    for (const auto& s : w.images) ims += (ims.empty() ? "" : "|") + s;
+    rows.push_back({w.id, ims, w.method, F(w.point_in_world.x()), F(w.point_in_world.y()), F(w.point_in_world.z()),
+                    F(w.sigma_z_m, 5), w.used ? "1" : "0", w.reject_reason});
+  }
+  WriteCsv(JoinPath(out_dir, "waterline_points.csv"),
+           {"id", "images", "method", "x", "y", "z", "sigma_z_m", "used", "reject_reason"}, rows);
+  Json opts = ToJson(options);
+  opts["cloud_cell_size_m"] = cloud_options.cell_size_m;
+  opts["inputs"] = Json{{"observations", in.observations_csv}, {"cameras", in.cameras_json}, {"dem", in.dem_tif},
+                        {"mesh", in.mesh_ply}, {"cloud", in.cloud_ply}};
+  WriteEffectiveOptions(out_dir, "water-level", opts);
+  return rep;
+}
+
+// ---- Surface -------------------------------------------------------------------------------------------
+
+void SurfaceStageOptions::Check() const {
+  dem.Check();
+  tin.Check();
+  if (mesh_from != "dem" && mesh_from != "points")
+    ThrowInput("invalid option mesh_from = {} (requires dem or points)", mesh_from);
+}
+
+SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceStageOptions& options,
+                                   const std::string& out_dir) {
+  options.Check();
+  const Timer timer;
+  const PointCloud cloud = ReadPlyPointCloud(cloud_ply);
+  LogInfo("surface: {} points from {}", cloud.size(), cloud_ply);
+  EnsureDirectory(out_dir);
+  SurfaceStageReport rep;
+  const Dem dem = BuildDem(cloud, options.dem, &rep.dem);
+  LogInfo("surface: DEM {} x {} cells of {} m: {} measured, {} filled, {} empty ({} holes filled, {} left) in {:.2f} s",
+          dem.cols, dem.rows, dem.cell_size_m, rep.dem.cells_measured, rep.dem.cells_filled, rep.dem.cells_empty,
+          rep.dem.holes_filled, rep.dem.holes_left, rep.dem.seconds);
+  rep.dem_path = JoinPath(out_dir, "dem.tif");
+  WriteDemGeoTiff(rep.dem_path, dem);
+  TriangleMesh mesh;
+  if (options.mesh_from == "dem") {
+    mesh = MeshFromDem(dem, options.tin, &rep.tin);
+  } else {
+    std::vector<Eigen::Vector3d> pts;
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const bool excluded = cloud.HasClassification() &&
+                            std::find(options.dem.exclude_classes.begin(), options.dem.exclude_classes.end(),
+                                      cloud.classification[i]) != options.dem.exclude_classes.end();
+      if (!excluded) pts.push_back(cloud.xyz[i]);
+    }
+    mesh = MeshFromPoints(pts, options.tin, &rep.tin);
+  }
+  LogInfo("surface: mesh {} vertices, {} faces ({} long-edge faces dropped) in {:.2f} s", rep.tin.vertices,
+          rep.tin.faces, rep.tin.faces_dropped_long_edge, rep.tin.seconds);
+  rep.mesh_path = JoinPath(out_dir, "mesh.ply");
+  PlyWriteOptions po;
+  po.comment = dem.epsg > 0 ? fmt::format("crs EPSG:{}", dem.epsg) : "crs unknown";
+  WritePlyMesh(rep.mesh_path, mesh, po);
+  Json s;
+  s["dem"] = Json{{"path", "dem.tif"},
+                  {"cols", dem.cols},
+                  {"rows", dem.rows},
+                  {"cell_size_m", dem.cell_size_m},
+                  {"x_min", dem.x_min},
+                  {"y_max", dem.y_max},
+                  {"epsg", dem.epsg},
+                  {"points_in", rep.dem.points_in},
+                  {"points_used", rep.dem.points_used},
+                  {"points_excluded_class", rep.dem.points_excluded_class},
+                  {"cells_measured", rep.dem.cells_measured},
+                  {"cells_filled", rep.dem.cells_filled},
+                  {"cells_empty", rep.dem.cells_empty},
+                  {"holes_filled", rep.dem.holes_filled},
+                  {"holes_left", rep.dem.holes_left},
+                  {"seconds", rep.dem.seconds}};
+  s["mesh"] = Json{{"path", "mesh.ply"},
+                   {"from", options.mesh_from},
+                   {"vertices", rep.tin.vertices},
+                   {"faces", rep.tin.faces},
+                   {"faces_dropped_long_edge", rep.tin.faces_dropped_long_edge},
+                   {"seconds", rep.tin.seconds}};
+  s["seconds"] = timer.Seconds();
+  WriteJsonFile(JoinPath(out_dir, "surface.json"), s);
+  WriteEffectiveOptions(out_dir, "surface",
+                        Json{{"dem", ToJson(options.dem)}, {"tin", ToJson(options.tin)}, {"mesh_from", options.mesh_from},
+                             {"cloud", cloud_ply}});
+  return rep;
+}
+
+// ---- Sections ---------------------------------------------------------------------------------------------
+
+void SectionStageOptions::Check() const {
+  for (double d : sensitivity_deltas_m)
+    RM_CHECK_OPTION(std::isfinite(d) && std::abs(d) < 10, "sensitivity_deltas_m", d);
+  cut.Check();
+  survey.Check();
+}
+
+SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionStageOptions& options,
+                                   const std::string& out_dir) {
+  options.Check();
+  if (in.mesh_ply.empty() && in.survey_csv.empty())
+    ThrowInput("sections: give a mesh (--mesh) and/or a surveyed profile (--survey)");
+  SectionStageReport rep;
+  double h = in.water_level_m;
+  if (!in.water_level_json.empty()) {
+    const Json j = LoadJsonFile(in.water_level_json);
+    if (!j.contains("water_level_m") || !j["water_level_m"].is_number())
+      ThrowInput("{}: missing number 'water_level_m'", in.water_level_json);
+    if (std::isfinite(h)) LogWarning("sections: --water-level {} overrides {}", h, in.water_level_json);
+    else h = j["water_level_m"].get<double>();
+  }
+  if (!std::isfinite(h)) ThrowInput("sections: a water level is required (--water-level or --water-level-json)");
+  rep.water_level_m = h;
+  std::vector<Eigen::Vector3d> survey_pts;
+  if (!in.survey_csv.empty()) survey_pts = ReadSurveyPointsCsv(in.survey_csv);
+  std::vector<ProfileLine> lines = in.lines;
+  if (lines.empty()) {
+    if (survey_pts.empty()) ThrowInput("sections: no section line given (--line or --lines)");
+    lines.push_back(LineThroughEnds(survey_pts, "survey"));
+  }
+  std::unique_ptr<MeshSectionCutter> cutter;
+  if (!in.mesh_ply.empty()) {
+    const TriangleMesh mesh = ReadPlyMesh(in.mesh_ply);
+    if (mesh.faces.empty()) ThrowInput("{}: the mesh has no faces", in.mesh_ply);
+    cutter = std::make_unique<MeshSectionCutter>(mesh);
+    LogInfo("sections: mesh of {} faces ready in {:.2f} s", cutter->faces(), cutter->build_seconds());
+  }
+  EnsureDirectory(out_dir);
+  Json all = Json::array();
+  for (const ProfileLine& line : lines) {
+    SectionResult res;
+    const std::string file = SafeName(line.name);
+    Json js;
+    js["name"] = line.name;
+    if (cutter) {
+      SectionCutReport cr;
+      res.profile = cutter->Cut(line, options.cut, &cr);
+      for (const auto& g : res.profile.gaps) {
+        const std::string w = fmt::format("section '{}': no surface between stations {:.3f} and {:.3f} m (gap not bridged)",
+                                          line.name, g.from_station_m, g.to_station_m);
+        LogWarning("{}", w);
+        rep.warnings.push_back(w);
+      }
+      if (res.profile.points.size() < 2) {
+        const std::string w = fmt::format("section '{}': the line misses the mesh", line.name);
+        LogWarning("{}", w);
+        rep.warnings.push_back(w);
+        js["error"] = w;
+        js["profile"] = ProfileToJson(res.profile);
+        all.push_back(js);
+        if (survey_pts.empty()) continue;
+      }
+    }
+    if (!survey_pts.empty()) {
+      res.has_survey = true;
+      res.survey_profile = ProfileFromSurvey(survey_pts, line, options.survey);
+      if (cutter) WriteProfileCsv(JoinPath(out_dir, file + "_survey_profile.csv"), res.survey_profile);
+      if (!cutter || res.profile.points.size() < 2) res.profile = res.survey_profile;
+    }
+    res.geometry = ComputeHydraulicGeometry(res.profile, h);
+    res.sensitivity = AreaSensitivity(res.profile, h, options.sensitivity_deltas_m);
+    for (const auto& w : res.geometry.warnings) {
+      LogWarning("{}", w);
+      rep.warnings.push_back(w);
+    }
+    WriteProfileCsv(JoinPath(out_dir, file + "_profile.csv"), res.profile);
+    js["profile"] = ProfileToJson(res.profile);
+    js["profile_csv"] = file + "_profile.csv";
+    js["geometry"] = HydraulicGeometryToJson(res.geometry);
+    js["sensitivity"] = SensitivityToJson(res.sensitivity);
+    std::vector<const Profile*> plots = {&res.profile};
+    std::vector<std::string> labels = {res.profile.source == "mesh" ? "mesh profile" : "surveyed profile"};
+    if (res.has_survey && res.profile.source == "mesh") {
+      res.survey_geometry = ComputeHydraulicGeometry(res.survey_profile, h);
+      js["survey_geometry"] = HydraulicGeometryToJson(res.survey_geometry);
+      js["survey_profile_csv"] = file + "_survey_profile.csv";
+      plots.push_back(&res.survey_profile);
+      labels.push_back("surveyed profile");
+    }
+    WriteSectionPlot(JoinPath(out_dir, file + ".svg"), plots, labels, h, fmt::format("section {}", line.name));
+    js["plot"] = file + ".svg";
+    LogInfo("section '{}': A = {:.4f} m², B = {:.3f} m, P = {:.3f} m, R = {:.4f} m, max depth {:.3f} m, {} sub-channel(s)",
+            line.name, res.geometry.area_m2, res.geometry.top_width_m, res.geometry.wetted_perimeter_m,
+            res.geometry.hydraulic_radius_m, res.geometry.max_depth_m, res.geometry.parts.size());
+    all.push_back(js);
+    rep.sections.push_back(std::move(res));
+  }
+  if (rep.sections.empty()) ThrowProcessing("sections: none of the {} section lines crosses the mesh", lines.size());
+  Json out;
+  out["water_level_m"] = h;
+  out["sections"] = all;
+  out["warnings"] = rep.warnings;
+  WriteJsonFile(JoinPath(out_dir, "sections.json"), out);
+  Json lj = Json::array();
+  for (const auto& l : lines)
+    lj.push_back({{"name", l.name}, {"start_xy", {l.start_xy.x(), l.start_xy.y()}}, {"end_xy", {l.end_xy.x(), l.end_xy.y()}}});
+  WriteEffectiveOptions(out_dir, "section",
+                        Json{{"water_level_m", h},
+                             {"sensitivity_deltas_m", options.sensitivity_deltas_m},
+                             {"max_join_distance_m", options.cut.max_join_distance_m},
+                             {"min_end_gap_m", options.cut.min_end_gap_m},
+                             {"survey_max_offset_m", options.survey.max_offset_m},
+                             {"mesh", in.mesh_ply},
+                             {"survey", in.survey_csv},
+                             {"lines", lj}});
+  return rep;
+}
+
+}  // namespace rivermetry

@@ -1,0 +1,100 @@
+// The bathymetry stages as file-in / file-out library calls (the CLI commands `water-level`, `surface`,
+// `section` and `rivermetry run` call these). Each writes its outputs atomically into `out_dir` together
+// with options.json (the effective options), and returns its report.
+//
+//   RunWaterLevelStage   observations CSV (image,id,x,y) + cameras.json [+ dem.tif | mesh.ply] [+ cloud.ply]
+//                        -> water_level.json (level, standard uncertainty, points used/rejected, cloud
+//                           cross-check), waterline_points.csv
+//   RunSurfaceStage      merged cloud PLY (dry + corrected underwater, classes optional)
+//                        -> dem.tif (GeoTIFF with CRS, bands elevation + mask), mesh.ply, surface.json
+//   RunSectionStage      mesh.ply and/or surveyed profile CSV (x,y,z) + section lines + water level
+//                        -> <name>_profile.csv (station_m,x,y,z,segment), <name>_survey_profile.csv,
+//                           <name>.svg, sections.json (geometry, sub-channels, gaps, sensitivity +-1,2,3 cm)
+#pragma once
+
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "bathymetry/mesh_section.h"
+#include "bathymetry/section.h"
+#include "bathymetry/surface.h"
+#include "bathymetry/water_level.h"
+#include "core/config.h"
+
+namespace rivermetry {
+
+// ---- Options from YAML / to JSON (keys = field names) ------------------------------------------------------
+DemOptions DemOptionsFromYaml(const YamlReader& y, DemOptions base = {});
+TinOptions TinOptionsFromYaml(const YamlReader& y, TinOptions base = {});
+WaterLevelOptions WaterLevelOptionsFromYaml(const YamlReader& y, WaterLevelOptions base = {});
+Json ToJson(const DemOptions& o);
+Json ToJson(const TinOptions& o);
+Json ToJson(const WaterLevelOptions& o);
+
+// Section lines from GeoJSON (.geojson/.json) or CSV (columns name|id, x0, y0, x1, y1).
+std::vector<ProfileLine> ReadSectionLines(const std::string& path);
+
+// ---- Water level -------------------------------------------------------------------------------------------
+struct WaterLevelStageInputs {
+  std::string observations_csv;  // image,id,x,y water-line pixels (required)
+  std::string cameras_json;      // rivermetry.cameras/1 (required)
+  std::string dem_tif;           // dry-bank surface for single rays (optional)
+  std::string mesh_ply;          // dry-bank surface for single rays (optional, preferred over the DEM)
+  std::string cloud_ply;         // classified cloud for the cross-check (optional)
+};
+struct WaterLevelStageReport {
+  WaterLevelReport level;
+  bool has_cloud_check = false;
+  CloudLevelReport cloud;
+  double cloud_difference_m = 0.0;  // cloud estimate - water-line estimate
+};
+WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const WaterLevelOptions& options,
+                                         const CloudLevelOptions& cloud_options, const std::string& out_dir);
+
+// ---- Surface -----------------------------------------------------------------------------------------------
+struct SurfaceStageOptions {
+  DemOptions dem;
+  TinOptions tin;
+  std::string mesh_from = "dem";  // "dem" (Delaunay of the DEM cells) or "points" (of the cloud itself)
+  void Check() const;
+};
+struct SurfaceStageReport {
+  DemReport dem;
+  TinReport tin;
+  std::string dem_path, mesh_path;
+};
+SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceStageOptions& options,
+                                   const std::string& out_dir);
+
+// ---- Sections ----------------------------------------------------------------------------------------------
+struct SectionStageInputs {
+  std::string mesh_ply;                // surface mesh (optional if survey_csv is given)
+  std::string survey_csv;              // surveyed profile x,y,z (optional if mesh_ply is given)
+  std::vector<ProfileLine> lines;      // section lines; with only a survey, empty = the survey's end points
+  double water_level_m = std::numeric_limits<double>::quiet_NaN();  // or from water_level_json
+  std::string water_level_json;        // {"water_level_m": ...} (the water-level stage's output)
+};
+struct SectionStageOptions {
+  std::vector<double> sensitivity_deltas_m = {0.01, 0.02, 0.03};
+  SectionCutOptions cut;               // how mesh cuts are joined (mesh_section.h)
+  SurveyProfileOptions survey;
+  void Check() const;
+};
+struct SectionResult {
+  Profile profile;                     // from the mesh if given, else the survey
+  bool has_survey = false;
+  Profile survey_profile;
+  HydraulicGeometry geometry;          // of `profile`
+  HydraulicGeometry survey_geometry;   // when both exist
+  std::vector<SensitivityRow> sensitivity;
+};
+struct SectionStageReport {
+  double water_level_m = 0.0;
+  std::vector<SectionResult> sections;
+  std::vector<std::string> warnings;
+};
+SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionStageOptions& options,
+                                   const std::string& out_dir);
+
+}  // namespace rivermetry

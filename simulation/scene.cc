@@ -102,6 +102,7 @@ VirtualRiver::VirtualRiver(const SceneOptions& options) : options_(options) {
   dir_n_ = Eigen::Vector2d(-std::sin(az), std::cos(az));
   std::mt19937_64 rng(options_.seed);
   for (double& p : phase_) p = 2.0 * kPi * double(rng() >> 11) * (1.0 / 9007199254740992.0);
+  BuildShapeTable();
 }
 
 Eigen::Vector2d VirtualRiver::ToRiver(double easting, double northing) const {
@@ -113,7 +114,7 @@ Eigen::Vector2d VirtualRiver::FromRiver(double s, double n) const {
   return Eigen::Vector2d(options_.origin_easting_m, options_.origin_northing_m) + s * dir_s_ + n * dir_n_;
 }
 
-VirtualRiver::Shape VirtualRiver::ShapeAt(double s) const {
+VirtualRiver::Shape VirtualRiver::ShapeAnalytic(double s) const {
   const double w = options_.mean_width_m;
   const double* ph = phase_;
   Shape sh;
@@ -124,7 +125,37 @@ VirtualRiver::Shape VirtualRiver::ShapeAt(double s) const {
   sh.b = 1.0 + 0.35 * (1.0 + std::sin(2 * kPi * s / 27.0 + ph[6]));
   const double xs = sh.a / (sh.a + sh.b);
   sh.fmax_inv = 1.0 / (std::pow(xs, sh.a) * std::pow(1.0 - xs, sh.b));
-  sh.velocity_c = 0.0;  // filled by the velocity functions (needs the Beta function)
+  return sh;
+}
+
+void VirtualRiver::BuildShapeTable() {
+  table_s0_ = -kTablePadM;
+  const int n = int(std::ceil((options_.reach_length_m + 2 * kTablePadM) / kTableStepM)) + 1;
+  table_.resize(n);
+  for (int i = 0; i < n; ++i) table_[i] = ShapeAnalytic(table_s0_ + i * kTableStepM);
+}
+
+VirtualRiver::Shape VirtualRiver::ShapeAt(double s) const {
+  // Catmull-Rom interpolation of the tabulated shape (this interpolant IS the scene definition).
+  const int n = int(table_.size());
+  double u = (s - table_s0_) / kTableStepM;
+  u = std::clamp(u, 1.0, double(n - 3));
+  const int i = std::min(n - 3, int(u));
+  const double t = u - i;
+  const double t2 = t * t, t3 = t2 * t;
+  const double w0 = -0.5 * t3 + t2 - 0.5 * t, w1 = 1.5 * t3 - 2.5 * t2 + 1.0;
+  const double w2 = -1.5 * t3 + 2.0 * t2 + 0.5 * t, w3 = 0.5 * t3 - 0.5 * t2;
+  const Shape& a = table_[i - 1];
+  const Shape& b = table_[i];
+  const Shape& c = table_[i + 1];
+  const Shape& d = table_[i + 2];
+  Shape sh;
+  sh.n_lo = w0 * a.n_lo + w1 * b.n_lo + w2 * c.n_lo + w3 * d.n_lo;
+  sh.n_hi = w0 * a.n_hi + w1 * b.n_hi + w2 * c.n_hi + w3 * d.n_hi;
+  sh.dmax = w0 * a.dmax + w1 * b.dmax + w2 * c.dmax + w3 * d.dmax;
+  sh.a = w0 * a.a + w1 * b.a + w2 * c.a + w3 * d.a;
+  sh.b = w0 * a.b + w1 * b.b + w2 * c.b + w3 * d.b;
+  sh.fmax_inv = w0 * a.fmax_inv + w1 * b.fmax_inv + w2 * c.fmax_inv + w3 * d.fmax_inv;
   return sh;
 }
 
@@ -143,7 +174,7 @@ Eigen::Vector3d VirtualRiver::WaterEdgePoint(double s, int side) const {
 double VirtualRiver::DepthRiver(const Shape& sh, double n) const {
   if (n <= sh.n_lo || n >= sh.n_hi) return 0.0;
   const double xi = (n - sh.n_lo) / (sh.n_hi - sh.n_lo);
-  return sh.dmax * sh.fmax_inv * std::pow(xi, sh.a) * std::pow(1.0 - xi, sh.b);
+  return sh.dmax * sh.fmax_inv * std::exp(sh.a * std::log(xi) + sh.b * std::log1p(-xi));
 }
 
 double VirtualRiver::BedRiver(double s, double n, double easting, double northing) const {

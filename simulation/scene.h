@@ -8,7 +8,9 @@
 //   E = E0 + s cos(az) - n sin(az),   N = N0 + s sin(az) + n cos(az)
 // with az = flow_azimuth_deg measured counter-clockwise from east (a mathematical angle, not a bearing).
 //
-// BED. The water edges n_lo(s) < 0 < n_hi(s) vary smoothly and asymmetrically with s. Inside,
+// BED. The water edges n_lo(s) < 0 < n_hi(s) vary smoothly and asymmetrically with s (sums of sinusoids
+// sampled every 2 cm and interpolated by Catmull-Rom splines: that C1 interpolant is the exact definition;
+// beyond 100 m outside the reach the shape stays constant). Inside,
 //   depth(s, n) = Dmax(s) f(xi),  xi = (n - n_lo)/(n_hi - n_lo),  f = xi^a (1-xi)^b / max(...)
 // with a(s), b(s) in [1, 1.7] so the thalweg xi* = a/(a+b) moves across the channel along the reach.
 // Outside, the bank rises continuously from the water level:
@@ -153,9 +155,13 @@ class VirtualRiver {
 
  private:
   struct Shape {  // the cross-section shape at station s
-    double n_lo, n_hi, dmax, a, b, fmax_inv, velocity_c;
+    double n_lo, n_hi, dmax, a, b, fmax_inv;
   };
-  Shape ShapeAt(double s) const;
+  static constexpr double kTableStepM = 0.02;   // knot spacing of the shape table
+  static constexpr double kTablePadM = 100.0;   // the table extends this far beyond the reach (then constant)
+  Shape ShapeAnalytic(double s) const;          // the sinusoidal shape parameters at the knots
+  void BuildShapeTable();
+  Shape ShapeAt(double s) const;                // Catmull-Rom interpolation of the table
   double DepthRiver(const Shape& sh, double n) const;
   double BedRiver(double s, double n, double easting, double northing) const;
   double CumulativeFlux(const Shape& sh, double xi) const;  // G(s, xi) in [0, 1]
@@ -163,6 +169,8 @@ class VirtualRiver {
   SceneOptions options_;
   Eigen::Vector2d dir_s_, dir_n_;
   double phase_[12];
+  double table_s0_ = 0;
+  std::vector<Shape> table_;
 };
 
 }  // namespace rivermetry

@@ -1,0 +1,60 @@
+// `rivermetry simulate --preset small|reach --out DIR [--seed N]`: the virtual river survey with exact
+// truth (photos, GCPs, GNSS, water lines, videos, truth.json). See simulation/survey.h, docs/simulation.md.
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/command.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "simulation/survey.h"
+
+namespace rivermetry {
+namespace {
+
+void SetupSimulate(CLI::App* sub) {
+  struct Args {
+    std::string preset = "small";
+    std::string out;
+    uint64_t seed = 1;
+    bool no_video = false;
+    int threads = 2;
+    double water_level_m = -1e300;
+    double discharge_m3s = -1;
+    double duration_s = -1;
+  };
+  auto a = std::make_shared<Args>();
+  sub->add_option("--preset", a->preset, "small (tests, < 1 min) or reach (demo, ~1 cm GSD, 1080p video)")
+      ->capture_default_str();
+  sub->add_option("--out", a->out, "output directory")->required();
+  sub->add_option("--seed", a->seed, "random seed (same seed, same bytes)")->capture_default_str();
+  sub->add_flag("--no-video", a->no_video, "skip the videos");
+  sub->add_option("--threads", a->threads, "rendering threads")->capture_default_str();
+  sub->add_option("--water-level", a->water_level_m, "override the water level (m)");
+  sub->add_option("--discharge", a->discharge_m3s, "override the true discharge (m^3/s)");
+  sub->add_option("--duration", a->duration_s, "override the video duration (s)");
+  sub->callback([a]() {
+    SurveyOptions o = SurveyPreset(a->preset);
+    o.seed = a->seed;
+    o.videos = !a->no_video;
+    o.render.threads = a->threads;
+    o.video.threads = a->threads;
+    if (a->water_level_m > -1e299) o.scene.water_level_m = a->water_level_m;
+    if (a->discharge_m3s >= 0) o.scene.discharge_m3s = a->discharge_m3s;
+    if (a->duration_s >= 0) o.video.duration_s = a->duration_s;
+    const SurveyReport r = GenerateSurvey(o, a->out);
+    std::cout << fmt::format(
+        "simulate: preset {} -> {}: {} photos ({:.2f} Mpixel/s), {} GCP and {} water-line observations, "
+        "{} video frames per view ({:.1f} frames/s), {:.1f} s total\n",
+        o.preset, r.out_dir, r.photos, r.photo_pixels_per_second * 1e-6, r.gcp_observations,
+        r.waterline_observations, r.video.frames, r.video.frames_per_second, r.seconds_total);
+  });
+}
+
+const bool kSimulate =
+    RegisterCommand({"simulate", "Generate the virtual river survey with exact truth (photos, videos, truth.json)",
+                     SetupSimulate});
+
+}  // namespace
+}  // namespace rivermetry

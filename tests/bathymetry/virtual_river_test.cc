@@ -7,8 +7,12 @@
 #include "bathymetry/mesh_section.h"
 #include "bathymetry/section.h"
 #include "bathymetry/surface.h"
+#include "bathymetry/stages.h"
 #include "bathymetry/water_level.h"
+#include "core/csv.h"
 #include "core/error.h"
+#include "core/file_util.h"
+#include "core/ply.h"
 #include "simulation/scene.h"
 #include "tests/test_util.h"
 
@@ -99,33 +103,39 @@ TriangleMesh* VirtualRiverTest::mesh_ = nullptr;
 TriangleMesh* VirtualRiverTest::point_mesh_ = nullptr;
 PointCloud* VirtualRiverTest::cloud_ = nullptr;
 
-TEST_F(VirtualRiverTest, WaterLevelFromWaterLineWithinOneCentimetre) {
-  const VirtualRiver& r = *river_;
+// Four cameras, two on each bank, 7 m above the water, looking across the river; water-line pixels of the
+// true water edge every metre on both banks with 0.5 px noise. Even stations share one id across images.
+void MakeWaterLine(const VirtualRiver& r, std::vector<PosedImage>* images, std::vector<ImageObservation>* obs) {
   const double level = r.WaterLevel();
-  // Four cameras, two on each bank, 7 m above the water, looking across the river.
-  std::vector<PosedImage> images;
   int k = 0;
   for (double s : {12.0, 28.0})
     for (int side : {-1, 1}) {
       const Eigen::Vector2d c = r.FromRiver(s, side * 11.0), t = r.FromRiver(s, -side * 3.0);
-      images.push_back(LookAt("img" + std::to_string(k++) + ".jpg", {c.x(), c.y(), level + 7}, {t.x(), t.y(), level}));
+      images->push_back(LookAt("img" + std::to_string(k++) + ".jpg", {c.x(), c.y(), level + 7}, {t.x(), t.y(), level}));
     }
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0.0, 0.5);
-  std::vector<ImageObservation> obs;
   for (double s = 4; s <= 36; s += 1.0)
     for (int side : {-1, 1}) {
       const Eigen::Vector3d p = r.WaterEdgePoint(s, side);
       const std::string id = "wl_" + std::to_string(static_cast<int>(s)) + (side < 0 ? "R" : "L");
       const bool shared = static_cast<int>(s) % 2 == 0;  // half the ids identified across images
-      for (const PosedImage& im : images) {
+      for (const PosedImage& im : *images) {
         const Eigen::Vector3d pc = im.cam_from_world.Apply(p);
         if (pc.z() <= 0) continue;
         const Eigen::Vector2d px = im.camera.Project(pc) + Eigen::Vector2d(noise(rng), noise(rng));
         if (!im.camera.IsInImage(px, 5)) continue;
-        obs.push_back({im.name, shared ? id : id + "@" + im.name, px});
+        obs->push_back({im.name, shared ? id : id + "@" + im.name, px});
       }
     }
+}
+
+TEST_F(VirtualRiverTest, WaterLevelFromWaterLineWithinOneCentimetre) {
+  const VirtualRiver& r = *river_;
+  const double level = r.WaterLevel();
+  std::vector<PosedImage> images;
+  std::vector<ImageObservation> obs;
+  MakeWaterLine(r, &images, &obs);
   // Three gross mistakes: the line marked 40 px too high, and an observation in an image without pose.
   for (int m = 0; m < 3; ++m) {
     ImageObservation bad = obs[5 + 17 * m];
@@ -209,6 +219,78 @@ TEST_F(VirtualRiverTest, SectionsMatchTruth) {
       EXPECT_NEAR(d_est, d_true, 0.03 * std::abs(d_true)) << line.name << " delta " << row.delta_m;
     }
   }
+}
+
+// The file-in / file-out chain: cloud PLY -> surface (GeoTIFF + mesh) -> water level (cameras.json +
+// observations CSV) -> sections (GeoJSON lines, water_level.json), as `rivermetry run` chains them.
+TEST_F(VirtualRiverTest, StagesChainThroughFiles) {
+  const VirtualRiver& r = *river_;
+  const std::string dir = testing::TempDir("bathy_stages");
+  WritePlyPointCloud(dir + "/cloud.ply", *cloud_);
+  SurfaceStageOptions so;
+  so.dem.cell_size_m = 0.1;
+  so.dem.epsg = 32633;
+  const SurfaceStageReport sr = RunSurfaceStage(dir + "/cloud.ply", so, dir + "/surface");
+  EXPECT_EQ(ReadDemGeoTiff(sr.dem_path).epsg, 32633);
+  EXPECT_TRUE(FileExists(dir + "/surface/options.json"));
+  EXPECT_GT(sr.tin.faces, 100000u);
+
+  std::vector<PosedImage> images;
+  std::vector<ImageObservation> obs;
+  MakeWaterLine(r, &images, &obs);
+  WriteJsonFile(dir + "/cameras.json", PosedImagesToJson(images));
+  WriteImageObservations(dir + "/waterline.csv", obs);
+  WaterLevelStageInputs wi;
+  wi.observations_csv = dir + "/waterline.csv";
+  wi.cameras_json = dir + "/cameras.json";
+  wi.mesh_ply = sr.mesh_path;
+  wi.cloud_ply = dir + "/cloud.ply";
+  const WaterLevelStageReport wr = RunWaterLevelStage(wi, {}, {}, dir + "/level");
+  EXPECT_NEAR(wr.level.water_level_m, r.WaterLevel(), 0.01);
+  ASSERT_TRUE(wr.has_cloud_check);
+  EXPECT_NEAR(wr.cloud.water_level_m, r.WaterLevel(), 0.01);
+  const Json wj = LoadJsonFile(dir + "/level/water_level.json");
+  EXPECT_NEAR(wj["water_level_m"].get<double>(), wr.level.water_level_m, 1e-12);
+  EXPECT_TRUE(wj.contains("standard_uncertainty_m"));
+
+  // Section lines as GeoJSON, plus one that misses the mesh (reported, not fatal).
+  Json fc = {{"type", "FeatureCollection"}, {"features", Json::array()}};
+  const auto truth = r.TruthSections();
+  for (const SectionLine& l : truth)
+    fc["features"].push_back({{"type", "Feature"},
+                              {"properties", {{"name", l.id}}},
+                              {"geometry", {{"type", "LineString"}, {"coordinates", {{l.a.x(), l.a.y()}, {l.b.x(), l.b.y()}}}}}});
+  const Eigen::Vector2d fa = r.FromRiver(300, -5), fb = r.FromRiver(300, 5);
+  fc["features"].push_back({{"type", "Feature"},
+                            {"properties", {{"name", "far away"}}},
+                            {"geometry", {{"type", "LineString"}, {"coordinates", {{fa.x(), fa.y()}, {fb.x(), fb.y()}}}}}});
+  WriteJsonFile(dir + "/lines.geojson", fc);
+  SectionStageInputs si;
+  si.mesh_ply = sr.mesh_path;
+  si.lines = ReadSectionLines(dir + "/lines.geojson");
+  si.water_level_json = dir + "/level/water_level.json";
+  const SectionStageReport xr = RunSectionStage(si, {}, dir + "/sections");
+  ASSERT_EQ(xr.sections.size(), truth.size());
+  for (size_t k = 0; k < truth.size(); ++k) {
+    const SectionTruth t = r.TrueSection(truth[k], r.WaterLevel());
+    // The level here is the estimated one: allow its error times the top width on top of 2 %.
+    const double tol = 0.02 * t.wetted_area_m2 + std::abs(xr.water_level_m - r.WaterLevel()) * t.top_width_m;
+    EXPECT_NEAR(xr.sections[k].geometry.area_m2, t.wetted_area_m2, tol) << truth[k].id;
+    EXPECT_EQ(xr.sections[k].sensitivity.size(), 7u);
+    EXPECT_TRUE(FileExists(dir + "/sections/" + truth[k].id + "_profile.csv"));
+    EXPECT_TRUE(FileExists(dir + "/sections/" + truth[k].id + ".svg"));
+  }
+  bool missed = false;
+  for (const auto& w : xr.warnings) missed |= w.find("misses the mesh") != std::string::npos;
+  EXPECT_TRUE(missed);
+  // The discharge stage reads the profile CSV back.
+  const Profile back = ReadProfileCsv(dir + "/sections/" + truth[0].id + "_profile.csv");
+  EXPECT_NEAR(WettedArea(back, xr.water_level_m), xr.sections[0].geometry.area_m2, 1e-3);
+  // Only lines that miss: a processing error; no water level: an input error.
+  si.lines = {si.lines.back()};
+  EXPECT_THROW(RunSectionStage(si, {}, dir + "/none"), ProcessingError);
+  si.water_level_json.clear();
+  EXPECT_THROW(RunSectionStage(si, {}, dir + "/none"), InputError);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "velocimetry/ncc.h"
 
 #include <cmath>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -86,6 +87,61 @@ void Quadratic2d(const F& R, bool log_scores, double* ox, double* oy) {
   *oy = Parabola(v[0][1], v[1][1], v[2][1]);
 }
 
+// TM_CCOEFF_NORMED computed directly (faster than cv::matchTemplate's DFT path for the small windows of
+// particle tracking): score = sum(T' W) / sqrt(sum(T'^2) * (sum(W^2) - sum(W)^2 / N)), T' = T - mean(T).
+void NccSurface(const cv::Mat& window, const cv::Mat& templ, cv::Mat* result) {
+  const int t = templ.cols, w = window.cols, n = w - t + 1;
+  const int N = t * t;
+  thread_local std::vector<float> tz;
+  tz.resize(N);
+  double mean = 0;
+  for (int a = 0; a < t; ++a)
+    for (int b = 0; b < t; ++b) mean += templ.at<uint8_t>(a, b);
+  mean /= N;
+  double st2 = 0;
+  for (int a = 0; a < t; ++a)
+    for (int b = 0; b < t; ++b) {
+      tz[a * t + b] = float(templ.at<uint8_t>(a, b) - mean);
+      st2 += double(tz[a * t + b]) * tz[a * t + b];
+    }
+  // Integral sums of the window.
+  thread_local std::vector<double> is, iq;
+  is.assign((w + 1) * (w + 1), 0.0);
+  iq.assign((w + 1) * (w + 1), 0.0);
+  thread_local std::vector<float> wf;
+  wf.resize(w * w);
+  for (int y = 0; y < w; ++y) {
+    const uint8_t* row = window.ptr<uint8_t>(y);
+    double rs = 0, rq = 0;
+    for (int x = 0; x < w; ++x) {
+      const double v = row[x];
+      wf[y * w + x] = float(v);
+      rs += v;
+      rq += v * v;
+      is[(y + 1) * (w + 1) + x + 1] = is[y * (w + 1) + x + 1] + rs;
+      iq[(y + 1) * (w + 1) + x + 1] = iq[y * (w + 1) + x + 1] + rq;
+    }
+  }
+  result->create(n, n, CV_32F);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      float cross = 0;
+      for (int a = 0; a < t; ++a) {
+        const float* wr = &wf[(i + a) * w + j];
+        const float* tr = &tz[a * t];
+        for (int b = 0; b < t; ++b) cross += tr[b] * wr[b];
+      }
+      auto box = [&](const std::vector<double>& I) {
+        return I[(i + t) * (w + 1) + j + t] - I[i * (w + 1) + j + t] - I[(i + t) * (w + 1) + j] + I[i * (w + 1) + j];
+      };
+      const double sw = box(is), sq = box(iq);
+      const double var = sq - sw * sw / N;
+      const double den = std::sqrt(std::max(0.0, var) * st2);
+      result->at<float>(i, j) = den > 1e-9 ? float(cross / den) : 0.f;
+    }
+  }
+}
+
 }  // namespace
 
 NccMatch MatchTemplateNcc(const cv::Mat& gray, const cv::Mat& templ, cv::Point2d predicted_center, int margin_px,
@@ -99,7 +155,8 @@ NccMatch MatchTemplateNcc(const cv::Mat& gray, const cv::Mat& templ, cv::Point2d
   if (x0 < 0 || y0 < 0 || x0 + w > gray.cols || y0 + w > gray.rows) return m;
   const cv::Mat window = gray(cv::Rect(x0, y0, w, w));
   cv::Mat result;
-  cv::matchTemplate(window, templ, result, cv::TM_CCOEFF_NORMED);
+  if (2 * margin_px + 1 <= 41 && t <= 41) NccSurface(window, templ, &result);
+  else cv::matchTemplate(window, templ, result, cv::TM_CCOEFF_NORMED);
   double max_v;
   cv::Point max_loc;
   cv::minMaxLoc(result, nullptr, &max_v, nullptr, &max_loc);

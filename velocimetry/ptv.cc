@@ -74,6 +74,7 @@ Json PtvOptions::ToJson() const {
                     {"quality_level", detection.quality_level},
                     {"min_distance_px", detection.min_distance_px},
                     {"block_size_px", detection.block_size_px},
+                    {"grid_cells", detection.grid_cells},
                     {"min_brightness", detection.min_brightness},
                     {"cluster_radius_px", detection.cluster_radius_px},
                     {"cluster_max_neighbours", detection.cluster_max_neighbours}};
@@ -120,6 +121,7 @@ Json PtvOptions::ToJson() const {
   j["min_registered_fraction"] = min_registered_fraction;
   j["max_incidence_deg"] = max_incidence_deg;
   j["velocity_method"] = velocity_method;
+  j["fail_when_no_track"] = fail_when_no_track;
   return j;
 }
 
@@ -344,6 +346,15 @@ std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, 
   return out;
 }
 
+void RequireTracks(const PtvReport& rep) {
+  if (rep.tracks_kept > 0) return;
+  std::string why, stops;
+  for (const auto& [k, v] : rep.rejected_by) why += fmt::format(" {}={}", k, v);
+  for (const auto& [k, v] : rep.tracking.stop_reasons) stops += fmt::format(" {}={}", k, v);
+  ThrowProcessing("ptv: no track survived the filters ({} tracks from {} frames; rejected:{}; track ends:{})",
+                  rep.tracks_total, rep.frames.frames_delivered, why.empty() ? " none detected" : why, stops);
+}
+
 PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   options.Check();
   inputs.camera.Check();
@@ -433,12 +444,7 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   rep.seconds_georeferencing = Seconds(t_geo);
   rep.seconds_total = Seconds(t_start);
   rep.frames_per_second = rep.seconds_total > 0 ? seq / rep.seconds_total : 0;
-  if (rep.tracks_kept == 0) {
-    std::string why;
-    for (const auto& [k, v] : rep.rejected_by) why += fmt::format(" {}={}", k, v);
-    ThrowProcessing("ptv: no track survived the filters ({} tracks from {} frames; rejected:{})", rep.tracks_total, seq,
-                    why.empty() ? " none detected" : why);
-  }
+  if (options.fail_when_no_track) RequireTracks(rep);
   LogInfo("ptv: {} frames, {} tracks, {} kept, median speed {:.3f} m/s, {:.1f} frames/s", seq, rep.tracks_total,
           rep.tracks_kept, rep.speed_median_m_s, rep.frames_per_second);
   return result;

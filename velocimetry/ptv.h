@@ -38,6 +38,8 @@ struct PtvOptions {
   double min_registered_fraction = 0.5;    // fewer registered frames: ProcessingError
   double max_incidence_deg = 85;           // rays flatter than this to the water plane's normal are dropped
   std::string velocity_method = "fit";     // fit (least squares over all points) or endpoints (paper)
+  bool fail_when_no_track = true;          // RunPtv throws ProcessingError when no track survives (the CLI
+                                           // sets false, writes the outputs for diagnosis, then RequireTracks)
   void Check() const;
   Json ToJson() const;
 };
@@ -89,6 +91,9 @@ struct PtvResult {
 // Runs the chain on a video. InputError for bad inputs (unreadable video, empty mask, water behind the
 // camera), ProcessingError when co-registration fails on most frames or no track survives.
 PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options);
+
+// ProcessingError naming the per-filter counts when no track survived.
+void RequireTracks(const PtvReport& report);
 
 // Georeferencing and object-space filtering of given tracks (used by RunPtv; callable on its own).
 // `homographies`: per source frame index, ref_from_frame in undistorted pixels (empty map: fixed camera);

@@ -18,6 +18,7 @@ void ResectionOptions::Check() const {
   RM_CHECK_OPTION(min_spread_ratio >= 0 && min_spread_ratio < 1, "resection.min_spread_ratio", min_spread_ratio);
   RM_CHECK_OPTION(min_image_spread_px >= 0, "resection.min_image_spread_px", min_image_spread_px);
   RM_CHECK_OPTION(outlier_threshold_px > 0, "resection.outlier_threshold_px", outlier_threshold_px);
+  RM_CHECK_OPTION(outlier_median_factor >= 1, "resection.outlier_median_factor", outlier_median_factor);
   RM_CHECK_OPTION(max_rms_px > 0, "resection.max_rms_px", max_rms_px);
   RM_CHECK_OPTION(huber_px > 0, "resection.huber_px", huber_px);
   RM_CHECK_OPTION(pixel_sigma_px > 0, "resection.pixel_sigma_px", pixel_sigma_px);
@@ -152,6 +153,31 @@ std::vector<double> ReprojectionResiduals(const Camera& camera, const Rigid3d& c
   return r;
 }
 
+Json ToJson(const ResectionReport& r) {
+  Json j;
+  const Eigen::Quaterniond& q = r.cam_from_world.rotation;
+  j["cam_from_world"] = {{"qvec_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+                         {"tvec", {r.cam_from_world.translation.x(), r.cam_from_world.translation.y(),
+                                   r.cam_from_world.translation.z()}}};
+  j["center_in_world"] = {r.center_in_world.x(), r.center_in_world.y(), r.center_in_world.z()};
+  j["center_std_m"] = {r.center_std_m.x(), r.center_std_m.y(), r.center_std_m.z()};
+  j["rotation_std_deg"] = {r.rotation_std_deg.x(), r.rotation_std_deg.y(), r.rotation_std_deg.z()};
+  j["sigma0_px"] = r.sigma0_px;
+  j["rms_reprojection_px"] = r.rms_px;
+  j["max_reprojection_px"] = r.max_px;
+  j["gcps"] = r.num_gcps;
+  j["inliers"] = r.num_inliers;
+  j["redundancy"] = r.redundancy;
+  j["start_solver"] = r.start_solver;
+  j["spread_ratio"] = r.spread_ratio;
+  j["relief_ratio"] = r.relief_ratio;
+  Json per = Json::array();
+  for (size_t i = 0; i < r.ids.size(); ++i)
+    per.push_back({{"id", r.ids[i]}, {"residual_px", r.residual_px[i]}, {"inlier", bool(r.inlier[i])}});
+  j["residuals"] = per;
+  return j;
+}
+
 ResectionReport ResectCamera(const Camera& camera, const std::vector<GcpPixel>& gcps, const ResectionOptions& options) {
   options.Check();
   camera.Check();
@@ -199,7 +225,11 @@ ResectionReport ResectCamera(const Camera& camera, const std::vector<GcpPixel>& 
     int worst = -1;
     for (int i : use)
       if (worst < 0 || res[i] > res[worst]) worst = i;
-    if (res[worst] <= options.outlier_threshold_px) break;
+    std::vector<double> in_res;
+    for (int i : use) in_res.push_back(res[i]);
+    std::nth_element(in_res.begin(), in_res.begin() + in_res.size() / 2, in_res.end());
+    const double median = in_res[in_res.size() / 2];
+    if (res[worst] <= options.outlier_threshold_px || res[worst] <= options.outlier_median_factor * median) break;
     use.erase(std::find(use.begin(), use.end(), worst));
   }
   rep.inlier.assign(world.size(), false);

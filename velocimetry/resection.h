@@ -8,8 +8,9 @@
 //    the smallest robust cost wins (guards against one solver's local minimum).
 // 3. Refinement: Ceres, Huber loss, parameters = rotation (angle-axis of cam_from_world) and the camera
 //    centre in the world (so the covariance speaks of the centre directly).
-// 4. Robust rejection: while the worst GCP residual exceeds `outlier_threshold_px` and the remaining GCPs
-//    keep redundancy, that GCP is dropped and the pose re-solved.
+// 4. Robust rejection: while the worst GCP residual exceeds both `outlier_threshold_px` and
+//    `outlier_median_factor` x the median residual (a gross error, not the spread of hand-clicked GCPs)
+//    and the remaining GCPs keep redundancy, that GCP is dropped and the pose re-solved.
 // 5. Precision: covariance of (rotation, centre) scaled by the a-posteriori variance factor
 //    (sigma0^2 = sum r^2 / (2n - 6), or `pixel_sigma_px`^2 when the redundancy is too small); a rank-deficient
 //    covariance (not identifiable) is an error.
@@ -22,6 +23,7 @@
 #include <Eigen/Core>
 
 #include "core/camera.h"
+#include "core/config.h"
 #include "core/geometry.h"
 
 namespace rivermetry {
@@ -36,8 +38,9 @@ struct ResectionOptions {
   int min_gcps = 4;                      // fewer GCPs is an InputError (4 is the least that can be checked)
   double min_spread_ratio = 0.02;        // world point spread: 2nd / 1st principal extent (collinearity gate)
   double min_image_spread_px = 20;       // image point spread: 2nd principal extent in px
-  double outlier_threshold_px = 5.0;     // a GCP whose residual exceeds this is rejected (if redundancy allows)
-  double max_rms_px = 3.0;               // final RMS reprojection error above this is a ProcessingError
+  double outlier_threshold_px = 5.0;     // a GCP is rejected when its residual exceeds this AND
+  double outlier_median_factor = 3.0;    // this factor times the median residual (if redundancy allows)
+  double max_rms_px = 6.0;               // final RMS reprojection error above this is a ProcessingError
   double huber_px = 2.0;                 // Huber loss scale in the refinement
   double pixel_sigma_px = 1.0;           // a-priori image measurement sigma (used when redundancy < 2)
   bool reject_outliers = true;           // robust rejection of bad GCPs
@@ -64,6 +67,9 @@ struct ResectionReport {
 // Throws InputError for too few / collinear GCPs or bad values, ProcessingError when no pose fits.
 ResectionReport ResectCamera(const Camera& camera, const std::vector<GcpPixel>& gcps,
                              const ResectionOptions& options = {});
+
+// The report as JSON (pose as quaternion w,x,y,z + translation, centre, precision, residuals per GCP).
+Json ToJson(const ResectionReport& report);
 
 // Reprojection residuals (px) of GCPs under a pose (NaN for points behind the camera).
 std::vector<double> ReprojectionResiduals(const Camera& camera, const Rigid3d& cam_from_world,

@@ -17,6 +17,7 @@ void DetectionOptions::Check() const {
   RM_CHECK_OPTION(quality_level > 0 && quality_level < 1, "detection.quality_level", quality_level);
   RM_CHECK_OPTION(min_distance_px >= 0, "detection.min_distance_px", min_distance_px);
   RM_CHECK_OPTION(block_size_px >= 3, "detection.block_size_px", block_size_px);
+  RM_CHECK_OPTION(grid_cells >= 1 && grid_cells <= 64, "detection.grid_cells", grid_cells);
   RM_CHECK_OPTION(min_brightness >= 0 && min_brightness <= 255, "detection.min_brightness", min_brightness);
   RM_CHECK_OPTION(cluster_radius_px > 0, "detection.cluster_radius_px", cluster_radius_px);
   RM_CHECK_OPTION(cluster_max_neighbours >= -1, "detection.cluster_max_neighbours", cluster_max_neighbours);
@@ -191,13 +192,21 @@ struct ParticleTracker::Impl {
   void Detect(int seq, int64_t frame_index, double time_s, const cv::Mat& gray) {
     ++counts.detection_rounds;
     std::vector<cv::Point2f> corners;
-    cv::goodFeaturesToTrack(gray(bbox), corners, det.max_features, det.quality_level, det.min_distance_px, mask(bbox),
-                            det.block_size_px, false);
+    const int g = det.grid_cells;
+    const int per_cell = std::max(1, det.max_features / (g * g));
+    for (int cy = 0; cy < g; ++cy)
+      for (int cx = 0; cx < g; ++cx) {
+        const int x0 = bbox.x + bbox.width * cx / g, x1 = bbox.x + bbox.width * (cx + 1) / g;
+        const int y0 = bbox.y + bbox.height * cy / g, y1 = bbox.y + bbox.height * (cy + 1) / g;
+        const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
+        if (cell.width < det.block_size_px + 2 || cell.height < det.block_size_px + 2) continue;
+        if (cv::countNonZero(mask(cell)) == 0) continue;
+        std::vector<cv::Point2f> c;
+        cv::goodFeaturesToTrack(gray(cell), c, g == 1 ? det.max_features : per_cell, det.quality_level,
+                                det.min_distance_px, mask(cell), det.block_size_px, false);
+        for (auto& p : c) corners.emplace_back(p.x + float(cell.x), p.y + float(cell.y));
+      }
     counts.features_detected += int64_t(corners.size());
-    for (auto& c : corners) {
-      c.x += float(bbox.x);
-      c.y += float(bbox.y);
-    }
     std::vector<bool> keep(corners.size(), true);
     if (det.min_brightness > 0) {
       for (size_t i = 0; i < corners.size(); ++i) {

@@ -2,7 +2,7 @@
 // filters.
 //
 // Detection (every `detect_every_n_frames` frames, in the search mask's bounding box): Shi-Tomasi corners
-// (cv::goodFeaturesToTrack) inside the mask; features darker than `min_brightness` are dropped, and
+// (cv::goodFeaturesToTrack) inside the mask, per grid cell; features darker than `min_brightness` are dropped, and
 // features with more than `cluster_max_neighbours` other features within `cluster_radius_px` are dropped
 // as sun glare.
 //
@@ -34,6 +34,9 @@ struct DetectionOptions {
   double quality_level = 0.01;      // Shi-Tomasi: relative corner quality
   double min_distance_px = 7;       // between detected features
   int block_size_px = 5;            // Shi-Tomasi neighbourhood
+  int grid_cells = 6;               // detection per cell of a grid x grid division of the mask's bounding box
+                                    // (quality relative to each cell's best corner, max_features / cells each),
+                                    // so strong bank texture does not take all features; 1 = whole box
   int min_brightness = 0;           // features darker than this grey value are dropped (0: off)
   double cluster_radius_px = 15;    // glare test radius
   int cluster_max_neighbours = 12;  // more neighbours than this within the radius: glare, dropped (-1: off)

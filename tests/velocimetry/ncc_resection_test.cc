@@ -140,3 +140,28 @@ TEST(Resection, BadGeometryIsAnInputError) {
 
 }  // namespace
 }  // namespace rivermetry
+
+namespace rivermetry {
+namespace {
+
+TEST(Ncc, DirectSurfaceMatchesOpenCv) {
+  // MatchTemplateNcc uses its own NCC for small windows; it must agree with cv::matchTemplate.
+  const cv::Mat a = testing::Texture(120, 120, 21, 1.2);
+  cv::Mat t;
+  ASSERT_TRUE(ExtractTemplate(a, cv::Point2d(60.3, 58.7), 11, &t));
+  for (int margin : {7, 30}) {  // 7: direct path, 30: OpenCV path
+    const NccMatch m = MatchTemplateNcc(a, t, cv::Point2d(60, 59), margin, SubpixelMethod::kParabola);
+    ASSERT_TRUE(m.ok);
+    EXPECT_NEAR(m.center.x, 60.3, 0.1);
+    EXPECT_NEAR(m.center.y, 58.7, 0.1);
+    cv::Mat ref;
+    const int x0 = 60 - 5 - margin, y0 = 59 - 5 - margin, w = 11 + 2 * margin;
+    cv::matchTemplate(a(cv::Rect(x0, y0, w, w)), t, ref, cv::TM_CCOEFF_NORMED);
+    double mx;
+    cv::minMaxLoc(ref, nullptr, &mx);
+    EXPECT_NEAR(m.score, mx, 1e-4);
+  }
+}
+
+}  // namespace
+}  // namespace rivermetry

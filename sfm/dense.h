@@ -40,7 +40,7 @@ struct DenseOptions {
   int disp12_max_diff = 1;           // SGBM left-right consistency (px)
   int speckle_window = 100;          // SGBM speckle filter window (0 = off)
   double depth_margin = 0.25;        // relative margin around the sparse depth range
-  int sample_step_px = 1;            // every n-th matched pixel (matching resolution) becomes a point
+  int sample_step_px = 2;            // every n-th matched pixel (matching resolution) becomes a point
   double min_ray_angle_deg = 1.5;    // triangulation angle lower bound
   double max_ray_distance_px = 1.0;  // closest-approach distance of the two rays, in matching pixels
   double consistency_rel = 0.01;     // depth agreement in a third view: |dz| / z

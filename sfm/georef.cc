@@ -510,23 +510,33 @@ std::vector<GnssPosition> GnssFromExif(const std::string& images_dir, const std:
 std::vector<GnssPosition> ReadGnssCsv(const std::string& path, int utm_zone) {
   const CsvTable t = CsvTable::Read(path);
   const int ci = t.Column("image");
-  const bool geographic = t.HasColumn("lat") || t.HasColumn("latitude");
+  auto any = [&](std::initializer_list<const char*> names) {
+    for (const char* n : names)
+      if (t.HasColumn(n)) return true;
+    return false;
+  };
   auto col = [&](std::initializer_list<const char*> names) {
     for (const char* n : names)
       if (t.HasColumn(n)) return t.Column(n);
     return t.Column(*names.begin());  // throws naming the missing column
   };
+  // Projected columns are preferred when both are present (rivermetry simulate writes both).
+  const bool projected = any({"X", "E", "easting", "easting_m"});
+  const bool geographic = !projected && any({"lat", "latitude", "latitude_deg"});
+  if (!projected && !geographic)
+    ThrowInput("{}: GNSS CSV needs columns image + X,Y,Z (or easting_m,northing_m,height_m) or lat,lon,alt", path);
   int c1, c2, c3;
   if (geographic) {
-    c1 = col({"lat", "latitude"});
-    c2 = col({"lon", "longitude"});
-    c3 = col({"alt", "altitude", "height"});
+    c1 = col({"lat", "latitude", "latitude_deg"});
+    c2 = col({"lon", "longitude", "longitude_deg"});
+    c3 = col({"alt", "altitude", "height", "height_m"});
   } else {
-    c1 = col({"X", "E", "easting"});
-    c2 = col({"Y", "N", "northing"});
-    c3 = col({"Z", "H", "height"});
+    c1 = col({"X", "E", "easting", "easting_m"});
+    c2 = col({"Y", "N", "northing", "northing_m"});
+    c3 = col({"Z", "H", "height_utm_m", "height", "height_m"});
   }
-  const int sxy = t.Find("sigma_xy"), sz = t.Find("sigma_z");
+  const int sxy = t.Find("sigma_xy") >= 0 ? t.Find("sigma_xy") : t.Find("sigma_xy_m");
+  const int sz = t.Find("sigma_z") >= 0 ? t.Find("sigma_z") : t.Find("sigma_z_m");
   std::vector<GnssPosition> out;
   std::set<std::string> seen;
   int zone = utm_zone;

@@ -77,7 +77,8 @@ TEST(VirtualRiverRefraction, ThreeMethodsAgainstTruth) {
   const double W = river.WaterLevel();
   std::mt19937 rng(2024);
   MultimediaOptions mm;
-  AngleCorrectionOptions ac;
+  AngleCorrectionOptions ac, ac_median;
+  ac_median.aggregation = DepthAggregation::kMedian;
   MultimediaScratch scratch;
   std::vector<double> depth_scratch;
 
@@ -119,7 +120,7 @@ TEST(VirtualRiverRefraction, ThreeMethodsAgainstTruth) {
   std::cout << "\n| method | points | median abs dz (m) | median abs dz / depth | p95 abs dz (m) | mean dz (m) |\n"
                "|---|---|---|---|---|---|\n";
   for (const Scenario& sc : {Scenario{"all views", false}, Scenario{"two views", true}}) {
-    Errors naive, multi, angle, constant;
+    Errors naive, multi, angle, angle_median, constant;
     std::vector<double> apparent_ratio;
     for (const Eigen::Vector3d& p : bed) {
       std::vector<Observation> obs = ObservePoint(p, cams, water, ind, 0.4, &rng, 5.0);
@@ -147,12 +148,15 @@ TEST(VirtualRiverRefraction, ThreeMethodsAgainstTruth) {
       if (W - apparent.z() > 0) {
         const AngleCorrectedPoint a = AngleCorrectPoint(apparent, cams, water, ind, ac, &depth_scratch);
         if (a.ok()) angle.Add(a.point_in_world.z(), p.z(), depth);
+        const AngleCorrectedPoint am = AngleCorrectPoint(apparent, cams, water, ind, ac_median, &depth_scratch);
+        if (am.ok()) angle_median.Add(am.point_in_world.z(), p.z(), depth);
         constant.Add(W - ConstantCorrectedDepth(W - apparent.z(), ind), p.z(), depth);
       }
     }
     std::cout << naive.Row("uncorrected (" + sc.name + ")") << "\n"
               << multi.Row("multimedia (" + sc.name + ")") << "\n"
               << angle.Row("angle, Dietrich (" + sc.name + ")") << "\n"
+              << angle_median.Row("angle, median (" + sc.name + ")") << "\n"
               << constant.Row("constant x1.333 (" + sc.name + ")") << "\n";
     ASSERT_GT(multi.dz.size(), 500u) << sc.name;
     // The uncorrected bed is too shallow by about a quarter of the depth.

@@ -19,6 +19,7 @@ namespace {
 void SetupDischarge(CLI::App* sub) {
   struct Args {
     discharge::DischargeStageInputs in;
+    std::vector<std::string> profiles;
     std::string out, config;
     std::string fill, method, model;
     int stations = 0, min_tracks = 0, draws = 0;
@@ -29,7 +30,10 @@ void SetupDischarge(CLI::App* sub) {
   };
   auto a = std::make_shared<Args>();
   std::map<std::string, CLI::Option*> opt;
-  sub->add_option("--profile", a->in.profile_csv, "section profile CSV: [station|station_m,]X,Y,Z")->required();
+  sub->add_option("--profile", a->profiles,
+                  "section profile CSV(s): [section|id,][station|station_m,]X,Y,Z; several sections go to "
+                  "--out/<section id>/ plus a summary")
+      ->required();
   sub->add_option("--section", a->in.section_id, "section id when the profile CSV holds several (column section|id)");
   sub->add_option("--tracks", a->in.tracks_csv, "tracks CSV: x,y,vx,vy (or velocimetry velocities.csv)")->required();
   sub->add_option("--water-level-json", a->in.water_level_json,
@@ -80,6 +84,19 @@ void SetupDischarge(CLI::App* sub) {
     if (given("seed")) o.seed = a->seed;
     if (given("bed-std")) o.bed_std_m = a->bed_std;
     if (a->no_budget) o.uncertainty_budget = false;
+    const bool several = a->in.section_id.empty() &&
+                         (a->profiles.size() > 1 || discharge::ProfileCsvSectionIds(a->profiles.front()).size() > 1);
+    if (several) {
+      const discharge::SectionsSummary s = discharge::RunDischargeStageSections(a->profiles, a->in, o, a->out);
+      for (const auto& r : s.sections)
+        std::cout << fmt::format("{}: Q = {:.4f} m^3/s, u(Q) = {:.4f}, 95 % [{:.4f}, {:.4f}], {} warnings\n",
+                                 r.section_id, r.discharge_m3s, r.uncertainty.std_m3s, r.uncertainty.p025_m3s,
+                                 r.uncertainty.p975_m3s, r.warnings.size());
+      std::cout << fmt::format("{} sections: mean Q = {:.4f} m^3/s, spread {:.4f}; wrote {}\n", s.sections.size(),
+                               s.mean_discharge_m3s, s.spread_std_m3s, a->out);
+      return;
+    }
+    a->in.profile_csv = a->profiles.front();
     const discharge::DischargeReport r = discharge::RunDischargeStage(a->in, o, a->out);
     std::cout << fmt::format("Q = {:.4f} m^3/s ({}), u(Q) = {:.4f} m^3/s, 95 % interval [{:.4f}, {:.4f}], "
                              "{} of {} stations measured, {} warnings; wrote {}\n",

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
+#include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
@@ -150,6 +152,76 @@ DischargeReport RunDischargeStage(const DischargeStageInputs& in, const Discharg
           r.uncertainty.std_m3s, r.uncertainty.p025_m3s, r.uncertainty.p975_m3s, timer.Seconds());
   for (const auto& w : r.warnings) LogWarning("discharge: {}", w);
   return r;
+}
+
+Json SectionsSummary::ToJson() const {
+  Json j;
+  Json arr = Json::array();
+  for (const auto& r : sections)
+    arr.push_back({{"section_id", r.section_id},
+                   {"discharge_m3s", r.discharge_m3s},
+                   {"standard_uncertainty_m3s", r.uncertainty.std_m3s},
+                   {"interval_95_m3s", {r.uncertainty.p025_m3s, r.uncertainty.p975_m3s}},
+                   {"wetted_area_m2", r.area_m2},
+                   {"measured_share_of_discharge", r.measured_share},
+                   {"warnings", r.warnings.size()}});
+  j["sections"] = arr;
+  j["mean_discharge_m3s"] = mean_discharge_m3s;
+  j["median_discharge_m3s"] = median_discharge_m3s;
+  j["spread_std_m3s"] = spread_std_m3s;
+  j["warnings"] = warnings;
+  return j;
+}
+
+SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profile_csvs,
+                                          const DischargeStageInputs& common, const DischargeOptions& options,
+                                          const std::string& out_dir) {
+  if (profile_csvs.empty()) ThrowInput("discharge: no profile CSV given");
+  SectionsSummary sum;
+  std::vector<std::string> seen;
+  for (const auto& csv : profile_csvs) {
+    for (const auto& id : ProfileCsvSectionIds(csv)) {
+      DischargeStageInputs in = common;
+      in.profile_csv = csv;
+      in.section_id = id;
+      const std::string name = id.empty() ? std::filesystem::path(csv).stem().string() : id;
+      if (std::find(seen.begin(), seen.end(), name) != seen.end())
+        ThrowInput("discharge: section id '{}' appears twice ({}); ids must be unique", name, csv);
+      seen.push_back(name);
+      sum.sections.push_back(RunDischargeStage(in, options, JoinPath(out_dir, name)));
+    }
+  }
+  std::vector<double> q;
+  for (const auto& r : sum.sections) q.push_back(r.discharge_m3s);
+  for (double x : q) sum.mean_discharge_m3s += x / q.size();
+  std::vector<double> sorted = q;
+  std::sort(sorted.begin(), sorted.end());
+  const size_t m = sorted.size() / 2;
+  sum.median_discharge_m3s = sorted.size() % 2 ? sorted[m] : 0.5 * (sorted[m - 1] + sorted[m]);
+  if (q.size() > 1) {
+    double v = 0;
+    for (double x : q) v += (x - sum.mean_discharge_m3s) * (x - sum.mean_discharge_m3s);
+    sum.spread_std_m3s = std::sqrt(v / (q.size() - 1));
+  }
+  for (const auto& r : sum.sections)
+    if (q.size() > 2 && std::abs(r.discharge_m3s - sum.median_discharge_m3s) > 2 * r.uncertainty.std_m3s &&
+        r.uncertainty.std_m3s > 0)
+      sum.warnings.push_back(fmt::format("section '{}': Q = {:.4f} m^3/s is more than 2 u(Q) from the median of "
+                                         "all sections ({:.4f} m^3/s)",
+                                         r.section_id, r.discharge_m3s, sum.median_discharge_m3s));
+  EnsureDirectory(out_dir);
+  WriteJsonFile(JoinPath(out_dir, "discharge_summary.json"), sum.ToJson());
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& r : sum.sections)
+    rows.push_back({r.section_id, fmt::format("{:.5f}", r.discharge_m3s), fmt::format("{:.5f}", r.uncertainty.std_m3s),
+                    fmt::format("{:.5f}", r.uncertainty.p025_m3s), fmt::format("{:.5f}", r.uncertainty.p975_m3s),
+                    fmt::format("{:.4f}", r.area_m2), fmt::format("{:.4f}", r.measured_share),
+                    std::to_string(r.warnings.size())});
+  WriteCsv(JoinPath(out_dir, "discharge_summary.csv"),
+           {"section", "discharge_m3s", "u_m3s", "p025_m3s", "p975_m3s", "area_m2", "measured_share", "warnings"},
+           rows);
+  for (const auto& w : sum.warnings) LogWarning("discharge: {}", w);
+  return sum;
 }
 
 }  // namespace rivermetry::discharge

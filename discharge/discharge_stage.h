@@ -38,4 +38,21 @@ DischargeOptions DischargeOptionsFromJson(const Json& j, const std::string& what
 DischargeReport RunDischargeStage(const DischargeStageInputs& inputs, const DischargeOptions& options,
                                   const std::string& out_dir);
 
+// Several sections with the same tracks and water level: every section of every profile CSV (a CSV with a
+// `section`/`id` column holds several) goes to <out_dir>/<section id>/ (discharge.json, stations.csv,
+// discharge.svg, options.json), and <out_dir>/discharge_summary.json + discharge_summary.csv list Q, u(Q) and
+// the 95 % interval per section, their mean and spread (mass conservation: all sections should agree), and
+// warn about sections more than 2 u(Q) from the median. Section ids must be unique.
+struct SectionsSummary {
+  std::vector<DischargeReport> sections;
+  double mean_discharge_m3s = 0;
+  double median_discharge_m3s = 0;
+  double spread_std_m3s = 0;       // standard deviation of the section discharges
+  std::vector<std::string> warnings;
+  Json ToJson() const;
+};
+SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profile_csvs,
+                                          const DischargeStageInputs& common, const DischargeOptions& options,
+                                          const std::string& out_dir);
+
 }  // namespace rivermetry::discharge

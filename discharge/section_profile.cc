@@ -182,4 +182,16 @@ SectionProfile ReadProfileCsv(const std::string& path, const std::string& sectio
   return SectionProfile::FromWorldPoints(id, world, name);
 }
 
+std::vector<std::string> ProfileCsvSectionIds(const std::string& path) {
+  const CsvTable t = CsvTable::Read(path);
+  int cid = t.Find("section");
+  if (cid < 0) cid = t.Find("id");
+  if (cid < 0) return {""};
+  std::vector<std::string> ids;
+  for (size_t r = 0; r < t.rows(); ++r)
+    if (std::find(ids.begin(), ids.end(), t.Cell(r, cid)) == ids.end()) ids.push_back(t.Cell(r, cid));
+  if (ids.empty()) ThrowInput("{}: no profile points", path);
+  return ids;
+}
+
 }  // namespace rivermetry::discharge

@@ -70,5 +70,7 @@ class SectionProfile {
 // `id`/`section` column with several values, `section_id` selects one (empty: the file must hold one section;
 // an unnamed single section takes the file's stem as its id).
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id = "");
+// Section ids in a profile CSV's `section`/`id` column in order of first appearance; {""} without that column.
+std::vector<std::string> ProfileCsvSectionIds(const std::string& path);
 
 }  // namespace rivermetry::discharge

@@ -10,6 +10,8 @@
 #include "core/file_util.h"
 #include "discharge/bathymetry_profile.h"
 #include "discharge/discharge_stage.h"
+#include "discharge/synthetic.h"
+#include "simulation/scene.h"
 #include "tests/test_util.h"
 
 namespace rivermetry::discharge {
@@ -118,6 +120,45 @@ TEST(DischargeStage, BathymetryProfileConversion) {
   EXPECT_NO_THROW(FromBathymetryProfile(p, 5.5));
   p.gaps = {{4.0, 6.0}};
   EXPECT_THROW(FromBathymetryProfile(p, 5.5), InputError);
+}
+
+// All truth sections of the virtual river through files: one multi-section profile CSV, one tracks CSV.
+TEST(DischargeStage, VirtualRiverSectionsThroughFiles) {
+  const std::string dir = rivermetry::testing::TempDir("discharge_stage_sections");
+  const VirtualRiver river(SceneOptions{});
+  std::vector<std::vector<std::string>> prows;
+  std::vector<SurfaceTrack> tracks;
+  int k = 0;
+  for (const SectionLine& line : river.TruthSections()) {
+    for (const auto& smp : river.SampleSection(line, 0.05))
+      prows.push_back({line.id, fmt::format("{:.4f}", smp.point_in_world.x()),
+                       fmt::format("{:.4f}", smp.point_in_world.y()), fmt::format("{:.4f}", smp.point_in_world.z())});
+    SyntheticTrackOptions to;
+    to.seed = 500 + k++;
+    const auto t = SampleSyntheticTracks(river, line, to);
+    tracks.insert(tracks.end(), t.begin(), t.end());
+  }
+  WriteCsv(dir + "/profiles.csv", {"section", "X", "Y", "Z"}, prows);
+  WriteTracksCsv(dir + "/tracks.csv", tracks);
+  DischargeStageInputs in;
+  in.tracks_csv = dir + "/tracks.csv";
+  in.water_level_m = river.WaterLevel();
+  in.water_level_std_m = 0.01;
+  DischargeOptions o;
+  o.coefficient.constant = river.VelocityCoefficient();
+  o.monte_carlo_draws = 500;
+  o.uncertainty_budget = false;
+  const SectionsSummary s = RunDischargeStageSections({dir + "/profiles.csv"}, in, o, dir + "/out");
+  ASSERT_EQ(s.sections.size(), 5u);
+  for (const auto& r : s.sections) {
+    EXPECT_NEAR(r.discharge_m3s, river.Discharge(), 0.03 * river.Discharge()) << r.section_id;
+    EXPECT_TRUE(FileExists(dir + "/out/" + r.section_id + "/discharge.json")) << r.section_id;
+  }
+  EXPECT_NEAR(s.mean_discharge_m3s, river.Discharge(), 0.02 * river.Discharge());
+  EXPECT_LT(s.spread_std_m3s, 0.03 * river.Discharge());
+  const Json j = LoadJsonFile(dir + "/out/discharge_summary.json");
+  EXPECT_EQ(j["sections"].size(), 5u);
+  EXPECT_EQ(CsvTable::Read(dir + "/out/discharge_summary.csv").rows(), 5u);
 }
 
 }  // namespace

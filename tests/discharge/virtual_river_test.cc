@@ -2,6 +2,7 @@
 // and the 95 % interval contains the truth. Tracks are drawn from the true surface velocity field with noise,
 // outliers and unmeasured shallow margins; the profile comes from the true bed.
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -89,6 +90,44 @@ TEST(VirtualRiverDischarge, SensitivityMatchesFixedVelocityIntegral) {
       EXPECT_NEAR(s.relative_change, want, 0.1 * std::abs(want)) << line.id << " " << s.delta_level_m;
     }
   }
+}
+
+}  // namespace
+}  // namespace rivermetry::discharge
+
+namespace rivermetry::discharge {
+namespace {
+
+// Coverage: with the coefficient known exactly, water-level errors drawn from their stated uncertainty and
+// fresh track noise per trial, the 95 % interval must contain the truth in most trials (an honest interval).
+TEST(VirtualRiverDischarge, IntervalCoverage) {
+  const VirtualRiver river(SceneOptions{});
+  const auto lines = river.TruthSections();
+  DischargeOptions o;
+  o.coefficient.constant = river.VelocityCoefficient();
+  o.coefficient.standard_uncertainty = 0.0;
+  o.monte_carlo_draws = 400;
+  o.uncertainty_budget = false;
+  o.bed_std_m = 0.005;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  int inside = 0, trials = 0;
+  double rel_u = 0;
+  for (int t = 0; t < 40; ++t) {
+    const SectionLine& line = lines[t % lines.size()];
+    SyntheticTrackOptions to;
+    to.seed = 1000 + t;
+    const WaterLevel wl{river.WaterLevel() + 0.01 * n01(rng), 0.01};
+    o.seed = 77 + t;
+    const DischargeReport r =
+        ComputeDischarge(ProfileFromVirtualRiver(river, line, 0.05, 0.005, 300 + t), SampleSyntheticTracks(river, line, to), wl, o);
+    const double q = river.TrueSection(line).discharge_m3s;
+    inside += r.uncertainty.p025_m3s <= q && q <= r.uncertainty.p975_m3s;
+    rel_u += r.uncertainty.std_m3s / r.discharge_m3s / 40;
+    ++trials;
+  }
+  std::printf("  coverage %d / %d, mean relative u(Q) %.2f %%\n", inside, trials, 100 * rel_u);
+  EXPECT_GE(inside, 34);  // >= 85 % of 40 (binomial 95 %: P(X < 34) ~ 2 %)
 }
 
 }  // namespace

@@ -534,6 +534,10 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   if (filled_q / r.discharge_m3s > o.max_filled_share)
     r.warnings.push_back(fmt::format("{:.1f} % of Q is at filled (unmeasured) stations (fill: {})",
                                      100 * filled_q / r.discharge_m3s, FillMethodName(o.fill)));
+  const double method_diff = std::abs(r.discharge_mid_section_m3s - r.discharge_mean_section_m3s) / r.discharge_m3s;
+  if (method_diff > 0.02)
+    r.warnings.push_back(fmt::format("mid- and mean-section discharges differ by {:.1f} % (discretisation error not "
+                                     "in u(Q)): add verticals", 100 * method_diff));
   if (reverse > 0)
     r.warnings.push_back(fmt::format("{} measured stations have reverse (upstream) flow", reverse));
   if (r.wetted_intervals > 1)

@@ -126,7 +126,7 @@ std::string DischargePlotSvg(const DischargeReport& r, const SectionProfile& pro
   polx.push_back(r.right_edge_station_m);
   poly.push_back(r.water_level.level_m);
   for (auto it = profile.points().rbegin(); it != profile.points().rend(); ++it)
-    if (it->station_m > r.left_edge_station_m && it->station_m < r.right_edge_station_m) {
+    if (it->station_m >= r.left_edge_station_m && it->station_m <= r.right_edge_station_m) {
       polx.push_back(it->station_m);
       poly.push_back(std::min(it->point_in_world.z(), r.water_level.level_m));
     }

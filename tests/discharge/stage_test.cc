@@ -161,5 +161,47 @@ TEST(DischargeStage, VirtualRiverSectionsThroughFiles) {
   EXPECT_EQ(CsvTable::Read(dir + "/out/discharge_summary.csv").rows(), 5u);
 }
 
+// Real surveyed section (Ngwerere, EPSG:32735) at the water level of its camera configuration (z_0 = 1182.2 m):
+// with a uniform 1 m/s normal velocity and alpha = 1, Q equals the wetted area by a hand trapezoid integration of
+// the same points (clipped at the water level) within 0.5 %.
+TEST(DischargeStage, NgwerereSurveyedSection) {
+  RM_REQUIRE_SHARED_DATA("ngwerere");
+  const std::string csv = shared_data_dir + "/ngwerere/ngwerere_cross_section.csv";
+  const SectionProfile p = ReadProfileCsv(csv);
+  const double w = 1182.2;
+  const CsvTable t = CsvTable::Read(csv);
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t r = 0; r < t.rows(); ++r) pts.push_back({t.Number(r, 0), t.Number(r, 1), t.Number(r, 2)});
+  const Eigen::Vector2d u = (pts.back().head<2>() - pts.front().head<2>()).normalized();
+  double area = 0;
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    const double s0 = (pts[i].head<2>() - pts.front().head<2>()).dot(u);
+    const double s1 = (pts[i + 1].head<2>() - pts.front().head<2>()).dot(u);
+    const double d0 = w - pts[i].z(), d1 = w - pts[i + 1].z();
+    if (d0 >= 0 && d1 >= 0) area += 0.5 * (d0 + d1) * (s1 - s0);
+    else if (d0 > 0) area += 0.5 * d0 * (s1 - s0) * d0 / (d0 - d1);
+    else if (d1 > 0) area += 0.5 * d1 * (s1 - s0) * d1 / (d1 - d0);
+  }
+  ASSERT_GT(area, 0.1);
+  std::vector<SurfaceTrack> tracks;
+  const Eigen::Vector2d nrm = p.normal_in_world();
+  for (int i = 0; i <= 4000; ++i) {
+    const double s = p.min_station_m() + (p.max_station_m() - p.min_station_m()) * i / 4000.0;
+    tracks.push_back({p.PointAtStation(s) + 0.05 * nrm, nrm});
+  }
+  DischargeOptions o;
+  o.station_spacing_m = 0.005;
+  o.station_window_m = 0.004;
+  o.min_tracks_per_station = 1;
+  o.coefficient.constant = 1.0;
+  o.monte_carlo_draws = 0;
+  const DischargeReport r = ComputeDischarge(p, tracks, {w, 0.01}, o);
+  EXPECT_EQ(r.measured_stations, static_cast<int>(r.stations.size()));
+  EXPECT_NEAR(r.discharge_m3s, area, 0.005 * area);
+  EXPECT_NEAR(r.area_m2, area, 0.005 * area);
+  std::printf("  ngwerere: wetted area %.4f m2 (hand %.4f), top width %.3f m, Q(1 m/s) %.4f m3/s\n", r.area_m2, area,
+              r.top_width_m, r.discharge_m3s);
+}
+
 }  // namespace
 }  // namespace rivermetry::discharge

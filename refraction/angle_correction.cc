@@ -55,10 +55,8 @@ AngleCorrectedPoint AngleCorrectPoint(const Eigen::Vector3d& p, const CameraSet&
   const double max_r = opt.max_view_angle_deg * kDegToRad;
   for (size_t k = 0; k < cameras.size(); ++k) {
     const RegisteredImage& im = cameras.image(k);
-    const Eigen::Vector3d in_cam = im.cam_from_world.Apply(p);
-    if (!(in_cam.z() > 0)) continue;
-    const Eigen::Vector2d px = im.camera.Project(in_cam);
-    if (!im.camera.IsInImage(px, opt.image_margin_px)) continue;
+    Eigen::Vector2d px;
+    if (!CameraSeesPoint(im.camera, im.cam_from_world.Apply(p), opt.image_margin_px, &px)) continue;
     ++out.cameras_seeing;
     const Eigen::Vector3d v = cameras.center_in_world(k) - p;
     const double dz = plane.normal.dot(v);

@@ -148,6 +148,15 @@ Ray CameraSet::PixelRay(size_t index, const Eigen::Vector2d& pixel) const {
   return r;
 }
 
+bool CameraSeesPoint(const Camera& c, const Eigen::Vector3d& p, double margin_px, Eigen::Vector2d* pixel) {
+  if (!(p.z() > 0)) return false;
+  const double x = p.x() / p.z(), y = p.y() / p.z();
+  const double r2 = x * x + y * y;
+  if (c.HasDistortion() && !(1.0 + r2 * (3.0 * c.k1 + r2 * (5.0 * c.k2 + r2 * 7.0 * c.k3)) > 0)) return false;
+  *pixel = c.Project(p);
+  return c.IsInImage(*pixel, margin_px);
+}
+
 CameraSet CameraSetFromJson(const Json& j, const std::string& what) {
   if (!j.is_object()) ThrowInput("{}: the document must be a JSON object", what);
   std::map<std::string, Camera> shared;

@@ -60,6 +60,12 @@ class CameraSet {
   std::vector<std::pair<int, int>> sparse_index_;  // sorted (id, index) for larger ids
 };
 
+// Projects point_in_cam into the image when it lies in front of the camera, inside the lens model's valid
+// domain (the radial distortion r·(1 + k1 r² + k2 r⁴ + k3 r⁶) still increasing, so a point far outside the
+// field of view cannot fold back into the image) and inside the image with `margin_px`.
+bool CameraSeesPoint(const Camera& camera, const Eigen::Vector3d& point_in_cam, double margin_px,
+                     Eigen::Vector2d* pixel);
+
 CameraSet CameraSetFromJson(const Json& j, const std::string& what);
 CameraSet ReadCameraSetJson(const std::string& path);
 Json CameraSetToJson(const CameraSet& set);

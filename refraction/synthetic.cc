@@ -51,13 +51,12 @@ std::vector<Observation> ObservePoint(const Eigen::Vector3d& p, const CameraSet&
     const RegisteredImage& im = cameras.image(k);
     Eigen::Vector2d px;
     if (under) {
-      if (!ProjectThroughSurface(im.camera, im.cam_from_world, p, plane, indices, &px)) continue;
+      Eigen::Vector3d entry;
+      if (!SurfaceEntryPoint(cameras.center_in_world(k), p, plane, indices, &entry)) continue;
+      if (!CameraSeesPoint(im.camera, im.cam_from_world.Apply(entry), margin_px, &px)) continue;
     } else {
-      const Eigen::Vector3d in_cam = im.cam_from_world.Apply(p);
-      if (!(in_cam.z() > 0)) continue;
-      px = im.camera.Project(in_cam);
+      if (!CameraSeesPoint(im.camera, im.cam_from_world.Apply(p), margin_px, &px)) continue;
     }
-    if (!im.camera.IsInImage(px, margin_px)) continue;
     if (noise_px > 0) px += noise_px * Eigen::Vector2d(noise(*rng), noise(*rng));
     out.push_back({im.image_id, static_cast<float>(px.x()), static_cast<float>(px.y())});
   }

@@ -69,3 +69,27 @@ TEST(CameraSet, BadInputNamesTheField) {
 
 }  // namespace
 }  // namespace rivermetry
+
+namespace rivermetry {
+namespace {
+
+TEST(CameraSeesPoint, RejectsPointsFoldedBackByDistortion) {
+  Camera c;
+  c.width = 1000;
+  c.height = 800;
+  c.fx = c.fy = 500;
+  c.cx = 499.5;
+  c.cy = 399.5;
+  c.k1 = -0.3;  // r·(1 - 0.3 r²) peaks at r = 1.054; beyond it, points fold back towards the centre
+  Eigen::Vector2d px;
+  EXPECT_TRUE(CameraSeesPoint(c, Eigen::Vector3d(0.5, 0.3, 1.0), 0.0, &px));
+  // r = 1.8: Project() lands inside the image (x = 0.8 r... folded), but the lens cannot image it.
+  const Eigen::Vector3d far(1.8, 0.0, 1.0);
+  const Eigen::Vector2d folded = c.Project(far);
+  EXPECT_TRUE(c.IsInImage(folded));
+  EXPECT_FALSE(CameraSeesPoint(c, far, 0.0, &px));
+  EXPECT_FALSE(CameraSeesPoint(c, Eigen::Vector3d(0, 0, -1), 0.0, &px));
+}
+
+}  // namespace
+}  // namespace rivermetry

@@ -27,6 +27,9 @@ void SetupWaterLevel(CLI::App* sub) {
   sub->add_option("--cameras", a->in.cameras_json, "camera network JSON (rivermetry.cameras/1, the SfM output)")->required();
   sub->add_option("--dem", a->in.dem_tif, "dry-bank DEM GeoTIFF for single rays");
   sub->add_option("--mesh", a->in.mesh_ply, "dry-bank mesh PLY for single rays (preferred over --dem)");
+  sub->add_option("--surface-cloud", a->in.surface_cloud_ply,
+                  "cloud PLY gridded into a median DEM for single rays (e.g. the SfM dense cloud)");
+  sub->add_option("--surface-cell", a->in.surface_cell_size_m, "cell of that DEM, m")->capture_default_str();
   sub->add_option("--cloud", a->in.cloud_ply, "classified cloud PLY for the dry/underwater boundary cross-check");
   sub->add_option("--out", a->out, "output directory")->required();
   sub->add_option("--config", a->config, "YAML with water-level options (keys as in options.json)");

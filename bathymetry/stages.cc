@@ -143,6 +143,14 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
     caster = std::make_unique<MeshRayCaster>(mesh);
   } else if (!in.dem_tif.empty()) {
     dem = std::make_unique<Dem>(ReadDemGeoTiff(in.dem_tif));
+  } else if (!in.surface_cloud_ply.empty()) {
+    DemOptions d;
+    d.cell_size_m = in.surface_cell_size_m;
+    d.max_gap_fill_m = 2 * in.surface_cell_size_m;
+    DemReport dr;
+    dem = std::make_unique<Dem>(BuildDem(ReadPlyPointCloud(in.surface_cloud_ply), d, &dr));
+    LogInfo("water level: surface for single rays gridded from {} ({} cells of {} m)", in.surface_cloud_ply,
+            dr.cells_measured + dr.cells_filled, d.cell_size_m);
   }
   LogInfo("water level: {} observations in {} posed images{}", obs.size(), images.size(),
           caster ? ", single rays on the mesh" : dem ? ", single rays on the DEM" : ", no surface for single rays");
@@ -186,7 +194,8 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
   Json opts = ToJson(options);
   opts["cloud_cell_size_m"] = cloud_options.cell_size_m;
   opts["inputs"] = Json{{"observations", in.observations_csv}, {"cameras", in.cameras_json}, {"dem", in.dem_tif},
-                        {"mesh", in.mesh_ply}, {"cloud", in.cloud_ply}};
+                        {"mesh", in.mesh_ply}, {"surface_cloud", in.surface_cloud_ply},
+                        {"surface_cell_size_m", in.surface_cell_size_m}, {"cloud", in.cloud_ply}};
   WriteEffectiveOptions(out_dir, "water-level", opts);
   return rep;
 }

@@ -2,7 +2,8 @@
 // `section` and `rivermetry run` call these). Each writes its outputs atomically into `out_dir` together
 // with options.json (the effective options), and returns its report.
 //
-//   RunWaterLevelStage   observations CSV (image,id,x,y) + cameras.json [+ dem.tif | mesh.ply] [+ cloud.ply]
+//   RunWaterLevelStage   observations CSV (image,id,x,y) + cameras.json [+ mesh.ply | dem.tif | a cloud to
+//                        grid into a DEM] [+ classified cloud.ply for the cross-check]
 //                        -> water_level.json (level, standard uncertainty, points used/rejected, cloud
 //                           cross-check), waterline_points.csv
 //   RunSurfaceStage      merged cloud PLY (dry + corrected underwater, classes optional)
@@ -41,6 +42,8 @@ struct WaterLevelStageInputs {
   std::string cameras_json;      // rivermetry.cameras/1 (required)
   std::string dem_tif;           // dry-bank surface for single rays (optional)
   std::string mesh_ply;          // dry-bank surface for single rays (optional, preferred over the DEM)
+  std::string surface_cloud_ply; // or: a cloud (e.g. the SfM dense cloud) gridded into a median DEM for single rays
+  double surface_cell_size_m = 0.10;  // cell of that DEM
   std::string cloud_ply;         // classified cloud for the cross-check (optional)
 };
 struct WaterLevelStageReport {

@@ -252,6 +252,13 @@ TEST_F(VirtualRiverTest, StagesChainThroughFiles) {
   const Json wj = LoadJsonFile(dir + "/level/water_level.json");
   EXPECT_NEAR(wj["water_level_m"].get<double>(), wr.level.water_level_m, 1e-12);
   EXPECT_TRUE(wj.contains("standard_uncertainty_m"));
+  // Single rays on a DEM gridded from a cloud (as the pipeline can do with the SfM dense cloud).
+  wi.mesh_ply.clear();
+  wi.cloud_ply.clear();
+  wi.surface_cloud_ply = dir + "/cloud.ply";
+  const WaterLevelStageReport wr2 = RunWaterLevelStage(wi, {}, {}, dir + "/level2");
+  EXPECT_NEAR(wr2.level.water_level_m, r.WaterLevel(), 0.01);
+  EXPECT_GT(wr2.level.single_ray, 10);
 
   // Section lines as GeoJSON, plus one that misses the mesh (reported, not fatal).
   Json fc = {{"type", "FeatureCollection"}, {"features", Json::array()}};

@@ -235,6 +235,40 @@ SurveyOptions SurveyPreset(const std::string& name) {
   ThrowInput("unknown simulation preset '{}' (known: small, reach)", name);
 }
 
+std::vector<VideoViewOptions> DefaultVideoViews(const VirtualRiver& river, const SurveyOptions& o) {
+  Camera vcam;
+  vcam.width = o.video_width;
+  vcam.height = o.video_height;
+  vcam.fx = vcam.fy = o.video_focal_px;
+  vcam.cx = 0.5 * (o.video_width - 1);
+  vcam.cy = 0.5 * (o.video_height - 1);
+  vcam.k1 = -0.03;
+  const double level = river.WaterLevel();
+  const double sc = 0.5 * o.scene.reach_length_m;
+  double n_lo, n_hi;
+  river.WaterEdges(sc, &n_lo, &n_hi);
+  VideoViewOptions fixed;
+  fixed.name = "fixed";
+  fixed.camera = vcam;
+  {
+    const Eigen::Vector2d c = river.FromRiver(sc - 3.0, n_lo - 4.0);
+    const Eigen::Vector2d t = river.FromRiver(sc + 1.0, 0.3 * n_hi);
+    fixed.cam_from_world = LookAt(Eigen::Vector3d(c.x(), c.y(), level + 5.0), Eigen::Vector3d(t.x(), t.y(), level));
+  }
+  VideoViewOptions uav;
+  uav.name = "uav";
+  uav.camera = vcam;
+  uav.camera.k1 = -0.05;
+  uav.jitter = true;
+  {
+    const Eigen::Vector2d c = river.FromRiver(sc, 0.0);
+    const Eigen::Vector3d center(c.x(), c.y(), level + o.uav_video_height_m);
+    const Eigen::Vector3d flow(river.FlowDirection().x(), river.FlowDirection().y(), 0.0);
+    uav.cam_from_world = LookAt(center, center - Eigen::Vector3d::UnitZ(), flow);
+  }
+  return {fixed, uav};
+}
+
 SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& out_dir) {
   SurveyOptions o = options_in;
   o.scene.seed = o.seed;
@@ -408,37 +442,7 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
   // ---- Videos.
   Json video_json = Json::array();
   if (o.videos) {
-    Camera vcam;
-    vcam.width = o.video_width;
-    vcam.height = o.video_height;
-    vcam.fx = vcam.fy = o.video_focal_px;
-    vcam.cx = 0.5 * (o.video_width - 1);
-    vcam.cy = 0.5 * (o.video_height - 1);
-    vcam.k1 = -0.03;
-    const double level = river.WaterLevel();
-    const double sc = 0.5 * o.scene.reach_length_m;
-    double n_lo, n_hi;
-    river.WaterEdges(sc, &n_lo, &n_hi);
-    VideoViewOptions fixed;
-    fixed.name = "fixed";
-    fixed.camera = vcam;
-    {
-      const Eigen::Vector2d c = river.FromRiver(sc - 3.0, n_lo - 4.0);
-      const Eigen::Vector2d t = river.FromRiver(sc + 1.0, 0.3 * n_hi);
-      fixed.cam_from_world = LookAt(Eigen::Vector3d(c.x(), c.y(), level + 5.0), Eigen::Vector3d(t.x(), t.y(), level));
-    }
-    VideoViewOptions uav;
-    uav.name = "uav";
-    uav.camera = vcam;
-    uav.camera.k1 = -0.05;
-    uav.jitter = true;
-    {
-      const Eigen::Vector2d c = river.FromRiver(sc, 0.0);
-      const Eigen::Vector3d center(c.x(), c.y(), level + o.uav_video_height_m);
-      const Eigen::Vector3d flow(river.FlowDirection().x(), river.FlowDirection().y(), 0.0);
-      uav.cam_from_world = LookAt(center, center - Eigen::Vector3d::UnitZ(), flow);
-    }
-    report.video = RenderVideos(river, appearance, {fixed, uav}, o.video, out_dir);
+    report.video = RenderVideos(river, appearance, DefaultVideoViews(river, o), o.video, out_dir);
     for (const VideoViewTruth& v : report.video.views) {
       WriteOpenCvCameraYaml(v.camera, JoinPath(cam_dir, "video_" + v.name + "_camera.yaml"));
       video_json.push_back({{"name", v.name},

@@ -68,6 +68,11 @@ struct SurveyOptions {
 // ~1 cm GSD, 20 s 1920x1080 25 fps clips). Throws InputError for other names.
 SurveyOptions SurveyPreset(const std::string& name);
 
+// The two video views of a survey: "fixed" (oblique, on the n_lo bank 4 m from the water, 5 m above the
+// water, looking across and downstream at the middle of the reach) and "uav" (nadir, hovering at
+// uav_video_height_m over the middle of the reach, image up = flow direction, jittered).
+std::vector<VideoViewOptions> DefaultVideoViews(const VirtualRiver& river, const SurveyOptions& options);
+
 struct SurveyReport {
   std::string out_dir;
   int photos = 0;

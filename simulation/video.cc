@@ -455,7 +455,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
           }
         }
         if (visible) {
-          const Eigen::Vector3d colour = 255.0 * p.brightness * Eigen::Vector3d(0.88, 0.95, 0.97);  // BGR
+          const Eigen::Vector3d colour = 255.0 * p.brightness * Eigen::Vector3d(kParticleBgr[0], kParticleBgr[1], kParticleBgr[2]);
           const int x0 = int(std::floor(px.x() - r_px - 1)), x1 = int(std::ceil(px.x() + r_px + 1));
           const int y0 = int(std::floor(px.y() - r_px - 1)), y1 = int(std::ceil(px.y() + r_px + 1));
           for (int yy = std::max(0, y0); yy <= std::min(cam.height - 1, y1); ++yy)
@@ -477,7 +477,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
         st.track_rows.push_back({std::to_string(frame), F(t, 6), std::to_string(p.id), F(p.position_in_world.x(), 6),
                                  F(p.position_in_world.y(), 6), F(p.position_in_world.z(), 4), F(p.velocity_ms.x(), 6),
                                  F(p.velocity_ms.y(), 6), F(px.x(), 4), F(px.y(), 4), F(r_px, 3),
-                                 visible ? "1" : "0"});
+                                 F(p.radius_m, 4), F(p.brightness, 6), visible ? "1" : "0"});
       }
       st.writer.write(img);
       if (frame == 0) {
@@ -507,7 +507,8 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
     WriteCsv(JoinPath(truth_dir, "video_" + st.opt.name + "_poses.csv"),
              {"frame", "time_s", "qw", "qx", "qy", "qz", "tx", "ty", "tz", "center_x", "center_y", "center_z"}, rows);
     WriteCsv(JoinPath(truth_dir, "tracks_" + st.opt.name + ".csv"),
-             {"frame", "time_s", "id", "x", "y", "z", "u_east_ms", "u_north_ms", "px", "py", "radius_px", "visible"},
+             {"frame", "time_s", "id", "x", "y", "z", "u_east_ms", "u_north_ms", "px", "py", "radius_px", "radius_m",
+              "brightness", "visible"},
              st.track_rows);
     // GCPs seen in the first frame (noise-free projections of the true GCPs with the frame-0 pose).
     std::vector<ImageObservation> obs;

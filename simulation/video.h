@@ -28,6 +28,10 @@ class Mat;
 
 namespace rivermetry {
 
+// Particle colour (B, G, R) at brightness 1; a particle of brightness b is drawn as 255 b kParticleBgr,
+// blended by the disc's sub-pixel coverage.
+constexpr double kParticleBgr[3] = {0.88, 0.95, 0.97};
+
 struct ParticleOptions {
   int count = 150;                    // particles alive at any time
   double radius_min_m = 0.04;         // radius range of the floating particles

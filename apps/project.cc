@@ -113,13 +113,15 @@ Project ReadProject(const std::string& path) {
     }
   }
   if (p.videos.empty()) ThrowInput("{}: inputs.videos is empty: discharge needs at least one river video", path);
-  p.sfm = root.node()["sfm"];
-  p.refraction = root.node()["refraction"];
-  p.surface = root.node()["surface"];
-  p.water_level = root.node()["water_level"];
-  p.sections_options = root.node()["sections"];
-  p.ptv = root.node()["ptv"];
-  p.discharge = root.node()["discharge"];
+  // Absent blocks become empty nodes (yaml-cpp's operator[] on a missing key gives an invalid node).
+  auto block = [&](const char* key) { return root.Has(key) ? YAML::Clone(root.node()[key]) : YAML::Node(); };
+  p.sfm = block("sfm");
+  p.refraction = block("refraction");
+  p.surface = block("surface");
+  p.water_level = block("water_level");
+  p.sections_options = block("sections");
+  p.ptv = block("ptv");
+  p.discharge = block("discharge");
   return p;
 }
 

@@ -1,0 +1,158 @@
+#include "apps/demo.h"
+
+#include <filesystem>
+
+#include "apps/project.h"
+#include "apps/report.h"
+#include "apps/run_project.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "simulation/scene.h"
+#include "simulation/survey.h"
+
+namespace fs = std::filesystem;
+
+namespace rivermetry {
+
+std::string WriteVirtualRiverProject(const std::string& survey_dir, const std::string& run_dir) {
+  const Json truth = LoadJsonFile(JoinPath(survey_dir, "truth/truth.json"));
+  // Section lines as a user draws them in QGIS: a GeoJSON FeatureCollection of LineStrings.
+  Json fc;
+  fc["type"] = "FeatureCollection";
+  fc["crs"] = {{"type", "name"}, {"properties", {{"name", "urn:ogc:def:crs:EPSG::" + truth.value("crs", std::string("EPSG:32633")).substr(5)}}}};
+  fc["features"] = Json::array();
+  for (const auto& s : truth["sections"])
+    fc["features"].push_back({{"type", "Feature"},
+                              {"properties", {{"name", s["id"]}}},
+                              {"geometry", {{"type", "LineString"}, {"coordinates", {s["a"], s["b"]}}}}});
+  WriteJsonFile(JoinPath(survey_dir, "sections.geojson"), fc);
+  std::string y = fmt::format(
+      "# rivermetry project for the virtual river (written by `rivermetry demo`; see examples/project.yaml)\n"
+      "project:\n  name: virtual river ({} preset, seed {})\n  crs: {}\n  output_dir: {}\n"
+      "inputs:\n  photos: photos\n  camera: cameras/survey_camera.yaml\n  gcps: gcps.csv\n"
+      "  gcp_observations: gcp_observations.csv\n  waterline_observations: waterline_observations.csv\n"
+      "  sections: sections.geojson\n  videos:\n",
+      truth.value("preset", std::string("?")), truth.value("seed", 0), truth.value("crs", std::string("EPSG:32633")),
+      fs::relative(fs::absolute(run_dir), fs::absolute(survey_dir)).string());
+  for (const auto& v : truth["videos"]) {
+    y += fmt::format("    - name: {}\n      file: {}\n      camera: {}\n      gcp_observations: {}\n", v["name"].get<std::string>(),
+                     v["video"].get<std::string>(), v["camera_file"].get<std::string>(),
+                     v["gcp_observations"].get<std::string>());
+    if (v.value("jittered", false)) y += "      moving: true\n";
+  }
+  const std::string path = JoinPath(survey_dir, "project.yaml");
+  WriteFileAtomic(path, y);
+  return path;
+}
+
+Json CompareWithTruth(const std::string& survey_dir, const Json& s, std::string* text) {
+  const Json truth = LoadJsonFile(JoinPath(survey_dir, "truth/truth.json"));
+  Json rows = Json::array();
+  auto row = [&](const std::string& q, double m, double t, const std::string& err) {
+    rows.push_back({{"quantity", q}, {"measured", m}, {"true", t}, {"error", err}});
+  };
+  const double wl_true = truth["water_level_m"];
+  const double wl = s["water_level"].value("water_level_m", std::nan(""));
+  row("water level (m)", wl, wl_true, fmt::format("{:+.1f} cm", 100 * (wl - wl_true)));
+  for (const auto& ts : truth["sections"]) {
+    const std::string id = ts["id"];
+    for (const auto& ms : s["sections"]) {
+      if (ms.value("id", "") != id) continue;
+      if (ms.contains("geometry")) {
+        const double a = ms["geometry"].value("wetted_area_m2", std::nan("")), at = ts["wetted_area_m2"];
+        row(id + " wetted area (m²)", a, at, fmt::format("{:+.1f} %", 100 * (a - at) / at));
+        const double w = ms["geometry"].value("top_width_m", std::nan("")), wt = ts["top_width_m"];
+        row(id + " top width (m)", w, wt, fmt::format("{:+.1f} cm", 100 * (w - wt)));
+      }
+      if (ms.contains("discharge")) {
+        const double q = ms["discharge"].value("discharge_m3s", std::nan("")), qt = ts["discharge_m3s"];
+        const Json iv = ms["discharge"]["uncertainty"].value("interval_95_m3s", Json());
+        std::string in95;
+        if (iv.is_array() && iv.size() == 2)
+          in95 = (qt >= iv[0].get<double>() && qt <= iv[1].get<double>()) ? ", truth inside the 95 % interval"
+                                                                           : ", truth OUTSIDE the 95 % interval";
+        row(id + " discharge (m³/s)", q, qt, fmt::format("{:+.1f} %{}", 100 * (q - qt) / qt, in95));
+      }
+    }
+  }
+  // Mean surface speed: the filtered tracks against the true field at the same positions.
+  const std::string run_dir = fs::path(s.value("project_file", "")).parent_path().string();
+  (void)run_dir;
+  const std::string vel = s.value("velocities_csv", "");
+  if (!vel.empty() && FileExists(vel)) {
+    SurveyOptions so = SurveyPreset(truth.value("preset", std::string("small")));
+    so.seed = truth.value("seed", 1);
+    so.scene.seed = so.seed;
+    const VirtualRiver river(so.scene);
+    const CsvTable t = CsvTable::Read(vel);
+    const int x = t.Column("X"), y = t.Column("Y"), sp = t.Column("speed_m_s");
+    double sm = 0, st = 0;
+    for (size_t r = 0; r < t.rows(); ++r) {
+      sm += t.Number(r, sp);
+      st += river.SurfaceVelocity(t.Number(r, x), t.Number(r, y)).norm();
+    }
+    if (t.rows() > 0) {
+      sm /= t.rows();
+      st /= t.rows();
+      row(fmt::format("mean surface speed at {} track positions (m/s)", t.rows()), sm, st,
+          fmt::format("{:+.1f} %", 100 * (sm - st) / st));
+    }
+  }
+  if (s.contains("discharge_m3s")) {
+    const double q = s["discharge_m3s"]["mean_over_sections"], qt = truth["discharge_m3s"];
+    row("discharge, mean over sections (m³/s)", q, qt, fmt::format("{:+.1f} %", 100 * (q - qt) / qt));
+  }
+  Json out;
+  out["rows"] = rows;
+  out["velocity_coefficient_true"] = truth.value("velocity_coefficient", Json());
+  if (text) {
+    *text = "\nvirtual river: measured against the exact truth\n";
+    for (const auto& r : rows)
+      *text += fmt::format("  {:<58} {:>10.4f} {:>10.4f}   {}\n", r["quantity"].get<std::string>(),
+                           r["measured"].get<double>(), r["true"].get<double>(), r["error"].get<std::string>());
+  }
+  return out;
+}
+
+DemoResult RunDemo(const std::string& out_dir, const std::string& preset, uint64_t seed) {
+  Timer timer;
+  DemoResult d;
+  d.survey_dir = JoinPath(out_dir, "survey");
+  const std::string run_dir = JoinPath(out_dir, "run");
+  EnsureDirectory(out_dir);
+  bool reuse = false;
+  const std::string truth_path = JoinPath(d.survey_dir, "truth/truth.json");
+  if (FileExists(truth_path)) {
+    const Json t = LoadJsonFile(truth_path);
+    reuse = t.value("preset", "") == preset && t.value("seed", uint64_t(0)) == seed;
+  }
+  if (reuse) {
+    LogInfo("demo: virtual river ({} preset, seed {}) already generated in {}, reusing it", preset, seed, d.survey_dir);
+  } else {
+    LogInfo("demo: generating the virtual river ({} preset, seed {})", preset, seed);
+    // Generated under a temporary name and renamed, so an interrupted generation never looks complete.
+    const std::string tmp = d.survey_dir + ".partial";
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    SurveyOptions o = SurveyPreset(preset);
+    o.seed = seed;
+    GenerateSurvey(o, tmp);
+    fs::remove_all(d.survey_dir, ec);
+    fs::rename(tmp, d.survey_dir);
+  }
+  d.project_file = WriteVirtualRiverProject(d.survey_dir, run_dir);
+  const Project p = ReadProject(d.project_file);
+  RunResult r = RunProject(p, {});
+  r.summary["velocities_csv"] = JoinPath(p.output_dir, "ptv/velocities_all.csv");
+  d.comparison = CompareWithTruth(d.survey_dir, r.summary, &d.comparison_text);
+  r.summary["truth_comparison"] = d.comparison;
+  WriteJsonFile(r.summary_json, r.summary);
+  BuildRunReport(p, r.summary, p.output_dir).Write(r.report_html);
+  d.report_html = r.report_html;
+  d.comparison_text += fmt::format("demo finished in {:.1f} min; summary: {}\n", timer.Seconds() / 60.0, r.summary_json);
+  return d;
+}
+
+}  // namespace rivermetry

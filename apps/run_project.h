@@ -1,0 +1,39 @@
+// `rivermetry run project.yaml`: the whole chain, stage by stage, each in its own folder of the project's
+// output_dir, unchanged stages skipped (apps/pipeline.h), then the report.
+//
+//   sfm          photos + GCPs (+ GNSS)        -> sfm/cameras.json, sfm/dense.ply, sfm/georef_report.json
+//   water_level  water-line observations        -> water_level/water_level.json   (or the project's known level)
+//   refraction   dense cloud + cameras + level  -> refraction/corrected.ply
+//   surface      corrected cloud                -> surface/dem.tif, surface/mesh.ply
+//   sections     mesh + section lines + level   -> sections/<id>_profile.csv, sections/sections.json
+//   ptv          each video (+ mesh for the mask, level for the water plane)
+//                                               -> ptv/<video>/velocities.csv, tracks, pictures
+//   discharge    each section profile + all tracks + level
+//                                               -> discharge/<id>/discharge.json, stations.csv
+//   report       everything above               -> report/report.html, report/summary.json
+#pragma once
+
+#include <string>
+
+#include "apps/pipeline.h"
+#include "apps/project.h"
+#include "core/config.h"
+
+namespace rivermetry {
+
+struct RunResult {
+  Json summary;             // the content of report/summary.json
+  std::string report_html;  // path
+  std::string summary_json; // path
+  std::vector<StageOutcome> stages;
+};
+
+RunResult RunProject(const Project& project, const PipelineRunOptions& options);
+
+// The machine-readable summary (report/summary.json) from the stages' outputs in output_dir.
+Json BuildRunSummary(const Project& project, const std::vector<StageOutcome>& stages);
+// The HTML report from the summary and the figures the stages wrote.
+struct Report;
+Report BuildRunReport(const Project& project, const Json& summary, const std::string& output_dir);
+
+}  // namespace rivermetry

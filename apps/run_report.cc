@@ -1,0 +1,312 @@
+// summary.json and report.html of `rivermetry run`, built from the files the stages wrote (so a report can
+// be rebuilt from a finished project folder alone).
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "apps/report.h"
+#include "apps/run_project.h"
+#include "core/csv.h"
+#include "core/file_util.h"
+#include "core/svg_plot.h"
+
+namespace fs = std::filesystem;
+
+namespace rivermetry {
+namespace {
+
+Json LoadIf(const std::string& path) { return FileExists(path) ? LoadJsonFile(path) : Json(); }
+
+std::string F(const Json& v, int prec = 3) {
+  if (v.is_number()) return fmt::format("{:.{}f}", v.get<double>(), prec);
+  if (v.is_string()) return v.get<std::string>();
+  return "n/a";
+}
+
+double Num(const Json& j, const std::vector<std::string>& path, double fallback = std::nan("")) {
+  const Json* cur = &j;
+  for (const auto& k : path) {
+    if (!cur->is_object() || !cur->contains(k)) return fallback;
+    cur = &(*cur)[k];
+  }
+  return cur->is_number() ? cur->get<double>() : fallback;
+}
+
+// Plan view: section lines, water-line points, and the filtered track velocities as arrows.
+void PlanView(const std::string& out_dir, const std::string& svg_path) {
+  SvgPlot plot("Plan view: tracks (velocity x 5 s), section lines", "easting (m)", "northing (m)");
+  plot.SetEqualAspect(true);
+  const std::string vel = JoinPath(out_dir, "ptv/velocities_all.csv");
+  if (FileExists(vel)) {
+    const CsvTable t = CsvTable::Read(vel);
+    const int x = t.Find("X"), y = t.Find("Y"), vx = t.Find("vx_m_s"), vy = t.Find("vy_m_s");
+    if (x >= 0 && y >= 0 && vx >= 0 && vy >= 0) {
+      std::vector<double> xs, ys, dx, dy;
+      for (size_t r = 0; r < t.rows(); ++r) {
+        xs.push_back(t.Number(r, x));
+        ys.push_back(t.Number(r, y));
+        dx.push_back(5 * t.Number(r, vx));
+        dy.push_back(5 * t.Number(r, vy));
+      }
+      plot.AddArrows(xs, ys, dx, dy, "#1f77b4");
+    }
+  }
+  const Json sections = LoadIf(JoinPath(out_dir, "sections/sections.json"));
+  if (sections.contains("sections"))
+    for (const auto& s : sections["sections"]) {
+      if (!s.contains("profile") || !s["profile"].contains("points")) continue;
+      std::vector<double> xs, ys;
+      for (const auto& p : s["profile"]["points"]) {
+        if (p.contains("x") && p.contains("y")) {
+          xs.push_back(p["x"]);
+          ys.push_back(p["y"]);
+        }
+      }
+      if (!xs.empty()) {
+        plot.AddLine(xs, ys, "#d62728", 2.0);
+        plot.AddText(xs.front(), ys.front(), s.value("name", ""), "#d62728");
+      }
+    }
+  const std::string wl = JoinPath(out_dir, "water_level/waterline_points.csv");
+  if (FileExists(wl)) {
+    const CsvTable t = CsvTable::Read(wl);
+    const int x = t.Find("X") >= 0 ? t.Find("X") : t.Find("x"), y = t.Find("Y") >= 0 ? t.Find("Y") : t.Find("y");
+    if (x >= 0 && y >= 0) {
+      std::vector<double> xs, ys;
+      for (size_t r = 0; r < t.rows(); ++r) {
+        xs.push_back(t.Number(r, x));
+        ys.push_back(t.Number(r, y));
+      }
+      plot.AddPoints(xs, ys, "#2ca02c", 2.0, "water-line points");
+    }
+  }
+  plot.Save(svg_path, 1000, 650);
+}
+
+}  // namespace
+
+Json BuildRunSummary(const Project& p, const std::vector<StageOutcome>& stages) {
+  const std::string out = p.output_dir;
+  Json s;
+  s["rivermetry_version"] = RIVERMETRY_VERSION;
+  s["project"] = p.name;
+  s["project_file"] = p.file;
+  s["crs"] = p.crs;
+  Json st = Json::array();
+  double total = 0;
+  for (const auto& o : stages) {
+    const Json marker = LoadIf(JoinPath(JoinPath(out, o.name), "stage.json"));
+    const double secs = o.skipped ? marker.value("seconds", 0.0) : o.seconds;
+    total += secs;
+    st.push_back({{"stage", o.name}, {"skipped", o.skipped}, {"seconds", secs}});
+  }
+  s["stages"] = st;
+  s["seconds_total"] = total;
+  // Georeferencing.
+  const Json georef = LoadIf(JoinPath(out, "sfm/georef_report.json"));
+  const Json sfm = LoadIf(JoinPath(out, "sfm/sfm_report.json"));
+  s["sfm"] = {{"registered_images", sfm.value("registered_images", Json())},
+              {"dense_points", sfm.value("dense_points", Json())}};
+  s["georeferencing"] = georef;
+  // Water level.
+  const Json wl = LoadIf(JoinPath(out, "water_level/water_level.json"));
+  s["water_level"] = {{"water_level_m", wl.value("water_level_m", Json())},
+                      {"standard_uncertainty_m", wl.value("standard_uncertainty_m", Json())},
+                      {"observations_used", wl.value("used", wl.value("points_used", Json()))},
+                      {"source", wl.value("source", std::string("water-line observations"))}};
+  s["refraction"] = LoadIf(JoinPath(out, "refraction/refraction_report.json"));
+  // Sections and discharge.
+  const Json sec = LoadIf(JoinPath(out, "sections/sections.json"));
+  const Json dis_stage = LoadIf(JoinPath(out, "discharge/stage.json"));
+  Json secs = Json::array();
+  std::vector<double> qs;
+  if (sec.contains("sections"))
+    for (const auto& x : sec["sections"]) {
+      Json e;
+      const std::string name = x.value("name", "");
+      e["id"] = name;
+      if (x.contains("geometry")) e["geometry"] = x["geometry"];
+      if (x.contains("sensitivity")) e["area_sensitivity"] = x["sensitivity"];
+      if (x.contains("error")) e["error"] = x["error"];
+      const Json d = LoadIf(JoinPath(out, "discharge/" + name + "/discharge.json"));
+      if (!d.is_null()) {
+        Json dd;
+        for (const char* k : {"discharge_m3s", "method", "discharge_mid_section_m3s", "discharge_mean_section_m3s",
+                              "uncertainty", "water_level_m", "water_level_std_m", "velocity_coefficient_model",
+                              "wetted_area_m2", "top_width_m", "mean_velocity_mps", "mean_surface_velocity_mps",
+                              "measured_share", "measured_stations", "filled_stations", "tracks_used", "sensitivity",
+                              "warnings"})
+          if (d.contains(k)) dd[k] = d[k];
+        e["discharge"] = dd;
+        if (d.contains("discharge_m3s") && d["discharge_m3s"].is_number()) qs.push_back(d["discharge_m3s"]);
+      }
+      secs.push_back(e);
+    }
+  s["sections"] = secs;
+  if (!qs.empty()) {
+    std::sort(qs.begin(), qs.end());
+    double mean = 0;
+    for (double q : qs) mean += q;
+    s["discharge_m3s"] = {{"mean_over_sections", mean / qs.size()}, {"min", qs.front()}, {"max", qs.back()},
+                          {"sections", qs.size()}};
+  }
+  // Velocimetry.
+  Json vids = Json::object();
+  for (const auto& v : p.videos) {
+    const Json r = LoadIf(JoinPath(out, "ptv/" + v.name + "/summary.json"));
+    vids[v.name] = r.is_null() ? Json() : r;
+  }
+  s["velocimetry"]["videos"] = vids;
+  const std::string vel = JoinPath(out, "ptv/velocities_all.csv");
+  if (FileExists(vel)) {
+    const CsvTable t = CsvTable::Read(vel);
+    const int sp = t.Find("speed_m_s");
+    double sum = 0;
+    for (size_t r = 0; r < t.rows() && sp >= 0; ++r) sum += t.Number(r, sp);
+    s["velocimetry"]["tracks"] = t.rows();
+    if (t.rows() > 0 && sp >= 0) s["velocimetry"]["mean_surface_speed_m_s"] = sum / t.rows();
+  }
+  return s;
+}
+
+Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
+  Report r;
+  r.title = "River discharge report: " + p.name;
+  r.subtitle = fmt::format("rivermetry {} · project {} · CRS {}", RIVERMETRY_VERSION, p.file, p.crs.empty() ? "unknown" : p.crs);
+
+  ReportSection sum;
+  sum.title = "Summary";
+  ReportTable t{"Main results", {"quantity", "value"}, {}};
+  t.rows.push_back({"water level (m)", F(s["water_level"]["water_level_m"], 3) + " ± " +
+                                           F(s["water_level"]["standard_uncertainty_m"], 3) + " (standard uncertainty)"});
+  if (s.contains("discharge_m3s"))
+    t.rows.push_back({"discharge, mean over sections (m³/s)", F(s["discharge_m3s"]["mean_over_sections"], 3) +
+                                                                   " (range " + F(s["discharge_m3s"]["min"], 3) + " – " +
+                                                                   F(s["discharge_m3s"]["max"], 3) + ")"});
+  if (s["velocimetry"].contains("mean_surface_speed_m_s"))
+    t.rows.push_back({"mean surface speed of the filtered tracks (m/s)", F(s["velocimetry"]["mean_surface_speed_m_s"], 3)});
+  if (s["velocimetry"].contains("tracks")) t.rows.push_back({"filtered tracks (all videos)", F(s["velocimetry"]["tracks"], 0)});
+  sum.tables.push_back(t);
+  if (s.contains("truth_comparison")) {
+    ReportTable c{"Virtual river: measured against the exact truth", {"quantity", "measured", "true", "error"}, {}};
+    for (const auto& row : s["truth_comparison"]["rows"])
+      c.rows.push_back({row["quantity"], F(row["measured"], 4), F(row["true"], 4), row["error"]});
+    sum.tables.push_back(c);
+  }
+  ReportTable stt{"Stages", {"stage", "status", "seconds"}, {}};
+  for (const auto& x : s["stages"])
+    stt.rows.push_back({x["stage"], x["skipped"].get<bool>() ? "unchanged, skipped" : "ran", F(x["seconds"], 1)});
+  sum.tables.push_back(stt);
+  r.sections.push_back(sum);
+
+  // Georeferencing.
+  ReportSection g;
+  g.title = "Reconstruction and georeferencing";
+  const Json& gr = s["georeferencing"];
+  g.paragraphs.push_back(fmt::format("{} images registered, {} dense points.", F(s["sfm"]["registered_images"], 0),
+                                     F(s["sfm"]["dense_points"], 0)));
+  for (const char* kind : {"gcps", "control", "check_points", "checks"}) {
+    if (!gr.contains(kind) || !gr[kind].is_array()) continue;
+    ReportTable gt{std::string("Residuals: ") + kind, {"id", "dX (m)", "dY (m)", "dZ (m)", "images"}, {}};
+    for (const auto& e : gr[kind]) {
+      const Json res = e.value("residual_m", e.value("residual", Json()));
+      gt.rows.push_back({e.value("id", ""), res.is_array() && res.size() == 3 ? F(res[0], 4) : "n/a",
+                         res.is_array() && res.size() == 3 ? F(res[1], 4) : "n/a",
+                         res.is_array() && res.size() == 3 ? F(res[2], 4) : "n/a", F(e.value("images", Json()), 0)});
+    }
+    g.tables.push_back(gt);
+  }
+  g.preformatted = gr.dump(2);
+  r.sections.push_back(g);
+
+  // Plan view.
+  ReportSection pv;
+  pv.title = "Plan view";
+  const std::string plan = JoinPath(out, "report/plan_view.svg");
+  PlanView(out, plan);
+  pv.figures.push_back({plan, "Filtered surface-velocity tracks (arrows: 5 s of travel), section lines (red) and the "
+                              "intersected water-line points (green), in the project CRS."});
+  const std::string dem_png = JoinPath(out, "surface/dem.png");
+  if (FileExists(dem_png)) pv.figures.push_back({dem_png, "Topo-bathymetric DEM"});
+  r.sections.push_back(pv);
+
+  // Water level.
+  ReportSection w;
+  w.title = "Water level";
+  w.preformatted = LoadIf(JoinPath(out, "water_level/water_level.json")).dump(2);
+  r.sections.push_back(w);
+
+  // Sections and discharge.
+  for (const auto& e : s["sections"]) {
+    ReportSection x;
+    const std::string id = e["id"];
+    x.title = "Cross section " + id;
+    if (e.contains("error")) x.paragraphs.push_back("Section error: " + e["error"].dump());
+    if (e.contains("geometry")) {
+      const Json& gm = e["geometry"];
+      ReportTable gt{"Wetted geometry at the water level", {"area (m²)", "top width (m)", "wetted perimeter (m)",
+                                                            "hydraulic radius (m)", "mean depth (m)", "max depth (m)"}, {}};
+      gt.rows.push_back({F(gm.value("wetted_area_m2", Json())), F(gm.value("top_width_m", Json())),
+                         F(gm.value("wetted_perimeter_m", Json())), F(gm.value("hydraulic_radius_m", Json())),
+                         F(gm.value("mean_depth_m", Json())), F(gm.value("max_depth_m", Json()))});
+      x.tables.push_back(gt);
+    }
+    if (e.contains("discharge")) {
+      const Json& d = e["discharge"];
+      const Json& u = d.value("uncertainty", Json::object());
+      ReportTable dt{"Discharge (velocity–area, ISO 748)", {"Q (m³/s)", "u(Q) (m³/s)", "95 % interval (m³/s)", "method",
+                                                           "coefficient", "measured share of Q", "tracks used"}, {}};
+      const Json iv = u.value("interval_95_m3s", Json());
+      dt.rows.push_back({F(d.value("discharge_m3s", Json())), F(u.value("standard_uncertainty_m3s", Json())),
+                         iv.is_array() && iv.size() == 2 ? F(iv[0]) + " – " + F(iv[1]) : "n/a", F(d.value("method", Json())),
+                         F(d.value("velocity_coefficient_model", Json())), F(d.value("measured_share", Json()), 2),
+                         F(d.value("tracks_used", Json()), 0)});
+      x.tables.push_back(dt);
+      if (d.contains("sensitivity") && d["sensitivity"].is_array()) {
+        ReportTable st{"Sensitivity of Q to the water level", {"Δ level (m)", "Q (m³/s)", "change"}, {}};
+        for (const auto& row : d["sensitivity"])
+          st.rows.push_back({F(row.value("delta_level_m", Json())), F(row.value("discharge_m3s", Json())),
+                             row.contains("relative_change") && row["relative_change"].is_number()
+                                 ? fmt::format("{:+.1f} %", 100 * row["relative_change"].get<double>())
+                                 : "n/a"});
+        x.tables.push_back(st);
+      }
+      if (d.contains("warnings") && d["warnings"].is_array())
+        for (const auto& wmsg : d["warnings"]) x.paragraphs.push_back("Warning: " + wmsg.get<std::string>());
+    }
+    x.figures.push_back({JoinPath(out, "sections/" + id + ".svg"), "Profile cut from the surface mesh with the water level"});
+    x.figures.push_back({JoinPath(out, "discharge/" + id + "/discharge.svg"),
+                         "Velocity distribution along the section (filled stations marked)"});
+    r.sections.push_back(x);
+  }
+
+  // Velocimetry.
+  ReportSection v;
+  v.title = "Surface velocities (PTV)";
+  for (const auto& vid : p.videos) {
+    const std::string d = JoinPath(out, "ptv/" + vid.name);
+    const Json vs = s["velocimetry"]["videos"].value(vid.name, Json());
+    v.paragraphs.push_back(fmt::format("Video '{}': {} tracks, {} kept after the filters; median speed {} m/s.", vid.name,
+                                       F(vs.value("tracks_total", Json()), 0), F(vs.value("tracks_kept", Json()), 0),
+                                       F(vs.value("speed_median_m_s", Json()))));
+    v.figures.push_back({JoinPath(d, "tracks_raw.png"), "Raw tracks over the first frame (" + vid.name + ")"});
+    v.figures.push_back({JoinPath(d, "tracks_filtered.png"), "Filtered tracks over the first frame (" + vid.name + ")"});
+    v.figures.push_back({JoinPath(d, "velocity_map.png"), "Velocity field in plan view (" + vid.name + ")"});
+  }
+  r.sections.push_back(v);
+
+  // Options.
+  ReportSection o;
+  o.title = "Software and options";
+  o.paragraphs.push_back(std::string("rivermetry ") + RIVERMETRY_VERSION + "; every stage's effective options follow.");
+  std::string all;
+  for (const char* st_name : {"sfm", "water_level", "refraction", "surface", "sections", "ptv", "discharge"}) {
+    const Json j = LoadIf(JoinPath(JoinPath(out, st_name), "options.json"));
+    if (!j.is_null()) all += std::string("== ") + st_name + "\n" + j.dump(2) + "\n";
+  }
+  o.preformatted = all;
+  r.sections.push_back(o);
+  return r;
+}
+
+}  // namespace rivermetry

@@ -134,9 +134,11 @@ DischargeReport RunDischargeStage(const DischargeStageInputs& in, const Discharg
     ThrowInput("discharge: no standard uncertainty of the water level given (a value or the water-level JSON)");
   Timer timer;
   const SectionProfile profile = ReadProfileCsv(in.profile_csv, in.section_id);
-  const std::vector<SurfaceTrack> tracks = ReadTracksCsv(in.tracks_csv);
-  LogInfo("discharge: section '{}' ({} profile points), {} tracks, water level {:.3f} +- {:.3f} m", profile.id(),
-          profile.points().size(), tracks.size(), wl.level_m, wl.std_m);
+  int skipped = 0;
+  const std::vector<SurfaceTrack> tracks = ReadTracksCsv(in.tracks_csv, &skipped);
+  LogInfo("discharge: section '{}' ({} profile points), {} tracks ({} rejected rows skipped), water level {:.3f} "
+          "+- {:.3f} m",
+          profile.id(), profile.points().size(), tracks.size(), skipped, wl.level_m, wl.std_m);
   const DischargeReport r = ComputeDischarge(profile, tracks, wl, options);
   WriteDischargeOutputs(r, profile, out_dir);
   Json eff;

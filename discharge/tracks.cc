@@ -22,8 +22,10 @@ int FindAny(const CsvTable& t, const std::vector<std::string>& names, const std:
 
 }  // namespace
 
-std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path) {
+std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path, int* skipped_rows) {
   const CsvTable t = CsvTable::Read(path);
+  const int cstatus = t.Find("status");
+  int skipped = 0;
   const int cx = FindAny(t, {"x", "e", "east", "easting", "x_m"}, "easting");
   const int cy = FindAny(t, {"y", "n", "north", "northing", "y_m"}, "northing");
   const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps", "vx_m_s"}, "east velocity");
@@ -31,6 +33,10 @@ std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path) {
   std::vector<SurfaceTrack> out;
   out.reserve(t.rows());
   for (size_t r = 0; r < t.rows(); ++r) {
+    if (cstatus >= 0 && t.Cell(r, cstatus) != "kept") {
+      ++skipped;
+      continue;
+    }
     SurfaceTrack s;
     s.position_in_world = {t.Number(r, cx), t.Number(r, cy)};
     s.velocity_mps = {t.Number(r, cvx), t.Number(r, cvy)};
@@ -38,6 +44,9 @@ std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path) {
       ThrowInput("{}:{}: non-finite track value", path, t.LineOf(r));
     out.push_back(s);
   }
+  if (skipped_rows) *skipped_rows = skipped;
+  if (out.empty() && skipped > 0)
+    ThrowInput("{}: no kept track (all {} rows have a status other than 'kept')", path, skipped);
   if (out.empty()) ThrowInput("{}: no tracks (the file has a header but no rows)", path);
   return out;
 }

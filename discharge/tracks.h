@@ -8,6 +8,8 @@
 //                                                     ve|v_e|vx_mps|vx_m_s, vn|v_n|vy_mps|vy_m_s
 // so the velocimetry stage's velocities.csv (track_id,X,Y,Z,vx_m_s,vy_m_s,...) is read directly.
 //
+// If a `status` column exists (velocities.csv), only rows with status `kept` are read; the others (tracks
+// rejected by the PTV filters, whose fields may be empty) are skipped and counted.
 // '#' comment lines are allowed (core CSV rules). Non-finite values are an error naming file and line.
 #pragma once
 
@@ -23,7 +25,7 @@ struct SurfaceTrack {
   Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();       // vE, vN (m/s)
 };
 
-std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path);
+std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path, int* skipped_rows = nullptr);
 void WriteTracksCsv(const std::string& path, const std::vector<SurfaceTrack>& tracks);
 
 }  // namespace rivermetry::discharge

@@ -240,6 +240,16 @@ TEST(DischargeIo, TracksCsvRoundTripAndAliases) {
   }
   WriteFileAtomic(dir + "/nan.csv", "x,y,vx,vy\n1,2,3,abc\n");
   EXPECT_THROW(ReadTracksCsv(dir + "/nan.csv"), InputError);
+  // velocities.csv of the velocimetry stage: rejected tracks (possibly with empty fields) are skipped.
+  WriteFileAtomic(dir + "/vel.csv",
+                  "track_id,X,Y,Z,vx_m_s,vy_m_s,status\n1,10,20,1,0.5,0.1,kept\n2,,,,,,steadiness\n3,11,21,1,0.4,0,kept\n");
+  int skipped = -1;
+  const auto v = ReadTracksCsv(dir + "/vel.csv", &skipped);
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_EQ(skipped, 1);
+  EXPECT_EQ(v[1].position_in_world.x(), 11.0);
+  WriteFileAtomic(dir + "/none.csv", "X,Y,vx_m_s,vy_m_s,status\n1,2,3,4,range\n");
+  EXPECT_THROW(ReadTracksCsv(dir + "/none.csv"), InputError);
   WriteFileAtomic(dir + "/empty.csv", "x,y,vx,vy\n");
   EXPECT_THROW(ReadTracksCsv(dir + "/empty.csv"), InputError);
 }

@@ -236,7 +236,17 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     const double dmin = f * baseline / zmax, dmax = f * baseline / std::max(zmin, 1e-6);
     const int min_disp = static_cast<int>(std::floor(dmin));
     int num_disp = static_cast<int>(std::ceil((dmax - min_disp) / 16.0)) * 16;
-    num_disp = std::clamp(num_disp, 16, 16 * 40);
+    num_disp = std::max(num_disp, 16);
+    // OpenCV 4.6 SGBM aborts (an exception thrown during cleanup -> std::terminate) when the disparity range
+    // does not fit the image: check the range against the matched dimension first.
+    const int match_width = vertical ? size.height : size.width;
+    const int max_num_disp = std::min(16 * 40, (match_width / 2) / 16 * 16);
+    if (max_num_disp < 16 || num_disp > max_num_disp || min_disp + num_disp >= match_width - o.block_size) {
+      LogWarning("dense: pair {}-{} skipped: disparity range {}..{} px does not fit the {} px image",
+                 A.image->name, B.image->name, min_disp, min_disp + num_disp, match_width);
+      progress.Increment();
+      continue;
+    }
     cv::Mat left = standard ? ra : rb, right = standard ? rb : ra;
     cv::Mat lmask = standard ? mask1 : mask2, rmask = standard ? mask2 : mask1;
     if (vertical) {
@@ -249,7 +259,13 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     auto sgbm = cv::StereoSGBM::create(min_disp, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
                                        o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
     cv::Mat disp16;
-    sgbm->compute(left, right, disp16);
+    try {
+      sgbm->compute(left, right, disp16);
+    } catch (const cv::Exception& e) {
+      LogWarning("dense: pair {}-{} skipped: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
+      progress.Increment();
+      continue;
+    }
     // Pixels of the left image map back to camera (standard ? A : B).
     View& L = standard ? A : B;
     View& Rv = standard ? B : A;

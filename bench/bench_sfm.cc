@@ -1,0 +1,120 @@
+// SfM benchmark: seconds per stage (extraction, matching, mapping, adjustment, dense) and peak memory, plus
+// the accuracy figures of the targets against the virtual river's truth.
+//
+//   bench_sfm --survey DIR --out DIR [--model DIR] [--estimate-intrinsics] [--downscale S]
+//       DIR from `rivermetry simulate --preset small|reach --no-video --out DIR`; prints check-point RMSE
+//       in GSD, dense dry-ground median |dz| in GSD and coverage of the dry area seen by >= 2 images.
+//   bench_sfm --lund DIR --out DIR [--model DIR]
+//       the real photos (../shared/data/lund/images), georeferenced from EXIF GPS.
+#include <cstring>
+#include <iostream>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "core/ply.h"
+#include "sfm/camera_network.h"
+#include "sfm/evaluate.h"
+#include "sfm/sfm_pipeline.h"
+
+using namespace rivermetry;
+
+int main(int argc, char** argv) {
+  std::string survey, lund, out, model;
+  bool estimate = false;
+  double downscale = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << a << " needs a value\n";
+        std::exit(1);
+      }
+      return argv[++i];
+    };
+    if (a == "--survey") survey = next();
+    else if (a == "--lund") lund = next();
+    else if (a == "--out") out = next();
+    else if (a == "--model") model = next();
+    else if (a == "--downscale") downscale = std::stod(next());
+    else if (a == "--estimate-intrinsics") estimate = true;
+    else {
+      std::cerr << "usage: bench_sfm (--survey DIR | --lund DIR) --out DIR [--model DIR] [--estimate-intrinsics] "
+                   "[--downscale S]\n";
+      return 1;
+    }
+  }
+  if ((survey.empty() == lund.empty()) || out.empty()) {
+    std::cerr << "give --survey or --lund, and --out\n";
+    return 1;
+  }
+  try {
+    SfmOptions o;
+    o.out_dir = out;
+    o.input_model = model;
+    if (downscale > 0) o.dense_options.downscale = downscale;
+    if (!survey.empty()) {
+      o.images_dir = survey + "/photos";
+      o.gcps = survey + "/gcps.csv";
+      o.gcp_observations = survey + "/gcp_observations.csv";
+      o.gnss_csv = survey + "/gnss.csv";
+      o.crs = "EPSG:32633";
+      if (!estimate) o.camera_file = survey + "/cameras/survey_camera.yaml";
+    } else {
+      o.images_dir = lund;
+      o.gnss_from_exif = true;
+      o.dense = false;
+      o.colmap.camera_model = "SIMPLE_RADIAL";
+    }
+    const SfmReport r = RunSfm(o);
+    std::cout << "== bench_sfm " << (survey.empty() ? lund : survey) << "\n";
+    std::cout << fmt::format("images: {} input, {} registered ({:.1f} %), {} sparse points, matcher {}\n",
+                             r.colmap.input_images.size(), r.registered_images,
+                             100.0 * r.registered_images / std::max<size_t>(1, r.colmap.input_images.size()),
+                             r.colmap.points3d, r.colmap.matcher);
+    std::cout << fmt::format("seconds: extraction {:.1f}  matching {:.1f}  mapping {:.1f}  adjustment {:.1f}  dense "
+                             "{:.1f}  total {:.1f}\n",
+                             r.seconds_extraction, r.seconds_matching, r.seconds_mapping, r.seconds_georef,
+                             r.seconds_dense, r.seconds_total);
+    std::cout << fmt::format("peak memory: {:.0f} MiB\n", r.peak_memory_mib);
+    if (!survey.empty()) {
+      const Json truth = LoadJsonFile(survey + "/truth/truth.json");
+      const double water = truth.at("water_level_m").get<double>();
+      const CameraNetwork net = ReadCameraNetwork(r.cameras_json);
+      // GSD at full resolution: median sparse depth / focal length (the dense stage's estimate).
+      const double gsd = r.dense.median_gsd_m;
+      std::cout << fmt::format("GSD (median depth / f): {:.4f} m\n", gsd);
+      std::cout << fmt::format("check points: {}  RMSE xy {:.4f} m = {:.2f} GSD (target <= 1.5)  z {:.4f} m = {:.2f} "
+                               "GSD (target <= 2.5)\n",
+                               r.georef.check_points, r.georef.check_rmse_xy_m, r.georef.check_rmse_xy_m / gsd,
+                               r.georef.check_rmse_z_m, r.georef.check_rmse_z_m / gsd);
+      if (r.dense_points > 0) {
+        const PointCloud cloud = ReadPlyPointCloud(r.dense_ply);
+        const AsciiGrid dem = ReadAsciiGrid(survey + "/truth/dem.asc");
+        DenseEvaluationOptions eo;
+        eo.dry_above_m = water + 0.05;
+        // coverage at twice the nominal point spacing (sample step / downscale GSDs), so empty cells are gaps,
+        // not sampling aliasing
+        const double spacing_m = o.dense_options.sample_step_px / o.dense_options.downscale * gsd;
+        eo.coverage_cell_m = 2 * spacing_m;
+        const DenseEvaluation ev = EvaluateDenseAgainstGrid(cloud, dem, net, eo);
+        std::cout << fmt::format("dense: {} points, {} over dry ground: median |dz| {:.4f} m = {:.2f} GSD (target <= 2), "
+                                 "mean dz {:.4f}, RMSE {:.4f}, p90 |dz| {:.4f} m\n",
+                                 cloud.size(), ev.points_evaluated, ev.median_abs_dz_m, ev.median_abs_dz_m / gsd,
+                                 ev.mean_dz_m, ev.rmse_dz_m, ev.p90_abs_dz_m);
+        std::cout << fmt::format("dense coverage of dry ground seen by >= 2 images ({:.2f} m cells): {:.1f} % ({} of {}) "
+                                 "(target >= 80 %)\n",
+                                 eo.coverage_cell_m, 100 * ev.coverage, ev.dry_cells_covered, ev.dry_cells_seen_twice);
+      }
+    } else {
+      std::cout << fmt::format("camera positions vs EXIF GPS: {} cameras, RMSE xy {:.2f} m, z {:.2f} m ({})\n",
+                               r.georef.cameras.size(), r.georef.camera_rmse_xy_m, r.georef.camera_rmse_z_m,
+                               r.georef.reference);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "bench_sfm: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

@@ -50,6 +50,7 @@ void DischargeOptions::Check() const {
   RM_CHECK_OPTION(bed_std_m >= 0 && bed_std_m < 10, "bed_std_m", bed_std_m);
   RM_CHECK_OPTION(velocity_std_floor_mps >= 0 && velocity_std_floor_mps < 10, "velocity_std_floor_mps",
                   velocity_std_floor_mps);
+  RM_CHECK_OPTION(velocity_scale_std >= 0 && velocity_scale_std < 1, "velocity_scale_std", velocity_scale_std);
   RM_CHECK_OPTION(fill_relative_std >= 0 && fill_relative_std < 5, "fill_relative_std", fill_relative_std);
   RM_CHECK_OPTION(far_away_m > max_distance_to_section_m, "far_away_m", far_away_m);
   RM_CHECK_OPTION(max_subsection_share > 0 && max_subsection_share <= 1, "max_subsection_share", max_subsection_share);
@@ -78,6 +79,7 @@ Json DischargeOptions::ToJson() const {
   j["uncertainty_budget"] = uncertainty_budget;
   j["bed_std_m"] = bed_std_m;
   j["velocity_std_floor_mps"] = velocity_std_floor_mps;
+  j["velocity_scale_std"] = velocity_scale_std;
   j["fill_relative_std"] = fill_relative_std;
   j["far_away_m"] = far_away_m;
   j["max_subsection_share"] = max_subsection_share;
@@ -121,6 +123,7 @@ struct SectionModel {
 struct Perturbation {
   double level_offset_m = 0;
   double coefficient_offset = 0;
+  double velocity_scale = 1;                    // common factor on all surface velocities
   const double* velocity_offset_mps = nullptr;  // per nominal station
   const double* fill_factor = nullptr;          // per nominal station, multiplies a filled velocity
   const double* bed_offset_m = nullptr;         // per nominal station
@@ -237,6 +240,7 @@ double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Wo
     VerticalState& x = vs[j];
     if (x.depth_m <= 0 && !x.edge) x.flag = StationFlag::kDry;
     x.coefficient = VelocityCoefficient(o.coefficient, x.depth_m) + p.coefficient_offset;
+    x.surface_mps *= p.velocity_scale;
     x.mean_mps = x.coefficient * x.surface_mps;
     w->b[j] = x.station_m;
     w->d[j] = x.depth_m;
@@ -263,7 +267,7 @@ std::vector<double> MonteCarlo(const SectionModel& m, const WaterLevel& wl, cons
   for (int t = 0; t < draws; ++t) {
     // Always draw every variate in the same order so that runs with different active sources stay aligned.
     Perturbation p;
-    const double zl = n01(rng), zc = n01(rng);
+    const double zl = n01(rng), zc = n01(rng), zs = n01(rng);
     for (int i = 0; i < m.n; ++i) {
       const double zv = n01(rng), zf = n01(rng), zb = n01(rng);
       dv[i] = src.velocity ? zv * m.velocity_std_mps[i] : 0.0;
@@ -272,6 +276,7 @@ std::vector<double> MonteCarlo(const SectionModel& m, const WaterLevel& wl, cons
     }
     p.level_offset_m = src.level ? zl * wl.std_m : 0.0;
     p.coefficient_offset = src.coefficient ? zc * o.coefficient.standard_uncertainty : 0.0;
+    p.velocity_scale = src.velocity ? std::max(0.0, 1.0 + zs * o.velocity_scale_std) : 1.0;
     p.velocity_offset_mps = dv.data();
     p.fill_factor = ff.data();
     p.bed_offset_m = db.data();

@@ -14,7 +14,8 @@
 //     (interpolated between measured ones).
 //  4. Depth-averaged velocity = alpha * surface velocity (velocity_coefficient.h), discharge by mid- or
 //     mean-section; both totals are reported, `method` selects the primary one.
-//  5. Monte Carlo over the water level, station velocities, fill model error, alpha and bed elevation: the
+//  5. Monte Carlo over the water level, station velocities (independent per station, plus a common scale
+//     factor), fill model error, alpha and bed elevation: the
 //     whole computation (edges move with the level, fills follow depths) is repeated per draw. Reported: the
 //     standard uncertainty, the 2.5/97.5 % quantiles, and each source's share (one source at a time).
 //  6. Sensitivity of Q to the water level at +-1, 2, 3 cm; ISO/USGS-style warnings.
@@ -53,6 +54,8 @@ struct DischargeOptions {
   bool uncertainty_budget = true;      // also run one source at a time to split u(Q) by source
   double bed_std_m = 0.02;             // standard uncertainty of the bed elevation at each vertical (independent)
   double velocity_std_floor_mps = 0.01;  // lower bound of a measured station's velocity standard uncertainty
+  double velocity_scale_std = 0.01;    // relative standard uncertainty common to all velocities (georeferencing,
+                                       // frame timing, camera scale): one factor per draw
   double fill_relative_std = 0.10;     // relative standard uncertainty of a filled station's velocity (model error)
   // Checks and warnings
   double far_away_m = 1000;            // no track within this distance of the section: a CRS mismatch error

@@ -53,6 +53,7 @@ DischargeOptions FromGetter(Get&& get) {
   get("uncertainty_budget", o.uncertainty_budget);
   get("bed_std_m", o.bed_std_m);
   get("velocity_std_floor_mps", o.velocity_std_floor_mps);
+  get("velocity_scale_std", o.velocity_scale_std);
   get("fill_relative_std", o.fill_relative_std);
   get("far_away_m", o.far_away_m);
   get("max_subsection_share", o.max_subsection_share);
@@ -64,7 +65,7 @@ DischargeOptions FromGetter(Get&& get) {
 const std::vector<std::string> kKeys = {"station_count", "station_spacing_m", "max_distance_to_section_m",
                                         "station_window_m", "min_tracks_per_station", "fill", "depth_law_exponent",
                                         "coefficient", "method", "auto_orient", "monte_carlo_draws", "seed",
-                                        "uncertainty_budget", "bed_std_m", "velocity_std_floor_mps",
+                                        "uncertainty_budget", "bed_std_m", "velocity_std_floor_mps", "velocity_scale_std",
                                         "fill_relative_std", "far_away_m", "max_subsection_share", "min_verticals",
                                         "max_filled_share"};
 const std::vector<std::string> kCoefKeys = {"model", "constant", "power_law_exponent", "roughness_ks_m",

@@ -31,6 +31,7 @@ DischargeOptions OnlyMonteCarlo() {
   o.monte_carlo_draws = 4000;
   o.bed_std_m = 0;
   o.velocity_std_floor_mps = 0;
+  o.velocity_scale_std = 0;
   o.fill_relative_std = 0;
   o.coefficient.standard_uncertainty = 0;
   return o;
@@ -82,6 +83,7 @@ TEST(DischargeUncertainty, CoefficientOnlyMatchesClosedFormAndBudgetAddsUp) {
   EXPECT_NEAR(r.uncertainty.std_coefficient_m3s, r.uncertainty.std_m3s, 1e-12);
   // All sources: independent, so the total variance is close to the sum of the one-at-a-time variances.
   o.velocity_std_floor_mps = 0.02;
+  o.velocity_scale_std = 0.02;
   o.bed_std_m = 0.02;
   const DischargeReport all = ComputeDischarge(Rectangle(line), tracks, {11.0, 0.01}, o);
   const auto& u = all.uncertainty;
@@ -91,6 +93,17 @@ TEST(DischargeUncertainty, CoefficientOnlyMatchesClosedFormAndBudgetAddsUp) {
   EXPECT_GT(u.std_bed_m3s, 0.0);
   EXPECT_GT(u.std_velocity_m3s, 0.0);
   EXPECT_NEAR(u.expanded_k2_m3s, 2 * u.std_m3s, 1e-12);
+}
+
+// A common velocity scale error: u(Q) = velocity_scale_std * Q.
+TEST(DischargeUncertainty, VelocityScaleOnlyMatchesClosedForm) {
+  const Line line;
+  DischargeOptions o = OnlyMonteCarlo();
+  o.velocity_scale_std = 0.03;
+  const auto tracks = TracksAt(Stations(0, 4, 9), [](double s) { return 0.3 + 0.1 * s; }, line);
+  const DischargeReport r = ComputeDischarge(Rectangle(line), tracks, {11.0, 0.0}, o);
+  EXPECT_NEAR(r.uncertainty.std_m3s, 0.03 * r.discharge_m3s, 0.04 * 0.03 * r.discharge_m3s);
+  EXPECT_NEAR(r.uncertainty.std_velocity_m3s, r.uncertainty.std_m3s, 1e-12);
 }
 
 TEST(DischargeUncertainty, SameSeedSameResult) {

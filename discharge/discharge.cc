@@ -159,7 +159,7 @@ double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Wo
     x.station_m = s;
     x.bed_m = bed;
     double depth = level - bed;
-    if (p.bed_offset_m && depth > 0) depth -= p.bed_offset_m[i];
+    if (p.bed_offset_m && depth > 1e-9) depth -= p.bed_offset_m[i];  // a sloping edge stays dry
     x.depth_m = std::max(0.0, depth);
     vs.push_back(x);
   };

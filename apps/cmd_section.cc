@@ -3,7 +3,9 @@
 // mean and max depth, sub-channels, gaps) and its sensitivity to the level (+-1, 2, 3 cm).
 // Library: bathymetry/stages.h (RunSectionStage). Outputs in --out: <name>_profile.csv, <name>.svg,
 // [<name>_survey_profile.csv], sections.json, options.json.
+#include <cmath>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +16,9 @@
 
 namespace rivermetry {
 namespace {
+
+// Flags left at these values were not given (every value a user types is passed on and checked).
+constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
 
 void SetupSection(CLI::App* sub) {
   struct Args {
@@ -37,7 +42,7 @@ void SetupSection(CLI::App* sub) {
   sub->callback([a]() {
     SectionStageOptions o;
     if (!a->deltas.empty()) o.sensitivity_deltas_m = a->deltas;
-    if (a->max_offset >= 0) o.survey.max_offset_m = a->max_offset;
+    if (!std::isnan(a->max_offset)) o.survey.max_offset_m = a->max_offset;
     a->in.water_level_m = a->level;
     for (size_t k = 0; k < a->lines.size(); ++k)
       a->in.lines.push_back(ParseSectionLine(a->lines[k], a->lines.size() == 1 ? a->name : fmt::format("{}_{}", a->name, k + 1),

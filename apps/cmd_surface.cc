@@ -2,7 +2,9 @@
 // triangulated surface mesh (PLY) from the merged dry + corrected underwater cloud.
 // Library: bathymetry/stages.h (RunSurfaceStage). Outputs in --out: dem.tif, mesh.ply, surface.json,
 // options.json.
+#include <cmath>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include <CLI/CLI.hpp>
@@ -15,11 +17,15 @@
 namespace rivermetry {
 namespace {
 
+// Flags left at these values were not given (every value a user types is passed on and checked).
+constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
+constexpr int kUnsetInt = std::numeric_limits<int>::min();
+
 void SetupSurface(CLI::App* sub) {
   struct Args {
     std::string cloud, out, config, crs, statistic, mesh_from;
-    double cell = -1, gap = -1, max_edge_cells = -1, max_edge_m = -1;
-    int min_points = -1;
+    double cell = kUnset, gap = kUnset, max_edge_cells = kUnset, max_edge_m = kUnset;
+    int min_points = kUnsetInt;
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--cloud", a->cloud, "merged cloud PLY (dry + corrected underwater points)")->required();
@@ -49,13 +55,13 @@ void SetupSurface(CLI::App* sub) {
       if (code.rfind("EPSG:", 0) == 0 || code.rfind("epsg:", 0) == 0) code = code.substr(5);
       o.dem.epsg = static_cast<int>(ParseInt(code, "--crs"));
     }
-    if (a->cell >= 0) o.dem.cell_size_m = a->cell;
+    if (!std::isnan(a->cell)) o.dem.cell_size_m = a->cell;
     if (!a->statistic.empty()) o.dem.statistic = ParseDemStatistic(a->statistic);
-    if (a->min_points >= 0) o.dem.min_points_per_cell = a->min_points;
-    if (a->gap >= 0) o.dem.max_gap_fill_m = a->gap;
+    if (a->min_points != kUnsetInt) o.dem.min_points_per_cell = a->min_points;
+    if (!std::isnan(a->gap)) o.dem.max_gap_fill_m = a->gap;
     if (!a->mesh_from.empty()) o.mesh_from = a->mesh_from;
-    if (a->max_edge_cells >= 0) o.tin.max_edge_cells = a->max_edge_cells;
-    if (a->max_edge_m >= 0) o.tin.max_edge_m = a->max_edge_m;
+    if (!std::isnan(a->max_edge_cells)) o.tin.max_edge_cells = a->max_edge_cells;
+    if (!std::isnan(a->max_edge_m)) o.tin.max_edge_m = a->max_edge_m;
     const SurfaceStageReport r = RunSurfaceStage(a->cloud, o, a->out);
     std::cout << fmt::format("DEM {} measured + {} filled cells ({} holes left empty), mesh {} faces; wrote {} and {}\n",
                              r.dem.cells_measured, r.dem.cells_filled, r.dem.holes_left, r.tin.faces, r.dem_path,

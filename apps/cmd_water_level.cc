@@ -2,7 +2,9 @@
 // triangulation, or single rays on the dry-bank DEM/mesh), robust with outliers reported, plus an
 // optional cross-check from a classified cloud. Library: bathymetry/stages.h (RunWaterLevelStage).
 // Outputs in --out: water_level.json, waterline_points.csv, options.json.
+#include <cmath>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include <CLI/CLI.hpp>
@@ -14,12 +16,16 @@
 namespace rivermetry {
 namespace {
 
+// Flags left at these values were not given (every value a user types is passed on and checked).
+constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
+constexpr int kUnsetInt = std::numeric_limits<int>::min();
+
 void SetupWaterLevel(CLI::App* sub) {
   struct Args {
     WaterLevelStageInputs in;
     std::string out, config;
-    double pixel_sigma = -1, surface_sigma = -1, mad_factor = -1, min_angle = -1, max_rms = -1, cloud_cell = -1;
-    int min_obs = -1;
+    double pixel_sigma = kUnset, surface_sigma = kUnset, mad_factor = kUnset, min_angle = kUnset, max_rms = kUnset, cloud_cell = kUnset;
+    int min_obs = kUnsetInt;
     bool strict_pose = false;
   };
   auto a = std::make_shared<Args>();
@@ -47,15 +53,15 @@ void SetupWaterLevel(CLI::App* sub) {
       YamlReader y(LoadYamlFile(a->config), a->config);
       o = WaterLevelOptionsFromYaml(y.Has("water_level") ? y.Child("water_level") : y);
     }
-    if (a->pixel_sigma >= 0) o.pixel_sigma_px = a->pixel_sigma;
-    if (a->surface_sigma >= 0) o.surface_sigma_m = a->surface_sigma;
-    if (a->mad_factor >= 0) o.outlier_mad_factor = a->mad_factor;
-    if (a->min_angle >= 0) o.min_triangulation_angle_deg = a->min_angle;
-    if (a->max_rms >= 0) o.max_ray_rms_m = a->max_rms;
-    if (a->min_obs >= 0) o.min_observations = a->min_obs;
+    if (!std::isnan(a->pixel_sigma)) o.pixel_sigma_px = a->pixel_sigma;
+    if (!std::isnan(a->surface_sigma)) o.surface_sigma_m = a->surface_sigma;
+    if (!std::isnan(a->mad_factor)) o.outlier_mad_factor = a->mad_factor;
+    if (!std::isnan(a->min_angle)) o.min_triangulation_angle_deg = a->min_angle;
+    if (!std::isnan(a->max_rms)) o.max_ray_rms_m = a->max_rms;
+    if (a->min_obs != kUnsetInt) o.min_observations = a->min_obs;
     if (a->strict_pose) o.error_on_missing_pose = true;
     CloudLevelOptions co;
-    if (a->cloud_cell >= 0) co.cell_size_m = a->cloud_cell;
+    if (!std::isnan(a->cloud_cell)) co.cell_size_m = a->cloud_cell;
     const WaterLevelStageReport r = RunWaterLevelStage(a->in, o, co, a->out);
     std::cout << fmt::format("water level {:.4f} m, standard uncertainty {:.4f} m ({} points used: {} triangulated, "
                              "{} single-ray; {} rejected)",

@@ -293,6 +293,25 @@ TEST_F(VirtualRiverTest, StagesChainThroughFiles) {
   // The discharge stage reads the profile CSV back.
   const Profile back = ReadProfileCsv(dir + "/sections/" + truth[0].id + "_profile.csv");
   EXPECT_NEAR(WettedArea(back, xr.water_level_m), xr.sections[0].geometry.area_m2, 1e-3);
+  // A surveyed profile (RTK points every 0.25 m along XS1) with the mesh: both are computed and drawn.
+  std::vector<std::vector<std::string>> rows;
+  for (const SectionSample& q : r.SampleSection(truth[0], 0.25))
+    rows.push_back({fmt::format("{:.4f}", q.point_in_world.x()), fmt::format("{:.4f}", q.point_in_world.y()),
+                    fmt::format("{:.4f}", q.point_in_world.z())});
+  WriteCsv(dir + "/rtk.csv", {"x", "y", "z"}, rows);
+  SectionStageInputs both;
+  both.mesh_ply = sr.mesh_path;
+  both.survey_csv = dir + "/rtk.csv";
+  both.lines = {si.lines[0]};
+  both.water_level_m = r.WaterLevel();
+  const SectionStageReport br = RunSectionStage(both, {}, dir + "/both");
+  ASSERT_EQ(br.sections.size(), 1u);
+  ASSERT_TRUE(br.sections[0].has_survey);
+  const SectionTruth t0 = r.TrueSection(truth[0], r.WaterLevel());
+  EXPECT_NEAR(br.sections[0].survey_geometry.area_m2, t0.wetted_area_m2, 0.02 * t0.wetted_area_m2);
+  EXPECT_NEAR(br.sections[0].geometry.area_m2, t0.wetted_area_m2, 0.02 * t0.wetted_area_m2);
+  EXPECT_NE(ReadFileToString(dir + "/both/" + truth[0].id + ".svg").find("surveyed profile"), std::string::npos);
+  EXPECT_TRUE(FileExists(dir + "/both/" + truth[0].id + "_survey_profile.csv"));
   // Only lines that miss: a processing error; no water level: an input error.
   si.lines = {si.lines.back()};
   EXPECT_THROW(RunSectionStage(si, {}, dir + "/none"), ProcessingError);

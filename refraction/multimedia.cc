@@ -11,17 +11,20 @@ namespace rivermetry {
 namespace {
 constexpr double kDegToRad = M_PI / 180.0;
 
-// Reprojection residual of an underwater point through the flat surface into one image (pixels).
+// Reprojection residual of an underwater point through the flat surface into one image (pixels). The
+// parameter is the offset from the closed-form point `reference`: numeric differentiation steps relative to
+// the parameter's magnitude, which for projected-CRS coordinates (5.6e6 m) would be metres.
 struct ThroughSurfaceResidual {
   const Camera* camera;
   const Rigid3d* cam_from_world;
   const Plane* plane;
   const RefractiveIndices* indices;
   Eigen::Vector2d observed;
-  bool operator()(const double* const p, double* residual) const {
+  Eigen::Vector3d reference;
+  bool operator()(const double* const offset, double* residual) const {
     Eigen::Vector2d px;
-    if (!ProjectThroughSurface(*camera, *cam_from_world, Eigen::Vector3d(p[0], p[1], p[2]), *plane, *indices, &px))
-      return false;
+    const Eigen::Vector3d p = reference + Eigen::Vector3d(offset[0], offset[1], offset[2]);
+    if (!ProjectThroughSurface(*camera, *cam_from_world, p, *plane, *indices, &px)) return false;
     residual[0] = px.x() - observed.x();
     residual[1] = px.y() - observed.y();
     return true;
@@ -33,10 +36,11 @@ bool Refine(const CameraSet& cameras, const MultimediaScratch& s, const Plane& p
   ceres::Problem::Options popt;
   popt.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(popt);
-  double p[3] = {point->x(), point->y(), point->z()};
+  const Eigen::Vector3d reference = *point;
+  double p[3] = {0.0, 0.0, 0.0};
   for (size_t k = 0; k < s.image_indices.size(); ++k) {
     const RegisteredImage& im = cameras.image(s.image_indices[k]);
-    auto* f = new ThroughSurfaceResidual{&im.camera, &im.cam_from_world, &plane, &ind, s.pixels[k]};
+    auto* f = new ThroughSurfaceResidual{&im.camera, &im.cam_from_world, &plane, &ind, s.pixels[k], reference};
     problem.AddResidualBlock(new ceres::NumericDiffCostFunction<ThroughSurfaceResidual, ceres::CENTRAL, 2, 3>(f),
                              nullptr, p);
   }
@@ -49,7 +53,7 @@ bool Refine(const CameraSet& cameras, const MultimediaScratch& s, const Plane& p
   ceres::Solver::Summary summary;
   ceres::Solve(opt, &problem, &summary);
   if (!summary.IsSolutionUsable()) return false;
-  const Eigen::Vector3d refined(p[0], p[1], p[2]);
+  const Eigen::Vector3d refined = reference + Eigen::Vector3d(p[0], p[1], p[2]);
   if (!refined.allFinite() || !(plane.SignedDistance(refined) < 0)) return false;
   *point = refined;
   return true;

@@ -1,4 +1,5 @@
 #include <cmath>
+#include <iostream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -169,6 +170,7 @@ TEST(MultimediaTriangulation, CeresRefinementIsConsistentAndReducesReprojectionE
   EXPECT_LT(r0.reprojection_rms_px, 1e-3);
   // Noisy: the refined point has a reprojection error no larger than the closed form's.
   int better_or_equal = 0;
+  double sum_closed = 0, sum_refined = 0;
   for (int k = 0; k < 20; ++k) {
     std::vector<Observation> noisy = ObservePoint(p, cams, water, ind, 0.5, &rng);
     const MultimediaPoint a = TriangulateMultimediaPoint(noisy.data(), noisy.size(), cams, water, ind, closed, &scratch);
@@ -177,8 +179,37 @@ TEST(MultimediaTriangulation, CeresRefinementIsConsistentAndReducesReprojectionE
     ASSERT_TRUE(b.ok());
     EXPECT_LT((b.point_in_world - p).norm(), 0.02);
     better_or_equal += b.reprojection_rms_px <= a.reprojection_rms_px + 1e-9;
+    sum_closed += a.reprojection_rms_px;
+    sum_refined += b.reprojection_rms_px;
   }
   EXPECT_EQ(better_or_equal, 20);
+  EXPECT_LE(sum_refined, sum_closed);
+  // The closed form minimises distances in object space, not pixels, so with cameras at very different
+  // distances (here 3 m and 60 m above the water) the refinement lowers the reprojection error measurably.
+  std::vector<RegisteredImage> mixed;
+  for (int k = 0; k < 4; ++k) {
+    RegisteredImage im = cams.image(k);
+    const double height = k % 2 == 0 ? 3.0 : 60.0;
+    const Eigen::Vector3d c = CameraCenterInWorld(im.cam_from_world);
+    const Eigen::Vector3d c_new(p.x() + (k < 2 ? -1.0 : 1.5) * (height / 10.0), p.y() + 0.3 * k, origin.z() + height);
+    im.cam_from_world.translation = -(im.cam_from_world.rotation * c_new);
+    (void)c;
+    mixed.push_back(im);
+  }
+  const CameraSet mixed_set(mixed);
+  double mixed_closed = 0, mixed_refined = 0;
+  for (int k = 0; k < 20; ++k) {
+    std::vector<Observation> noisy = ObservePoint(p, mixed_set, water, ind, 0.5, &rng);
+    ASSERT_GE(noisy.size(), 3u);
+    const MultimediaPoint a = TriangulateMultimediaPoint(noisy.data(), noisy.size(), mixed_set, water, ind, closed, &scratch);
+    const MultimediaPoint b = TriangulateMultimediaPoint(noisy.data(), noisy.size(), mixed_set, water, ind, refined, &scratch);
+    ASSERT_TRUE(a.ok());
+    ASSERT_TRUE(b.ok());
+    mixed_closed += a.reprojection_rms_px;
+    mixed_refined += b.reprojection_rms_px;
+  }
+  std::cout << "reprojection RMS sum: closed form " << mixed_closed << " px, refined " << mixed_refined << " px\n";
+  EXPECT_LT(mixed_refined, 0.95 * mixed_closed);
 }
 
 }  // namespace

@@ -101,6 +101,23 @@ int main(int argc, char** argv) {
     std::printf("| multimedia kernel (TriangulateMultimediaPoint) | %d | %zu | %.3f | %.0f | %.0f | - |\n", threads,
                 total, s, total / s, total / cpu);
   }
+  // Ceres refinement through the interface (one thread, a subset).
+  {
+    const size_t n = std::min<size_t>(cloud.size(), 20000);
+    MultimediaScratch scratch;
+    MultimediaOptions mo;
+    mo.refine_reprojection = true;
+    size_t ok = 0;
+    Timer t;
+    const std::clock_t c0 = std::clock();
+    for (size_t i = 0; i < n; ++i) {
+      const auto& o = cloud.observations[i];
+      ok += TriangulateMultimediaPoint(o.data(), o.size(), cams, water, ind, mo, &scratch).ok();
+    }
+    const double s = t.Seconds(), cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+    std::printf("| multimedia + Ceres refinement (refine_reprojection) | 1 | %zu | %.3f | %.0f | %.0f | - |\n", ok, s,
+                ok / s, ok / cpu);
+  }
   // Full stage (classification, attributes, statistics), no filters.
   RefractionOptions opt;
   opt.water_level_m = W;

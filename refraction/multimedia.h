@@ -39,7 +39,7 @@ struct MultimediaOptions {
   double min_triangulation_angle_deg = 1.0;
   // Points whose RMS ray distance exceeds this are left uncorrected (metres, 0 = no limit).
   double max_ray_distance_m = 0.0;
-  // Refine each point by minimising the reprojection error through the interface (Ceres, ~50x slower).
+  // Refine each point by minimising the reprojection error through the interface (Ceres, ~170x slower).
   bool refine_reprojection = false;
   // Compute the RMS reprojection error in pixels for every corrected point (slower; always on when refining).
   bool compute_reprojection_error = false;

@@ -65,7 +65,6 @@ int main(int argc, char** argv) {
       o.images_dir = lund;
       o.gnss_from_exif = true;
       o.dense = false;
-      o.colmap.camera_model = "SIMPLE_RADIAL";
     }
     const SfmReport r = RunSfm(o);
     std::cout << "== bench_sfm " << (survey.empty() ? lund : survey) << "\n";

@@ -36,6 +36,11 @@ void ColmapOptions::Check() const {
   RM_CHECK_OPTION(stage_timeout_s > 0, "stage_timeout_s", stage_timeout_s);
   RM_CHECK_OPTION(min_registered_fraction >= 0 && min_registered_fraction <= 1, "min_registered_fraction",
                   min_registered_fraction);
+  RM_CHECK_OPTION(init_min_tri_angle_deg > 0 && init_min_tri_angle_deg < 90, "init_min_tri_angle_deg",
+                  init_min_tri_angle_deg);
+  RM_CHECK_OPTION(init_min_num_inliers >= 5, "init_min_num_inliers", init_min_num_inliers);
+  RM_CHECK_OPTION(abs_pose_min_num_inliers >= 4, "abs_pose_min_num_inliers", abs_pose_min_num_inliers);
+  RM_CHECK_OPTION(min_num_matches >= 5, "min_num_matches", min_num_matches);
   if (known_intrinsics) intrinsics.Check();
 }
 
@@ -256,7 +261,11 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
   fs::remove_all(sparse);
   EnsureDirectory(sparse);
   argv = {o.colmap_binary, "mapper", "--database_path", db, "--image_path", images_dir, "--output_path", sparse,
-          "--image_list_path", list_path, "--Mapper.num_threads", threads};
+          "--image_list_path", list_path, "--Mapper.num_threads", threads,
+          "--Mapper.init_min_tri_angle", fmt::format("{}", o.init_min_tri_angle_deg),
+          "--Mapper.init_min_num_inliers", std::to_string(o.init_min_num_inliers),
+          "--Mapper.abs_pose_min_num_inliers", std::to_string(o.abs_pose_min_num_inliers),
+          "--Mapper.min_num_matches", std::to_string(o.min_num_matches)};
   if (o.known_intrinsics)
     argv.insert(argv.end(), {"--Mapper.ba_refine_focal_length", "0", "--Mapper.ba_refine_principal_point", "0",
                              "--Mapper.ba_refine_extra_params", "0"});

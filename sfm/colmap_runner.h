@@ -30,6 +30,12 @@ struct ColmapOptions {
   int nice_increment = 10;                // niceness of the COLMAP processes (shared machine)
   double stage_timeout_s = 4 * 3600.0;    // per-stage wall-clock limit
   double min_registered_fraction = 0.3;   // fewer registered images than this share of inputs -> error
+  // Mapper initialisation, relaxed from COLMAP's defaults (16 deg, 100, 30, 15): with those the Lund facade
+  // set found no initial pair; with these all 29 photos register.
+  double init_min_tri_angle_deg = 4.0;    // --Mapper.init_min_tri_angle
+  int init_min_num_inliers = 50;          // --Mapper.init_min_num_inliers
+  int abs_pose_min_num_inliers = 15;      // --Mapper.abs_pose_min_num_inliers
+  int min_num_matches = 10;               // --Mapper.min_num_matches
   void Check() const;
 };
 

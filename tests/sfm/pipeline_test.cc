@@ -1,0 +1,131 @@
+// End-to-end SfM with the real COLMAP binary on the virtual river's `small` preset (CI), and on the real
+// Lund photos (long: RIVERMETRY_LONG_TESTS=1).
+#include "sfm/sfm_pipeline.h"
+
+#include <cstdlib>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/ply.h"
+#include "sfm/camera_network.h"
+#include "sfm/colmap_model.h"
+#include "sfm/evaluate.h"
+#include "simulation/survey.h"
+#include "tests/test_util.h"
+
+namespace rivermetry {
+namespace {
+
+bool HaveColmap() { return std::system("colmap help > /dev/null 2>&1") == 0; }
+
+TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
+  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  const std::string survey = testing::TempDir("sfm_small_survey");
+  SurveyOptions so = SurveyPreset("small");
+  so.videos = false;
+  GenerateSurvey(so, survey);
+  SfmOptions o;
+  o.images_dir = survey + "/photos";
+  o.out_dir = testing::TempDir("sfm_small_out");
+  o.gcps = survey + "/gcps.csv";
+  o.gcp_observations = survey + "/gcp_observations.csv";
+  o.gnss_csv = survey + "/gnss.csv";
+  o.camera_file = survey + "/cameras/survey_camera.yaml";
+  o.crs = "EPSG:32633";
+  o.colmap.nice_increment = 0;
+  const SfmReport r = RunSfm(o);
+  EXPECT_EQ(r.registered_images, 12u);
+  EXPECT_GE(r.georef.control_points_used, 3u);
+  ASSERT_GE(r.georef.check_points, 1u);
+  const double gsd = r.dense.median_gsd_m;
+  EXPECT_NEAR(gsd, 25.0 / 520.0, 0.015);  // flight height 25 m, f 520 px
+  EXPECT_LE(r.georef.check_rmse_xy_m, 1.5 * gsd);
+  EXPECT_LE(r.georef.check_rmse_z_m, 2.5 * gsd);
+  EXPECT_LT(r.georef.camera_rmse_xy_m, 0.15);  // GNSS noise 3 cm
+
+  // Outputs later stages read.
+  const CameraNetwork net = ReadCameraNetwork(r.cameras_json);
+  EXPECT_EQ(net.images.size(), 12u);
+  EXPECT_EQ(net.crs, "EPSG:32633");
+  const ColmapModel model = ReadColmapModelText(r.model_dir);
+  EXPECT_EQ(model.images.size(), 12u);
+  const PointCloud cloud = ReadPlyPointCloud(r.dense_ply);
+  ASSERT_GT(cloud.size(), 10000u);
+  ASSERT_TRUE(cloud.HasObservations());
+  // Observations are the original pixels: each projects back within a pixel.
+  double worst = 0;
+  for (size_t i = 0; i < cloud.size(); i += 97)
+    for (const auto& ob : cloud.observations[i]) {
+      const NetworkImage* im = net.Find(ob.image_id);
+      ASSERT_NE(im, nullptr);
+      const Eigen::Vector2d uv = im->camera.Project(im->cam_from_world.Apply(cloud.xyz[i]));
+      worst = std::max(worst, (uv - Eigen::Vector2d(ob.x, ob.y)).norm());
+    }
+  EXPECT_LT(worst, 0.01);
+  // Dry ground against the true DEM.
+  const Json truth = LoadJsonFile(survey + "/truth/truth.json");
+  DenseEvaluationOptions eo;
+  eo.dry_above_m = truth.at("water_level_m").get<double>() + 0.05;
+  eo.coverage_cell_m = 2 * o.dense_options.sample_step_px / o.dense_options.downscale * gsd;
+  const DenseEvaluation ev = EvaluateDenseAgainstGrid(cloud, ReadAsciiGrid(survey + "/truth/dem.asc"), net, eo);
+  EXPECT_GT(ev.points_evaluated, 5000u);
+  EXPECT_LE(ev.median_abs_dz_m, 2.0 * gsd);
+  EXPECT_GE(ev.coverage, 0.7);
+  EXPECT_TRUE(FileExists(o.out_dir + "/georef_report.txt"));
+  EXPECT_TRUE(FileExists(o.out_dir + "/options.json"));
+  EXPECT_TRUE(FileExists(o.out_dir + "/sfm_report.json"));
+}
+
+TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {
+  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  const std::string dir = testing::TempDir("sfm_nooverlap");
+  cv::RNG rng(3);
+  for (int i = 0; i < 2; ++i) {
+    cv::Mat im(240, 320, CV_8UC1);
+    rng.fill(im, cv::RNG::UNIFORM, 0, 255);
+    cv::imwrite(dir + "/n" + std::to_string(i) + ".png", im);
+  }
+  ColmapOptions o;
+  o.nice_increment = 0;
+  o.max_num_features = 500;
+  try {
+    RunColmapReconstruction(dir, testing::TempDir("sfm_nooverlap_work"), o);
+    FAIL() << "no error";
+  } catch (const ProcessingError& e) {
+    const std::string m = e.what();
+    EXPECT_TRUE(m.find("matching") != std::string::npos || m.find("mapping") != std::string::npos) << m;
+  }
+}
+
+TEST(SfmPipeline, MissingReferenceIsAnInputErrorBeforeColmapRuns) {
+  SfmOptions o;
+  o.images_dir = "x";
+  o.out_dir = testing::TempDir("sfm_noref");
+  EXPECT_THROW(o.Check(), InputError);
+  o.gcps = "g.csv";
+  EXPECT_THROW(o.Check(), InputError);  // no observation file
+}
+
+TEST(SfmPipeline, LundRealPhotosGeoreferencedFromExif) {
+  RM_REQUIRE_SHARED_DATA("lund");
+  if (!std::getenv("RIVERMETRY_LONG_TESTS")) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (COLMAP on 29 photos)";
+  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  SfmOptions o;
+  o.images_dir = shared_data_dir + "/lund/images";
+  o.out_dir = testing::TempDir("sfm_lund");
+  o.gnss_from_exif = true;
+  o.dense = false;
+  const SfmReport r = RunSfm(o);
+  EXPECT_GE(r.registered_images, 27u);  // >= 90 % of 29
+  EXPECT_EQ(r.georef.reference, "gnss");
+  EXPECT_EQ(r.georef.cameras.size(), r.registered_images);
+  EXPECT_LT(r.georef.camera_rmse_xy_m, 10.0);  // consumer GPS
+}
+
+}  // namespace
+}  // namespace rivermetry

@@ -193,7 +193,7 @@ struct Coregistration::Impl {
       const Eigen::Vector2d uf = ApplyHomography(frame_from_ref, ur);
       // uf is an undistorted pixel: back to normalised coordinates through K, then distort.
       const Eigen::Vector3d n3 = camera.K().inverse() * uf.homogeneous();
-      const Eigen::Vector2d pd = camera.NormalizedToPixel(camera.Distort(n3.hnormalized()));
+      const Eigen::Vector2d pd = camera.NormalizedToPixel(n3.hnormalized());  // (distorts)
       const NccMatch m = MatchTemplateNcc(gray, check_templates[i], cv::Point2d(pd.x(), pd.y()),
                                           options.check_search_px, SubpixelMethod::kParabola);
       if (!m.ok || m.score < 0.8) continue;

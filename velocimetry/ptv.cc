@@ -52,6 +52,10 @@ void PtvOptions::Check() const {
   tracker.Check();
   filters.Check();
   coregistration.Check();
+  RM_CHECK_OPTION(background == "auto" || background == "on" || background == "off", "background", background);
+  RM_CHECK_OPTION(background_frames >= 3 && background_frames <= 200, "background_frames", background_frames);
+  RM_CHECK_OPTION(background_step >= 1, "background_step", background_step);
+  RM_CHECK_OPTION(background_gain > 0, "background_gain", background_gain);
   RM_CHECK_OPTION(min_registered_fraction >= 0 && min_registered_fraction <= 1, "min_registered_fraction",
                   min_registered_fraction);
   RM_CHECK_OPTION(max_incidence_deg > 0 && max_incidence_deg < 90, "max_incidence_deg", max_incidence_deg);
@@ -75,6 +79,7 @@ Json PtvOptions::ToJson() const {
                     {"min_distance_px", detection.min_distance_px},
                     {"block_size_px", detection.block_size_px},
                     {"grid_cells", detection.grid_cells},
+                    {"grid_global_quality", detection.grid_global_quality},
                     {"min_brightness", detection.min_brightness},
                     {"cluster_radius_px", detection.cluster_radius_px},
                     {"cluster_max_neighbours", detection.cluster_max_neighbours}};
@@ -84,6 +89,7 @@ Json PtvOptions::ToJson() const {
                   {"search_margin_px", tracker.search_margin_px},
                   {"search_offset_px", {tracker.search_offset_px.x(), tracker.search_offset_px.y()}},
                   {"predict", tracker.predict},
+                  {"template_update", tracker.template_update},
                   {"subpixel", tracker.subpixel},
                   {"min_score", tracker.min_score},
                   {"min_template_std", tracker.min_template_std},
@@ -102,6 +108,10 @@ Json PtvOptions::ToJson() const {
                   {"local_radius_m", filters.local_radius_m},
                   {"local_max_relative_deviation", filters.local_max_relative_deviation},
                   {"local_min_neighbours", filters.local_min_neighbours}};
+  j["background"] = background;
+  j["background_frames"] = background_frames;
+  j["background_step"] = background_step;
+  j["background_gain"] = background_gain;
   j["coregister"] = coregister;
   j["coregistration"] = {{"detector", coregistration.detector},
                          {"max_keypoints", coregistration.max_keypoints},
@@ -193,7 +203,6 @@ std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, 
     TrackVelocity& v = out[k];
     v.track_id = t.id;
     const int possible = std::min(options.tracker.track_length_frames, total_frames - t.start_seq);
-    v.rejected_by = ImageTrackFilter(t, possible, fo);
     int behind = 0, grazing = 0, unregistered = 0;
     std::vector<double> ts;
     std::vector<Eigen::Vector3d> xs;
@@ -228,6 +237,22 @@ std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, 
       v.points_in_world.push_back(hit.point);
       ts.push_back(p.time_s);
       xs.push_back(hit.point);
+    }
+    // Image-space filters. For a moving camera on stabilised pixels (each georeferenced point projected into
+    // the first frame), so the jitter neither hides static features nor scatters step directions.
+    const bool moving = !homographies.empty() || !inputs.cam_from_world_per_frame.empty();
+    if (!moving) {
+      v.rejected_by = ImageTrackFilter(t, possible, fo);
+    } else {
+      Track stab = t;
+      stab.points.clear();
+      for (size_t i = 0; i < t.points.size(); ++i) {
+        if (!v.points_in_world[i].allFinite()) continue;
+        TrackPoint p = t.points[i];
+        p.pixel = cam.Project(inputs.cam_from_world.Apply(v.points_in_world[i]));
+        if (p.pixel.allFinite()) stab.points.push_back(p);
+      }
+      v.rejected_by = ImageTrackFilter(stab, possible, fo);
     }
     if (report) {
       report->points_behind += behind;
@@ -394,6 +419,38 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
                  hit + behind + parallel);
   }
 
+  const bool moving = options.coregister || !inputs.cam_from_world_per_frame.empty();
+  const bool use_background = options.background == "on" || (options.background == "auto" && !moving);
+  if (use_background) {
+    FrameSourceOptions bo = options.frames;
+    bo.max_frames = options.background_frames * options.background_step;
+    bo.keep_first_color = false;
+    FrameSource pre(bo);
+    std::vector<cv::Mat> stack;
+    Frame f;
+    int k = 0;
+    while (pre.Next(&f))
+      if (k++ % options.background_step == 0) stack.push_back(f.gray);
+    if (stack.size() >= 3) {
+      cv::Mat bg(stack[0].size(), CV_8U);
+      const int n = int(stack.size());
+      cv::parallel_for_(cv::Range(0, bg.rows), [&](const cv::Range& rr) {
+        std::vector<uint8_t> v(n);
+        for (int r = rr.start; r < rr.end; ++r) {
+          uint8_t* out = bg.ptr<uint8_t>(r);
+          for (int c = 0; c < bg.cols; ++c) {
+            for (int i = 0; i < n; ++i) v[i] = stack[i].at<uint8_t>(r, c);
+            std::nth_element(v.begin(), v.begin() + n / 2, v.end());
+            out[c] = v[n / 2];
+          }
+        }
+      });
+      result.background = bg;
+    } else {
+      LogWarning("ptv: only {} frames for the background; background removal is off", stack.size());
+    }
+  }
+  cv::Mat diff16;
   FrameSource source(options.frames);
   if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
     ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
@@ -414,7 +471,14 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
       else rep.coregistration_frames.push_back(cf);
       rep.seconds_coregistration += Seconds(t0);
     }
-    tracker.ProcessFrame(seq, frame.index, frame.time_s, frame.gray);
+    if (!result.background.empty()) {
+      cv::subtract(frame.gray, result.background, diff16, cv::noArray(), CV_16S);
+      cv::Mat enhanced;  // a new buffer per frame: the tracker keeps the previous frame
+      diff16.convertTo(enhanced, CV_8U, options.background_gain, 128.0);
+      tracker.ProcessFrame(seq, frame.index, frame.time_s, enhanced);
+    } else {
+      tracker.ProcessFrame(seq, frame.index, frame.time_s, frame.gray);
+    }
     ++seq;
     if (seq % 250 == 0) LogInfo("ptv: {} frames, {} tracks started", seq, tracker.counts().tracks_started);
     t_wait = std::chrono::steady_clock::now();
@@ -568,6 +632,10 @@ void WritePtvOutputs(const std::string& dir, const PtvOptions& options, const Pt
     std::vector<uchar> buf;
     cv::imencode(".png", r.search_mask, buf);
     WriteFileAtomic(JoinPath(dir, "search_mask.png"), std::string(buf.begin(), buf.end()));
+    if (!r.background.empty()) {
+      cv::imencode(".png", r.background, buf);
+      WriteFileAtomic(JoinPath(dir, "background.png"), std::string(buf.begin(), buf.end()));
+    }
   }
   {
     // Plan view: arrows at the track centres, scaled so the median speed draws as ~1/20 of the extent.

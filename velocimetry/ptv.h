@@ -33,6 +33,15 @@ struct PtvOptions {
   DetectionOptions detection;
   TrackerOptions tracker;
   TrackFilterOptions filters;
+  // Static background removal (fixed camera): the per-pixel median of `background_frames` frames taken
+  // every `background_step` frames from the start is subtracted from every frame before detection and
+  // tracking (bed texture seen through clear water and banks would otherwise be tracked as static
+  // "particles" or pull moving templates to zero displacement). "auto": on for a fixed camera (no
+  // co-registration, no per-frame poses), "on", "off".
+  std::string background = "auto";
+  int background_frames = 25;
+  int background_step = 2;
+  double background_gain = 2.0;            // enhanced = 128 + gain * (frame - background)
   bool coregister = false;                 // co-register every frame to the first one (moving camera)
   CoregistrationOptions coregistration;
   double min_registered_fraction = 0.5;    // fewer registered frames: ProcessingError
@@ -86,6 +95,7 @@ struct PtvResult {
   PtvReport report;
   cv::Mat first_frame;                     // colour
   cv::Mat search_mask;
+  cv::Mat background;                      // the subtracted background (empty when off)
 };
 
 // Runs the chain on a video. InputError for bad inputs (unreadable video, empty mask, water behind the

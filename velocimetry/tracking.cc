@@ -18,6 +18,8 @@ void DetectionOptions::Check() const {
   RM_CHECK_OPTION(min_distance_px >= 0, "detection.min_distance_px", min_distance_px);
   RM_CHECK_OPTION(block_size_px >= 3, "detection.block_size_px", block_size_px);
   RM_CHECK_OPTION(grid_cells >= 1 && grid_cells <= 64, "detection.grid_cells", grid_cells);
+  RM_CHECK_OPTION(grid_global_quality >= 0 && grid_global_quality < 1, "detection.grid_global_quality",
+                  grid_global_quality);
   RM_CHECK_OPTION(min_brightness >= 0 && min_brightness <= 255, "detection.min_brightness", min_brightness);
   RM_CHECK_OPTION(cluster_radius_px > 0, "detection.cluster_radius_px", cluster_radius_px);
   RM_CHECK_OPTION(cluster_max_neighbours >= -1, "detection.cluster_max_neighbours", cluster_max_neighbours);
@@ -25,6 +27,8 @@ void DetectionOptions::Check() const {
 
 void TrackerOptions::Check() const {
   RM_CHECK_OPTION(method == "ncc" || method == "lk", "tracker.method", method);
+  RM_CHECK_OPTION(template_update == "first" || template_update == "previous", "tracker.template_update",
+                  template_update);
   RM_CHECK_OPTION(track_length_frames >= 2, "tracker.track_length_frames", track_length_frames);
   RM_CHECK_OPTION(template_size_px >= 5 && template_size_px % 2 == 1 && template_size_px <= 101,
                   "tracker.template_size_px", template_size_px);
@@ -83,6 +87,7 @@ struct ParticleTracker::Impl {
   cv::Rect bbox;
   cv::Mat prev;
   std::vector<Track> tracks;
+  std::vector<cv::Mat> anchors;  // per track: the template cut at the detection (template_update = first)
   std::vector<int> active;  // indices into tracks
   TrackingCounts counts;
   int frames = 0;
@@ -103,11 +108,14 @@ struct ParticleTracker::Impl {
     return c;
   }
 
-  StepResult StepNcc(const Track& t, const cv::Mat& cur) const {
+  StepResult StepNcc(int ti, const cv::Mat& cur) const {
+    const Track& t = tracks[ti];
     StepResult r;
     const cv::Point2d p0(t.points.back().pixel.x(), t.points.back().pixel.y());
     cv::Mat templ;
-    if (!ExtractTemplate(prev, p0, trk.template_size_px, &templ)) {
+    if (trk.template_update == "first" && !anchors[ti].empty()) {
+      templ = anchors[ti];
+    } else if (!ExtractTemplate(prev, p0, trk.template_size_px, &templ)) {
       r.reason = "border";
       return r;
     }
@@ -193,6 +201,13 @@ struct ParticleTracker::Impl {
     ++counts.detection_rounds;
     std::vector<cv::Point2f> corners;
     const int g = det.grid_cells;
+    cv::Mat eig;
+    double global_max = 0;
+    if (g > 1) {
+      cv::cornerMinEigenVal(gray(bbox), eig, det.block_size_px, 3);
+      eig.setTo(0, mask(bbox) == 0);
+      cv::minMaxLoc(eig, nullptr, &global_max);
+    }
     const int per_cell = std::max(1, det.max_features / (g * g));
     for (int cy = 0; cy < g; ++cy)
       for (int cx = 0; cx < g; ++cx) {
@@ -201,9 +216,16 @@ struct ParticleTracker::Impl {
         const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
         if (cell.width < det.block_size_px + 2 || cell.height < det.block_size_px + 2) continue;
         if (cv::countNonZero(mask(cell)) == 0) continue;
+        double quality = det.quality_level;
+        if (g > 1) {
+          double cell_max = 0;
+          cv::minMaxLoc(eig(cell - bbox.tl()), nullptr, &cell_max);
+          if (!(cell_max > 0) || cell_max < det.grid_global_quality * global_max) continue;
+          quality = std::min(0.99, std::max(det.quality_level, det.grid_global_quality * global_max / cell_max));
+        }
         std::vector<cv::Point2f> c;
-        cv::goodFeaturesToTrack(gray(cell), c, g == 1 ? det.max_features : per_cell, det.quality_level,
-                                det.min_distance_px, mask(cell), det.block_size_px, false);
+        cv::goodFeaturesToTrack(gray(cell), c, g == 1 ? det.max_features : per_cell, quality, det.min_distance_px,
+                                mask(cell), det.block_size_px, false);
         for (auto& p : c) corners.emplace_back(p.x + float(cell.x), p.y + float(cell.y));
       }
     counts.features_detected += int64_t(corners.size());
@@ -244,6 +266,10 @@ struct ParticleTracker::Impl {
       p.time_s = time_s;
       p.pixel = Eigen::Vector2d(corners[i].x, corners[i].y);
       t.points.push_back(p);
+      cv::Mat anchor;
+      if (ExtractTemplate(gray, cv::Point2d(p.pixel.x(), p.pixel.y()), trk.template_size_px, &anchor))
+        anchor = anchor.clone();
+      anchors.push_back(anchor);
       tracks.push_back(std::move(t));
       active.push_back(int(tracks.size()) - 1);
       ++counts.tracks_started;
@@ -280,7 +306,7 @@ void ParticleTracker::ProcessFrame(int seq, int64_t frame_index, double time_s, 
     } else {
       res.resize(s.active.size());
       cv::parallel_for_(cv::Range(0, int(s.active.size())), [&](const cv::Range& r) {
-        for (int i = r.start; i < r.end; ++i) res[i] = s.StepNcc(s.tracks[s.active[i]], gray);
+        for (int i = r.start; i < r.end; ++i) res[i] = s.StepNcc(s.active[i], gray);
       });
     }
     std::vector<int> still;

@@ -37,6 +37,8 @@ struct DetectionOptions {
   int grid_cells = 6;               // detection per cell of a grid x grid division of the mask's bounding box
                                     // (quality relative to each cell's best corner, max_features / cells each),
                                     // so strong bank texture does not take all features; 1 = whole box
+  double grid_global_quality = 0.02;  // a cell's corners must also reach this fraction of the best corner of
+                                      // the whole box (empty cells of weak texture stay empty)
   int min_brightness = 0;           // features darker than this grey value are dropped (0: off)
   double cluster_radius_px = 15;    // glare test radius
   int cluster_max_neighbours = 12;  // more neighbours than this within the radius: glare, dropped (-1: off)
@@ -51,6 +53,10 @@ struct TrackerOptions {
                                     // the paper's ~15 px)
   Eigen::Vector2d search_offset_px = Eigen::Vector2d::Zero();  // constant offset of the search centre
   bool predict = true;              // centre the search on the last displacement (constant velocity)
+  std::string template_update = "first";  // first: every frame is matched against the template cut at the
+                                    // detection (no drift accumulates; measured here: ~1 px drift over 20
+                                    // frames on small particles with frame-to-frame templates);
+                                    // previous: a new template from the previous frame each step (paper)
   std::string subpixel = "parabola";  // parabola, gaussian, centroid
   double min_score = 0.7;           // NCC peak below this ends the track
   double min_template_std = 4.0;    // grey-value std below this: template too uniform, track ends
@@ -92,7 +98,8 @@ class ParticleTracker {
   // `mask`: CV_8U, non-zero = search area (water), of the frame size.
   ParticleTracker(const DetectionOptions& detection, const TrackerOptions& tracker, const cv::Mat& mask);
   ~ParticleTracker();
-  // Frames in delivery order; `seq` counts from 0.
+  // Frames in delivery order; `seq` counts from 0. The tracker keeps a reference to `gray` as the previous
+  // frame: pass a new buffer every call (do not overwrite it in place).
   void ProcessFrame(int seq, int64_t frame_index, double time_s, const cv::Mat& gray);
   // Ends the active tracks and returns all tracks (ordered by id).
   std::vector<Track> Finish();

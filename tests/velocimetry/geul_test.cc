@@ -59,13 +59,25 @@ TEST(Geul, PtvOnTheRealVideo) {
   in.search_mask = MaskFromWaterPolygon(cfg.camera, in.cam_from_world, cfg.bbox_polygon, mo);
   PtvOptions o;
   o.frames.path = shared_data_dir + "/geul/dk_control.mp4";
-  o.tracker.search_margin_px = std::getenv("RM_MARGIN") ? std::atoi(std::getenv("RM_MARGIN")) : 7;
-  if (std::getenv("RM_SCORE")) o.tracker.min_score = std::atof(std::getenv("RM_SCORE"));
-  if (std::getenv("RM_TEMPLATE")) o.tracker.template_size_px = std::atoi(std::getenv("RM_TEMPLATE"));
-  if (std::getenv("RM_TRACKER")) o.tracker.method = std::getenv("RM_TRACKER");
-  o.fail_when_no_track = false;
+  // Rippled shallow water at 10 fps changes quickly: a larger template, a wider search and a lower
+  // score threshold than the paper's defaults (which keep ~1 track on this 1 s clip).
+  o.tracker.template_size_px = 21;
+  o.tracker.search_margin_px = 10;
+  o.tracker.min_score = 0.4;
+  // The surface pattern itself is tracked here (no floating particles): it changes frame to frame, so
+  // templates follow it (paper style), and a 10-frame median is no static background.
+  o.tracker.template_update = "previous";
+  o.background = "off";
   const PtvResult r = RunPtv(in, o);
-  std::cout << r.report.ToJson().dump(1) << "\n";
+  const PtvReport& rep = r.report;
+  std::cout << "geul PTV: " << rep.frames.frames_delivered << " frames, " << rep.tracks_total << " tracks, "
+            << rep.tracks_kept << " kept, speed median " << rep.speed_median_m_s << " m/s (p10 " << rep.speed_p10_m_s
+            << ", p90 " << rep.speed_p90_m_s << "), main direction " << rep.main_direction_deg << " deg\n";
+  EXPECT_EQ(rep.frames.frames_delivered, 10);
+  EXPECT_GE(rep.tracks_kept, 5);
+  // Plausible for this small stream: decimetres per second.
+  EXPECT_GT(rep.speed_median_m_s, 0.05);
+  EXPECT_LT(rep.speed_median_m_s, 1.5);
   WritePtvOutputs(::rivermetry::testing::TempDir("geul_ptv"), o, r, cfg.crs, Json::object());
 }
 

@@ -23,14 +23,15 @@ constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
 void SetupSection(CLI::App* sub) {
   struct Args {
     SectionStageInputs in;
-    std::string out, lines_file, name = "section";
+    std::string out, lines_file, name = "section", crs;
     std::vector<std::string> lines;
     std::vector<double> deltas;
     double level = std::numeric_limits<double>::quiet_NaN(), max_offset = -1;
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--mesh", a->in.mesh_ply, "surface mesh PLY");
-  sub->add_option("--survey", a->in.survey_csv, "surveyed profile CSV with x,y,z (RTK / total station)");
+  sub->add_option("--survey", a->in.survey_csv, "surveyed profile: CSV x,y,z or GeoJSON Points (RTK / total station)");
+  sub->add_option("--crs", a->crs, "project CRS EPSG:code (projects geographic GeoJSON survey points)");
   sub->add_option("--line", a->lines, "section line x0,y0,x1,y1 (repeatable)");
   sub->add_option("--name", a->name, "name of the --line section(s)")->capture_default_str();
   sub->add_option("--lines", a->lines_file, "section lines: GeoJSON LineStrings or CSV name,x0,y0,x1,y1");
@@ -44,6 +45,11 @@ void SetupSection(CLI::App* sub) {
     if (!a->deltas.empty()) o.sensitivity_deltas_m = a->deltas;
     if (!std::isnan(a->max_offset)) o.survey.max_offset_m = a->max_offset;
     a->in.water_level_m = a->level;
+    if (!a->crs.empty()) {
+      std::string code = a->crs;
+      if (code.rfind("EPSG:", 0) == 0 || code.rfind("epsg:", 0) == 0) code = code.substr(5);
+      a->in.epsg = static_cast<int>(ParseInt(code, "--crs"));
+    }
     for (size_t k = 0; k < a->lines.size(); ++k)
       a->in.lines.push_back(ParseSectionLine(a->lines[k], a->lines.size() == 1 ? a->name : fmt::format("{}_{}", a->name, k + 1),
                                              "--line"));

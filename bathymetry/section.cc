@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/geodesy.h"
 #include "core/svg_plot.h"
 
 namespace rivermetry {
@@ -283,6 +284,77 @@ std::vector<Eigen::Vector3d> ReadSurveyPointsCsv(const std::string& path) {
   for (size_t r = 0; r < t.rows(); ++r) out.emplace_back(t.Number(r, cx), t.Number(r, cy), t.Number(r, cz));
   if (out.size() < 2) ThrowInput("{}: a surveyed profile needs at least 2 points (has {})", path, out.size());
   return out;
+}
+
+std::vector<Eigen::Vector3d> ReadSurveyPointsGeoJson(const std::string& path, int target_epsg) {
+  const Json j = LoadJsonFile(path);
+  if (!j.is_object() || j.value("type", "") != "FeatureCollection" || !j.contains("features") ||
+      !j["features"].is_array())
+    ThrowInput("{}: expected a GeoJSON FeatureCollection of Point features", path);
+  // CRS: "urn:ogc:def:crs:OGC:1.3:CRS84", "EPSG:4326", "urn:ogc:def:crs:EPSG::32735", ...
+  int file_epsg = -1;  // -1: not stated
+  std::string crs_name;
+  if (j.contains("crs") && j["crs"].is_object() && j["crs"].contains("properties") &&
+      j["crs"]["properties"].is_object() && j["crs"]["properties"].contains("name") &&
+      j["crs"]["properties"]["name"].is_string()) {
+    crs_name = j["crs"]["properties"]["name"].get<std::string>();
+    if (crs_name.find("CRS84") != std::string::npos) {
+      file_epsg = 4326;
+    } else {
+      const size_t k = crs_name.find_last_of(':');
+      file_epsg = k == std::string::npos ? 0 : static_cast<int>(ParseInt(crs_name.substr(k + 1), path + " crs"));
+    }
+  }
+  std::vector<Eigen::Vector3d> raw;
+  for (size_t k = 0; k < j["features"].size(); ++k) {
+    const Json& f = j["features"][k];
+    const Json g = f.is_object() ? f.value("geometry", Json()) : Json();
+    if (!g.is_object() || g.value("type", "") != "Point")
+      ThrowInput("{}: feature {} is not a Point (a surveyed profile is a list of points)", path, k);
+    const Json c = g.value("coordinates", Json());
+    if (!c.is_array() || c.size() < 3 || !c[0].is_number() || !c[1].is_number() || !c[2].is_number())
+      ThrowInput("{}: feature {} needs coordinates [x, y, z] (the elevation is required)", path, k);
+    raw.emplace_back(c[0].get<double>(), c[1].get<double>(), c[2].get<double>());
+    if (!raw.back().allFinite()) ThrowInput("{}: feature {} has non-finite coordinates", path, k);
+  }
+  if (raw.size() < 2) ThrowInput("{}: a surveyed profile needs at least 2 points (has {})", path, raw.size());
+  bool geographic = file_epsg == 4326;
+  if (file_epsg == -1) {
+    geographic = true;
+    for (const auto& p : raw) geographic &= std::abs(p.x()) <= 180 && std::abs(p.y()) <= 90;
+  }
+  if (!geographic) {
+    if (target_epsg > 0 && file_epsg > 0 && file_epsg != target_epsg)
+      ThrowInput("{}: points are in EPSG:{} but the project CRS is EPSG:{}", path, file_epsg, target_epsg);
+    return raw;
+  }
+  int zone = 0;
+  bool northern = true;
+  if (!ParseUtmEpsg(std::to_string(target_epsg), &zone, &northern))
+    ThrowInput("{}: points are geographic (lon, lat{}); give the project's UTM CRS (e.g. --crs EPSG:32735) to "
+               "project them (got EPSG:{})",
+               path, crs_name.empty() ? "" : ", " + crs_name, target_epsg);
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : raw) {
+    Geographic g;
+    g.longitude_deg = p.x();
+    g.latitude_deg = p.y();
+    g.height_m = p.z();
+    const UtmCoordinate u = GeographicToUtm(g, zone);
+    if (u.northern != northern)
+      ThrowInput("{}: point ({}, {}) lies in the other hemisphere than EPSG:{}", path, p.x(), p.y(), target_epsg);
+    out.emplace_back(u.easting_m, u.northing_m, p.z());
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3d> ReadSurveyPoints(const std::string& path, int target_epsg) {
+  auto ends = [&](const char* suf) {
+    const std::string s(suf);
+    return path.size() >= s.size() && path.compare(path.size() - s.size(), s.size(), s) == 0;
+  };
+  if (ends(".geojson") || ends(".json") || ends(".GEOJSON") || ends(".JSON")) return ReadSurveyPointsGeoJson(path, target_epsg);
+  return ReadSurveyPointsCsv(path);
 }
 
 // ---- Section lines ----------------------------------------------------------------------------------------

@@ -124,6 +124,13 @@ Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& points_xyz, const 
                           const SurveyProfileOptions& options = {});
 // CSV with columns x, y, z (case-insensitive; also X,Y,Z / easting,northing,elevation). Throws InputError.
 std::vector<Eigen::Vector3d> ReadSurveyPointsCsv(const std::string& path);
+// GeoJSON Point features (e.g. pyorc's cross-section files) in survey order. Geographic coordinates (crs
+// CRS84 / EPSG:4326, or no crs member with |lon| <= 180 and |lat| <= 90) are projected to the UTM zone of
+// `target_epsg` (326zz / 327zz; InputError if it is 0 or not UTM); projected coordinates (crs EPSG:code)
+// are taken as they are and must match target_epsg when it is given.
+std::vector<Eigen::Vector3d> ReadSurveyPointsGeoJson(const std::string& path, int target_epsg);
+// By extension: .geojson/.json -> ReadSurveyPointsGeoJson, otherwise ReadSurveyPointsCsv.
+std::vector<Eigen::Vector3d> ReadSurveyPoints(const std::string& path, int target_epsg);
 // Line from the first to the last point.
 ProfileLine LineThroughEnds(const std::vector<Eigen::Vector3d>& points_xyz, const std::string& name = "");
 

@@ -299,7 +299,7 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   if (!std::isfinite(h)) ThrowInput("sections: a water level is required (--water-level or --water-level-json)");
   rep.water_level_m = h;
   std::vector<Eigen::Vector3d> survey_pts;
-  if (!in.survey_csv.empty()) survey_pts = ReadSurveyPointsCsv(in.survey_csv);
+  if (!in.survey_csv.empty()) survey_pts = ReadSurveyPoints(in.survey_csv, in.epsg);
   std::vector<ProfileLine> lines = in.lines;
   if (lines.empty()) {
     if (survey_pts.empty()) ThrowInput("sections: no section line given (--line or --lines)");

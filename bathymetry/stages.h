@@ -73,7 +73,8 @@ SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceSt
 // ---- Sections ----------------------------------------------------------------------------------------------
 struct SectionStageInputs {
   std::string mesh_ply;                // surface mesh (optional if survey_csv is given)
-  std::string survey_csv;              // surveyed profile x,y,z (optional if mesh_ply is given)
+  std::string survey_csv;              // surveyed profile: CSV x,y,z or GeoJSON Points (optional with a mesh)
+  int epsg = 0;                        // project CRS (needed to project geographic GeoJSON survey points)
   std::vector<ProfileLine> lines;      // section lines; with only a survey, empty = the survey's end points
   double water_level_m = std::numeric_limits<double>::quiet_NaN();  // or from water_level_json
   std::string water_level_json;        // {"water_level_m": ...} (the water-level stage's output)

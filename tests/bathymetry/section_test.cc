@@ -216,6 +216,24 @@ TEST(SurveyProfile, NgwerereAreaEqualsHandIntegration) {
   }
 }
 
+// pyorc's GeoJSON of the same surveyed points in CRS84 (lon, lat): projected to UTM 35S they must
+// coincide with the CSV (EPSG:32735) and give the same wetted area.
+TEST(SurveyProfile, NgwerereGeoJsonProjectsOntoTheCsvPoints) {
+  RM_REQUIRE_SHARED_DATA("ngwerere");
+  const std::string d = shared_data_dir + "/ngwerere/";
+  const auto csv = ReadSurveyPointsCsv(d + "ngwerere_cross_section.csv");
+  const auto geo = ReadSurveyPoints(d + "cross_section1.geojson", 32735);
+  ASSERT_EQ(geo.size(), csv.size());
+  double max_d = 0;
+  for (size_t i = 0; i < csv.size(); ++i) max_d = std::max(max_d, (geo[i] - csv[i]).norm());
+  EXPECT_LT(max_d, 0.01);
+  const double a_csv = WettedArea(ProfileFromSurvey(csv, LineThroughEnds(csv)), 1182.2);
+  const double a_geo = WettedArea(ProfileFromSurvey(geo, LineThroughEnds(geo)), 1182.2);
+  EXPECT_NEAR(a_geo, a_csv, 0.005 * a_csv);
+  EXPECT_THROW(ReadSurveyPoints(d + "cross_section1.geojson", 0), InputError);      // geographic, no CRS given
+  EXPECT_THROW(ReadSurveyPoints(d + "cross_section1.geojson", 32633), InputError);  // wrong hemisphere
+}
+
 TEST(SectionLines, ReadsGeoJsonLineStrings) {
   const std::string dir = testing::TempDir("bathy_geojson");
   const std::string path = dir + "/lines.geojson";

@@ -23,6 +23,7 @@ void SetupDischarge(CLI::App* sub) {
     std::string out, config;
     std::string fill, method, model;
     int stations = 0, min_tracks = 0, draws = 0;
+    double z0 = 0;
     double spacing = 0, max_distance = 0, window = 0, coefficient = 0, coefficient_std = 0, ks = 0,
            power_exponent = 0, bed_std = 0;
     uint64_t seed = 0;
@@ -55,6 +56,7 @@ void SetupDischarge(CLI::App* sub) {
   opt["coefficient"] = sub->add_option("--coefficient", a->coefficient, "constant velocity coefficient in (0, 1.2] (default 0.85)");
   opt["coefficient-std"] = sub->add_option("--coefficient-std", a->coefficient_std, "standard uncertainty of the coefficient (default 0.03)");
   opt["ks"] = sub->add_option("--ks", a->ks, "log law: equivalent sand roughness ks in m (default 0.05)");
+  opt["z0"] = sub->add_option("--z0", a->z0, "log law: roughness length z0 in m (overrides --ks)");
   opt["power-exponent"] = sub->add_option("--power-exponent", a->power_exponent, "power law: exponent 1/m (default 1/7)");
   opt["draws"] = sub->add_option("--draws", a->draws, "Monte Carlo draws (default 2000, 0 = none)");
   opt["seed"] = sub->add_option("--seed", a->seed, "Monte Carlo seed (default 1)");
@@ -79,6 +81,7 @@ void SetupDischarge(CLI::App* sub) {
     if (given("coefficient")) o.coefficient.constant = a->coefficient;
     if (given("coefficient-std")) o.coefficient.standard_uncertainty = a->coefficient_std;
     if (given("ks")) o.coefficient.roughness_ks_m = a->ks;
+    if (given("z0")) o.coefficient.roughness_z0_m = a->z0;
     if (given("power-exponent")) o.coefficient.power_law_exponent = a->power_exponent;
     if (given("draws")) o.monte_carlo_draws = a->draws;
     if (given("seed")) o.seed = a->seed;

@@ -71,6 +71,7 @@ Json DischargeOptions::ToJson() const {
                       {"constant", coefficient.constant},
                       {"power_law_exponent", coefficient.power_law_exponent},
                       {"roughness_ks_m", coefficient.roughness_ks_m},
+                      {"roughness_z0_m", coefficient.roughness_z0_m},
                       {"standard_uncertainty", coefficient.standard_uncertainty}};
   j["method"] = IntegrationMethodName(method);
   j["auto_orient"] = auto_orient;

@@ -69,7 +69,7 @@ const std::vector<std::string> kKeys = {"station_count", "station_spacing_m", "m
                                         "fill_relative_std", "far_away_m", "max_subsection_share", "min_verticals",
                                         "max_filled_share"};
 const std::vector<std::string> kCoefKeys = {"model", "constant", "power_law_exponent", "roughness_ks_m",
-                                            "standard_uncertainty"};
+                                            "roughness_z0_m", "standard_uncertainty"};
 
 }  // namespace
 
@@ -82,6 +82,7 @@ DischargeOptions DischargeOptionsFromYaml(const YamlReader& y) {
   o.coefficient.constant = c.Optional("constant", o.coefficient.constant);
   o.coefficient.power_law_exponent = c.Optional("power_law_exponent", o.coefficient.power_law_exponent);
   o.coefficient.roughness_ks_m = c.Optional("roughness_ks_m", o.coefficient.roughness_ks_m);
+  o.coefficient.roughness_z0_m = c.Optional("roughness_z0_m", o.coefficient.roughness_z0_m);
   o.coefficient.standard_uncertainty = c.Optional("standard_uncertainty", o.coefficient.standard_uncertainty);
   o.Check();
   return o;
@@ -115,6 +116,7 @@ DischargeOptions DischargeOptionsFromJson(const Json& j, const std::string& what
     g("constant", o.coefficient.constant);
     g("power_law_exponent", o.coefficient.power_law_exponent);
     g("roughness_ks_m", o.coefficient.roughness_ks_m);
+    g("roughness_z0_m", o.coefficient.roughness_z0_m);
     g("standard_uncertainty", o.coefficient.standard_uncertainty);
   }
   o.Check();

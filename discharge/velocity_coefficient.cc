@@ -27,6 +27,7 @@ void CoefficientOptions::Check() const {
   RM_CHECK_OPTION(power_law_exponent > 0 && power_law_exponent < 1, "coefficient.power_law_exponent",
                   power_law_exponent);
   RM_CHECK_OPTION(roughness_ks_m > 0 && std::isfinite(roughness_ks_m), "coefficient.roughness_ks_m", roughness_ks_m);
+  RM_CHECK_OPTION(roughness_z0_m >= 0 && std::isfinite(roughness_z0_m), "coefficient.roughness_z0_m", roughness_z0_m);
   RM_CHECK_OPTION(standard_uncertainty >= 0 && standard_uncertainty < 0.5, "coefficient.standard_uncertainty",
                   standard_uncertainty);
 }
@@ -46,7 +47,7 @@ double VelocityCoefficient(const CoefficientOptions& o, double depth_m) {
   switch (o.model) {
     case CoefficientModel::kConstant: return o.constant;
     case CoefficientModel::kPowerLaw: return PowerLawCoefficient(o.power_law_exponent);
-    case CoefficientModel::kLogLaw: return LogLawCoefficient(depth_m, o.roughness_ks_m / 30.0);
+    case CoefficientModel::kLogLaw: return LogLawCoefficient(depth_m, o.RoughnessLength());
   }
   return o.constant;
 }

@@ -22,6 +22,8 @@ struct CoefficientOptions {
   double constant = 0.85;            // alpha for the constant model; must lie in (0, 1.2]
   double power_law_exponent = 1.0 / 7.0;  // 1/m of the power-law profile, in (0, 1)
   double roughness_ks_m = 0.05;      // Nikuradse equivalent sand roughness for the log law (z0 = ks / 30), > 0
+  double roughness_z0_m = 0;         // log law: if > 0, the roughness length z0 directly (overrides ks)
+  double RoughnessLength() const { return roughness_z0_m > 0 ? roughness_z0_m : roughness_ks_m / 30.0; }
   double standard_uncertainty = 0.03;  // standard uncertainty of alpha (absolute, common to all verticals), >= 0
   void Check() const;
 };

@@ -180,6 +180,11 @@ TEST(VelocityCoefficient, LogLawVariesAcrossTheVee) {
   for (const auto& st : r.stations)
     EXPECT_NEAR(st.coefficient, LogLawCoefficient(st.depth_m, 0.05 / 30), 1e-12);
   EXPECT_GT(r.stations[8].coefficient, r.stations[2].coefficient);
+  // z0 given directly overrides ks.
+  o.coefficient.roughness_z0_m = 0.004;
+  const DischargeReport z =
+      ComputeDischarge(Vee(line), TracksAt(Stations(0, 8, 17), [](double) { return 1.0; }, line), {12.0, 0.0}, o);
+  EXPECT_NEAR(z.stations[8].coefficient, LogLawCoefficient(2.0, 0.004), 1e-12);
 }
 
 TEST(VelocityCoefficient, OutOfRangeConstantIsAnInputError) {

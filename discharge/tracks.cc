@@ -28,8 +28,8 @@ std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path, int* skipped_ro
   int skipped = 0;
   const int cx = FindAny(t, {"x", "e", "east", "easting", "x_m"}, "easting");
   const int cy = FindAny(t, {"y", "n", "north", "northing", "y_m"}, "northing");
-  const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps", "vx_m_s"}, "east velocity");
-  const int cvy = FindAny(t, {"vy", "vn", "v_n", "vy_mps", "vy_m_s"}, "north velocity");
+  const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps", "vx_m_s", "u_east_ms"}, "east velocity");
+  const int cvy = FindAny(t, {"vy", "vn", "v_n", "vy_mps", "vy_m_s", "u_north_ms"}, "north velocity");
   std::vector<SurfaceTrack> out;
   out.reserve(t.rows());
   for (size_t r = 0; r < t.rows(); ++r) {

@@ -5,7 +5,7 @@
 // reads this minimal CSV:
 //
 //   x,y,vx,vy            (E, N in m; vE, vN in m/s)   aliases accepted: e|east|easting|x_m, n|north|northing|y_m,
-//                                                     ve|v_e|vx_mps|vx_m_s, vn|v_n|vy_mps|vy_m_s
+//                                                     ve|v_e|vx_mps|vx_m_s|u_east_ms, vn|v_n|vy_mps|vy_m_s|u_north_ms
 // so the velocimetry stage's velocities.csv (track_id,X,Y,Z,vx_m_s,vy_m_s,...) is read directly.
 //
 // If a `status` column exists (velocities.csv), only rows with status `kept` are read; the others (tracks

@@ -108,11 +108,33 @@ void MergeVelocities(const std::vector<std::string>& files, const std::string& o
   WriteFileAtomic(out, merged);
 }
 
-std::string F(double v, int prec = 3) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, prec) : "n/a"; }
+SurfaceStageOptions SurfaceOptionsOf(const Project& p) {
+  const YamlReader y = Block(p, p.surface, "surface");
+  y.RejectUnknownKeys({"dem", "tin", "mesh_from"});
+  SurfaceStageOptions o;
+  o.dem = DemOptionsFromYaml(y.Child("dem"));
+  o.tin = TinOptionsFromYaml(y.Child("tin"));
+  o.mesh_from = y.Optional<std::string>("mesh_from", o.mesh_from);
+  if (o.dem.epsg == 0) o.dem.epsg = EpsgOf(p.crs);
+  o.Check();
+  return o;
+}
 
 }  // namespace
 
+void ValidateProjectOptions(const Project& p) {
+  SfmOptions sfm;
+  ApplySfmYaml(Block(p, p.sfm, "sfm"), &sfm);
+  WaterLevelOptionsFromYaml(Block(p, p.water_level, "water_level"));
+  RefractionOptionsFromYaml(Block(p, p.refraction, "refraction"), false);
+  SurfaceOptionsOf(p);
+  Block(p, p.sections_options, "sections").RejectUnknownKeys({});
+  Block(p, p.ptv, "ptv").RejectUnknownKeys({});
+  discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
+}
+
 RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
+  ValidateProjectOptions(p);
   EnsureDirectory(p.output_dir);
   Pipeline pipe(p.output_dir);
   const std::string sfm_dir = pipe.StageDir("sfm"), wl_dir = pipe.StageDir("water_level"),
@@ -127,8 +149,6 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
     std::vector<std::string> inputs;
     for (const auto* f : {&p.photos, &p.camera, &p.gcps, &p.gcp_observations, &p.gnss})
       if (!f->empty()) inputs.push_back(*f);
-    SfmOptions probe;
-    ApplySfmYaml(Block(p, p.sfm, "sfm"), &probe);  // validate the block now, before any stage runs
     pipe.AddStage({"sfm", {}, inputs, YamlToJson(p.sfm), [&p](StageContext& ctx) {
                      SfmOptions o;
                      ApplySfmYaml(Block(p, p.sfm, "sfm"), &o);
@@ -152,7 +172,6 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
       opts["given_std_m"] = p.water_level_std_m;
     } else {
       inputs.push_back(p.waterline_observations);
-      WaterLevelOptionsFromYaml(Block(p, p.water_level, "water_level"));
     }
     pipe.AddStage({"water_level", {"sfm"}, inputs, opts, [&p, sfm_dir](StageContext& ctx) {
                      if (p.water_level_m) {
@@ -173,7 +192,6 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    }});
   }
   // ---- refraction
-  RefractionOptionsFromYaml(Block(p, p.refraction, "refraction"), false);
   pipe.AddStage({"refraction", {"sfm", "water_level"}, {}, YamlToJson(p.refraction),
                  [&p, sfm_dir, wl_dir](StageContext& ctx) {
                    RefractionOptions o = RefractionOptionsFromYaml(Block(p, p.refraction, "refraction"), false);
@@ -183,21 +201,8 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    ctx.summary = r.ToJson();
                  }});
   // ---- surface
-  auto surface_options = [&p]() {
-    const YamlReader y = Block(p, p.surface, "surface");
-    y.RejectUnknownKeys({"dem", "tin", "mesh_from"});
-    SurfaceStageOptions o;
-    o.dem = DemOptionsFromYaml(y.Child("dem"));
-    o.tin = TinOptionsFromYaml(y.Child("tin"));
-    o.mesh_from = y.Optional<std::string>("mesh_from", o.mesh_from);
-    if (o.dem.epsg == 0) o.dem.epsg = EpsgOf(p.crs);
-    o.Check();
-    return o;
-  };
-  surface_options();
-  pipe.AddStage({"surface", {"refraction"}, {}, YamlToJson(p.surface), [surface_options, refr_dir](StageContext& ctx) {
-                   const SurfaceStageReport r =
-                       RunSurfaceStage(JoinPath(refr_dir, "refraction_cloud.ply"), surface_options(), ctx.dir);
+  pipe.AddStage({"surface", {"refraction"}, {}, YamlToJson(p.surface), [&p, refr_dir](StageContext& ctx) {
+                   RunSurfaceStage(JoinPath(refr_dir, "refraction_cloud.ply"), SurfaceOptionsOf(p), ctx.dir);
                    ctx.summary = LoadJsonFile(JoinPath(ctx.dir, "surface.json"));
                  }});
   // ---- sections
@@ -232,8 +237,6 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
   }
   // ---- discharge
   {
-    const discharge::DischargeOptions probe = discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
-    (void)probe;
     pipe.AddStage({"discharge", {"sections", "ptv", "water_level"}, {}, YamlToJson(p.discharge),
                    [&p, &lines, sec_dir, ptv_dir, wl_dir](StageContext& ctx) {
                      const auto o = discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));

@@ -30,6 +30,10 @@ struct RunResult {
 
 RunResult RunProject(const Project& project, const PipelineRunOptions& options);
 
+// Parses every stage's option block with the stage's own reader (unknown keys, wrong types and invalid
+// values are InputErrors naming the project file and key) without running anything.
+void ValidateProjectOptions(const Project& project);
+
 // The machine-readable summary (report/summary.json) from the stages' outputs in output_dir.
 Json BuildRunSummary(const Project& project, const std::vector<StageOutcome>& stages);
 // The HTML report from the summary and the figures the stages wrote.

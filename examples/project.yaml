@@ -1,0 +1,71 @@
+# rivermetry project file: `rivermetry run project.yaml`
+#
+# Paths are relative to this file. Each stage writes into its own folder of project.output_dir
+# (sfm/, water_level/, refraction/, surface/, sections/, ptv/<video>/, discharge/<section>/, report/).
+# A stage whose inputs and options did not change since its last complete run is skipped; an interrupted
+# run resumes at the stage that did not finish; `--only STAGE --force` re-runs one stage.
+# Unknown keys are errors (they are almost always typos). Every option block is optional: defaults
+# follow Eltner et al. (2020) and hydrometric practice (ISO 748), and each stage's options.json shows
+# the effective values.
+
+project:
+  name: Freiberger Mulde, reach 2        # used in the report title
+  crs: EPSG:32633                        # projected CRS of the GCPs (and of every output)
+  output_dir: out                        # stage folders are created here
+
+inputs:
+  photos: photos                         # folder of survey photos (UAV nadir strips + a few oblique)
+  camera: cameras/survey_camera.yaml     # optional: known intrinsics (OpenCV YAML from `rivermetry calibrate`,
+                                         #   interior orientation in mm, or a COLMAP cameras.txt line);
+                                         #   without it COLMAP self-calibrates
+  gcps: gcps.csv                         # id,X,Y,Z[,sigma_xy,sigma_z,check]   (check=1: check point, not used)
+  gcp_observations: gcp_observations.csv # image,id,x,y   (pixel centre of the top-left pixel = 0,0)
+  # gnss: gnss.csv                       # optional camera positions (priors, or the only reference)
+  waterline_observations: waterline_observations.csv  # image,id,x,y clicks on the water line (>= 3 images)
+  # water_level_m: 100.35                # or a known water level (e.g. from a gauge) ...
+  # water_level_std_m: 0.01              # ... with its standard uncertainty
+  sections: sections.geojson             # GeoJSON LineStrings (property "name") or CSV name,x0,y0,x1,y1
+  videos:                                # one or more river videos
+    - name: bridge                       # output folder ptv/bridge
+      file: video_bridge.mp4
+      camera: cameras/bridge_camera.yaml # intrinsics of the video camera
+      gcp_observations: bridge_gcps.csv  # GCP pixels in the first frame (spatial resection)
+    - name: uav
+      file: video_uav.mp4
+      camera: cameras/uav_camera.yaml
+      gcp_observations: uav_gcps.csv
+      moving: true                       # hovering UAV: co-register every frame to the first
+
+sfm:
+  colmap:
+    max_num_features: 4000               # SIFT features per image (caps CPU matching time)
+    matcher: auto                        # auto, exhaustive, sequential or spatial
+  georef:
+    bundle_adjust: true                  # Ceres adjustment with the GCPs as weighted observations
+    refine_intrinsics: false
+  dense:
+    downscale: 2                         # dense matching on images downscaled by this factor
+
+water_level:
+  pixel_sigma_px: 1.0                    # accuracy of the water-line clicks
+  outlier_mad_factor: 3.5                # robust rejection threshold (in MADs)
+
+refraction:
+  method: multimedia                     # multimedia (rigorous), angle (Dietrich 2017) or constant
+  refractive_index_water: 1.333
+  near_surface_band_m: 0.02
+  near_surface: keep                     # keep, correct or drop points within the band
+
+surface:
+  dem:
+    cell_size_m: 0.1
+    statistic: median
+    max_gap_fill_m: 0.5                  # gaps wider than this stay empty (and flagged)
+
+discharge:
+  station_count: 25                      # verticals across the section (USGS: 25-30)
+  max_distance_to_section_m: 1.0         # tracks used within this distance of the section line
+  monte_carlo_draws: 2000
+  coefficient:
+    model: constant                      # constant, log or power
+    constant: 0.85                       # depth-averaged / surface velocity

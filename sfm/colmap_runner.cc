@@ -96,7 +96,7 @@ class LogProgress {
  public:
   LogProgress(std::string label, std::string log) : label_(std::move(label)), log_(std::move(log)) {}
   void Poll(double elapsed_s) {
-    const std::string tail = FileTail(log_, 5, 2048);
+    const std::string tail = FileTail(log_, 12, 4096);
     static const std::regex re(R"(\[(\d+)/(\d+)\])");
     std::smatch m, last;
     std::string::const_iterator it = tail.begin();

@@ -124,6 +124,27 @@ TEST(Exif, RealLundPhotosHaveGps) {
   EXPECT_NEAR(g->position.longitude_deg, 13.19, 0.01);
 }
 
+TEST(Exif, PhotosWithoutGpsAreNamedInTheError) {
+  const std::string dir = testing::TempDir("sfm_exif_nogps");
+  cv::imwrite(dir + "/plain.jpg", cv::Mat(32, 32, CV_8UC3, cv::Scalar(1, 2, 3)));
+  WriteFileAtomic(dir + "/gps.jpg", JpegWithGps(51.0, 'N', 13.7, 'E', 120.0));
+  int zone = 0;
+  bool north = false;
+  const auto ok = GnssFromExif(dir, {"gps.jpg"}, -1, &zone, &north);
+  ASSERT_EQ(ok.size(), 1u);
+  EXPECT_EQ(zone, 33);
+  EXPECT_TRUE(north);
+  const UtmCoordinate u = GeographicToUtm({51.0, 13.7, 120.0});
+  EXPECT_NEAR(ok[0].center_in_world.x(), u.easting_m, 0.05);  // EXIF seconds are rounded to 1e-4"
+  EXPECT_NEAR(ok[0].center_in_world.z(), 120.0, 1e-9);
+  try {
+    GnssFromExif(dir, {"gps.jpg", "plain.jpg"}, -1, nullptr, nullptr);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plain.jpg has no EXIF GPS"), std::string::npos) << e.what();
+  }
+}
+
 TEST(CameraNetwork, JsonRoundTripAndErrors) {
   auto s = testing::MakeSyntheticSurvey(50);
   const CameraNetwork n = CameraNetworkFromModel(s.model_true, "EPSG:32633", s.offset);

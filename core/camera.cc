@@ -128,6 +128,32 @@ Camera Camera::FromK(const Eigen::Matrix3d& K, const std::vector<double>& dist, 
 }
 
 // ---------------------------------------------------------------- OpenCV YAML
+namespace {
+// Reads an `!!opencv-matrix` node after checking rows, cols, dt and the data length, so that a garbled size
+// cannot make OpenCV allocate gigabytes (found by fuzz_camera: "cols: )" asked for 48 GB). An absent node
+// gives an empty matrix.
+cv::Mat ReadSmallOpenCvMatrix(const cv::FileNode& node, const std::string& path, const char* key) {
+  if (node.empty() || node.isNone()) return cv::Mat();
+  if (!node.isMap()) ThrowInput("{}: '{}' is not an OpenCV matrix (rows, cols, dt, data)", path, key);
+  const cv::FileNode rows = node["rows"], cols = node["cols"], dt = node["dt"], data = node["data"];
+  if (!rows.isInt() || !cols.isInt()) ThrowInput("{}: '{}' needs integer 'rows' and 'cols'", path, key);
+  const int r = int(rows), c = int(cols);
+  if (r < 1 || r > 16 || c < 1 || c > 16)
+    ThrowInput("{}: '{}' has {}x{} elements (expected at most 16x16)", path, key, r, c);
+  if (!dt.isString() || (dt.string() != "d" && dt.string() != "f"))
+    ThrowInput("{}: '{}' dt must be 'd' or 'f'", path, key);
+  if (!data.isSeq() || data.size() != size_t(r) * size_t(c))
+    ThrowInput("{}: '{}' data must be a list of {} numbers", path, key, r * c);
+  cv::Mat m(r, c, CV_64F);
+  for (int i = 0; i < r * c; ++i) {
+    const cv::FileNode v = data[i];
+    if (!v.isInt() && !v.isReal()) ThrowInput("{}: '{}' element {} is not a number", path, key, i);
+    m.at<double>(i / c, i % c) = double(v);
+  }
+  return m;
+}
+}  // namespace
+
 Camera ReadOpenCvCameraYaml(const std::string& path) {
   RequireReadableFile(path);
   cv::FileStorage fs;
@@ -137,16 +163,22 @@ Camera ReadOpenCvCameraYaml(const std::string& path) {
     ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.err);
   }
   cv::Mat K, D;
-  fs["camera_matrix"] >> K;
-  if (K.empty()) ThrowInput("{}: missing field 'camera_matrix'", path);
-  if (K.rows != 3 || K.cols != 3) ThrowInput("{}: camera_matrix must be 3x3, found {}x{}", path, K.rows, K.cols);
-  fs["distortion_coefficients"] >> D;
-  if (D.empty()) fs["dist_coeffs"] >> D;
   int w = 0, h = 0;
-  if (fs["image_width"].empty() || fs["image_height"].empty())
-    ThrowInput("{}: missing field 'image_width' or 'image_height'", path);
-  fs["image_width"] >> w;
-  fs["image_height"] >> h;
+  try {
+    K = ReadSmallOpenCvMatrix(fs["camera_matrix"], path, "camera_matrix");
+    if (K.empty()) ThrowInput("{}: missing field 'camera_matrix'", path);
+    if (K.rows != 3 || K.cols != 3) ThrowInput("{}: camera_matrix must be 3x3, found {}x{}", path, K.rows, K.cols);
+    D = ReadSmallOpenCvMatrix(fs["distortion_coefficients"], path, "distortion_coefficients");
+    if (D.empty()) D = ReadSmallOpenCvMatrix(fs["dist_coeffs"], path, "dist_coeffs");
+    if (fs["image_width"].empty() || fs["image_height"].empty())
+      ThrowInput("{}: missing field 'image_width' or 'image_height'", path);
+    if (!fs["image_width"].isInt() || !fs["image_height"].isInt())
+      ThrowInput("{}: image_width and image_height must be integers", path);
+    fs["image_width"] >> w;
+    fs["image_height"] >> h;
+  } catch (const cv::Exception& e) {
+    ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.err);
+  }
   K.convertTo(K, CV_64F);
   Eigen::Matrix3d Ke;
   for (int r = 0; r < 3; ++r)

@@ -1,0 +1,33 @@
+// JSON / GeoJSON / WKT readers of the stages: section lines (GeoJSON), camera sets, posed images, water level,
+// pose, pyorc camera configuration, WKT polygons, section line text. The first byte selects the reader.
+#include <cstdint>
+#include <string>
+
+#include "bathymetry/section.h"
+#include "bathymetry/water_level.h"
+#include "discharge/discharge_stage.h"
+#include "fuzz/fuzz_util.h"
+#include "refraction/camera_set.h"
+#include "velocimetry/ptv_io.h"
+#include "velocimetry/pyorc_config.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace rivermetry;
+  if (size == 0) return 0;
+  const uint8_t selector = data[0] % 8;
+  ++data;
+  --size;
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  const std::string path = fuzz::WriteScratch(".json", data, size);
+  switch (selector) {
+    case 0: fuzz::ExpectInputErrorOnly("ReadSectionLinesGeoJson", [&] { ReadSectionLinesGeoJson(path); }); break;
+    case 1: fuzz::ExpectInputErrorOnly("ReadCameraSetJson", [&] { ReadCameraSetJson(path); }); break;
+    case 2: fuzz::ExpectInputErrorOnly("ReadPosedImagesJson", [&] { ReadPosedImagesJson(path); }); break;
+    case 3: fuzz::ExpectInputErrorOnly("ReadWaterLevelJson", [&] { discharge::ReadWaterLevelJson(path); }); break;
+    case 4: fuzz::ExpectInputErrorOnly("ReadPoseJson", [&] { ReadPoseJson(path); }); break;
+    case 5: fuzz::ExpectInputErrorOnly("ReadPyorcCameraConfig", [&] { ReadPyorcCameraConfig(path); }); break;
+    case 6: fuzz::ExpectInputErrorOnly("ParseWktPolygon", [&] { ParseWktPolygon(text, "fuzz wkt"); }); break;
+    default: fuzz::ExpectInputErrorOnly("ParseSectionLine", [&] { ParseSectionLine(text, "fuzz", "fuzz line"); }); break;
+  }
+  return 0;
+}

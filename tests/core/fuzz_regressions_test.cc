@@ -1,0 +1,141 @@
+// Inputs found by the libFuzzer targets (fuzz/), kept under tests/data/fuzz_regressions/<target>/. Each file is
+// replayed exactly as its fuzz target would (the first byte selects the reader where the target does so) and
+// must give a result or a rivermetry InputError - never another exception, a crash or a huge allocation
+// (this binary also runs under ASan/UBSan with -DRIVERMETRY_SANITIZE=ON).
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/camera.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "core/ply.h"
+#include "tests/test_util.h"
+
+namespace rivermetry {
+namespace {
+
+std::vector<std::string> RegressionInputs(const std::string& target) {
+  std::vector<std::string> files;
+  const std::string dir = std::string(RIVERMETRY_SOURCE_DIR) + "/tests/data/fuzz_regressions/" + target;
+  if (!std::filesystem::is_directory(dir)) return files;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.is_regular_file()) files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Outcome of one reader call: "ok", "input error: ..." or a failure message.
+std::string Outcome(const std::function<void()>& f) {
+  try {
+    f();
+    return "ok";
+  } catch (const InputError& e) {
+    return std::string("input error: ") + e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "reader threw a non-InputError exception: " << e.what();
+    return "bad exception";
+  }
+}
+
+void ExpectBoundedMemory(double before_mib, const std::string& file) {
+  EXPECT_LT(PeakMemoryMiB() - before_mib, 512.0) << file << " made the reader allocate too much";
+}
+
+TEST(FuzzRegressions, CameraInputsGiveAResultOrAnInputError) {
+  const std::string tmp = testing::TempDir("fuzz_regressions_camera");
+  for (const auto& file : RegressionInputs("fuzz_camera")) {
+    const std::string bytes = ReadFileToString(file);
+    ASSERT_FALSE(bytes.empty()) << file;
+    const double before = PeakMemoryMiB();
+    const std::string body = bytes.substr(1);
+    std::string outcome;
+    switch (uint8_t(bytes[0]) % 4) {
+      case 0:
+        WriteFileAtomic(tmp + "/c.yaml", body);
+        outcome = Outcome([&] { ReadOpenCvCameraYaml(tmp + "/c.yaml"); });
+        Outcome([&] { ReadCameraFile(tmp + "/c.yaml"); });
+        break;
+      case 1:
+        WriteFileAtomic(tmp + "/c_io.yaml", body);
+        outcome = Outcome([&] { CameraFromInteriorOrientation(ReadInteriorOrientationYaml(tmp + "/c_io.yaml")); });
+        break;
+      case 2:
+        WriteFileAtomic(tmp + "/c.txt", body);
+        outcome = Outcome([&] { ReadCameraFile(tmp + "/c.txt"); });
+        break;
+      default:
+        outcome = Outcome([&] { FormatColmapCameraLine(ParseColmapCameraLine(body), 1); });
+    }
+    ExpectBoundedMemory(before, file);
+    std::cout << std::filesystem::path(file).filename().string() << ": " << outcome << "\n";
+  }
+}
+
+TEST(FuzzRegressions, OpenCvYamlWithGarbledMatrixSizeIsRejectedBeforeAllocating) {
+  // Found by fuzz_camera: "cols: )" made cv::FileStorage allocate 48 GB.
+  const std::string tmp = testing::TempDir("fuzz_regressions_cols");
+  WriteFileAtomic(tmp + "/c.yaml",
+                  "%YAML:1.0\n---\nimage_width: 320\nimage_height: 180\ncamera_matrix: !!opencv-matrix\n   rows: 3\n"
+                  "   cols: )\n   dt: d\n   data: [ 235., 0., 159.5, 0., 235., 89.5, 0., 0., 1. ]\n");
+  try {
+    ReadOpenCvCameraYaml(tmp + "/c.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("camera_matrix"), std::string::npos) << e.what();
+  }
+  // Huge declared sizes and a data list that does not match rows x cols.
+  WriteFileAtomic(tmp + "/d.yaml",
+                  "%YAML:1.0\n---\nimage_width: 320\nimage_height: 180\ncamera_matrix: !!opencv-matrix\n   rows: 3\n"
+                  "   cols: 3\n   dt: d\n   data: [ 235., 0., 159.5, 0., 235., 89.5, 0., 0., 1. ]\n"
+                  "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 2000000000\n   dt: d\n   data: [ 0. ]\n");
+  EXPECT_THROW(ReadOpenCvCameraYaml(tmp + "/d.yaml"), InputError);
+  WriteFileAtomic(tmp + "/e.yaml",
+                  "%YAML:1.0\n---\nimage_width: 320\nimage_height: 180\ncamera_matrix: !!opencv-matrix\n   rows: 3\n"
+                  "   cols: 3\n   dt: d\n   data: [ 235., 0., 159.5, 0., 235. ]\n");
+  EXPECT_THROW(ReadOpenCvCameraYaml(tmp + "/e.yaml"), InputError);
+  // A valid file still reads.
+  WriteFileAtomic(tmp + "/f.yaml",
+                  "%YAML:1.0\n---\nimage_width: 320\nimage_height: 180\ncamera_matrix: !!opencv-matrix\n   rows: 3\n"
+                  "   cols: 3\n   dt: d\n   data: [ 235., 0., 159.5, 0., 235., 89.5, 0., 0., 1. ]\n"
+                  "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
+                  "   data: [ -0.05, 0.01, 0., 0., 0. ]\n");
+  const Camera c = ReadOpenCvCameraYaml(tmp + "/f.yaml");
+  EXPECT_DOUBLE_EQ(c.fx, 235.0);
+  EXPECT_DOUBLE_EQ(c.cy, 89.5);
+  EXPECT_DOUBLE_EQ(c.k1, -0.05);
+}
+
+TEST(FuzzRegressions, PlyInputsGiveAResultOrAnInputError) {
+  for (const auto& file : RegressionInputs("fuzz_ply")) {
+    const std::string bytes = ReadFileToString(file);
+    const double before = PeakMemoryMiB();
+    PlyReadOptions o;
+    o.max_elements = uint64_t(1) << 24;
+    Outcome([&] { ParsePlyPointCloud(bytes, file, o); });
+    Outcome([&] { ParsePlyMesh(bytes, file, o); });
+    ExpectBoundedMemory(before, file);
+  }
+}
+
+TEST(FuzzRegressions, CsvInputsGiveAResultOrAnInputError) {
+  const std::string tmp = testing::TempDir("fuzz_regressions_csv");
+  for (const auto& file : RegressionInputs("fuzz_csv")) {
+    const std::string bytes = ReadFileToString(file);
+    if (bytes.empty()) continue;
+    const std::string body = bytes.substr(1);
+    Outcome([&] { CsvTable::Parse(body, file); });
+    WriteFileAtomic(tmp + "/t.csv", body);
+    Outcome([&] { ReadGcps(tmp + "/t.csv"); });
+    Outcome([&] { ReadImageObservations(tmp + "/t.csv"); });
+  }
+}
+
+}  // namespace
+}  // namespace rivermetry

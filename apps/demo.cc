@@ -42,6 +42,8 @@ std::string WriteVirtualRiverProject(const std::string& survey_dir, const std::s
                      v["gcp_observations"].get<std::string>());
     if (v.value("jittered", false)) y += "      moving: true\n";
   }
+  // A DEM cell a few times the dense point spacing, gaps bridged up to 1 m (each filled cell is flagged).
+  y += "surface:\n  dem:\n    cell_size_m: 0.2\n    max_gap_fill_m: 1.0\n";
   const std::string path = JoinPath(survey_dir, "project.yaml");
   WriteFileAtomic(path, y);
   return path;

@@ -108,6 +108,64 @@ void MergeVelocities(const std::vector<std::string>& files, const std::string& o
   WriteFileAtomic(out, merged);
 }
 
+// The project's `ptv:` block: the PTV parameters of Eltner et al. (2020), by the option structs' field names.
+PtvOptions PtvOptionsOf(const Project& p) {
+  const YamlReader y = Block(p, p.ptv, "ptv");
+  y.RejectUnknownKeys({"frames", "detection", "tracker", "filters", "coregistration", "max_incidence_deg",
+                       "velocity_method", "min_registered_fraction"});
+  PtvOptions o;
+  const YamlReader f = y.Child("frames");
+  f.RejectUnknownKeys({"frame_rate_override_hz", "first_frame", "max_frames", "skip_duplicates"});
+  o.frames.frame_rate_override_hz = f.Optional("frame_rate_override_hz", o.frames.frame_rate_override_hz);
+  o.frames.first_frame = f.Optional("first_frame", o.frames.first_frame);
+  o.frames.max_frames = f.Optional("max_frames", o.frames.max_frames);
+  o.frames.skip_duplicates = f.Optional("skip_duplicates", o.frames.skip_duplicates);
+  const YamlReader d = y.Child("detection");
+  d.RejectUnknownKeys({"detect_every_n_frames", "max_features", "quality_level", "min_distance_px", "min_brightness",
+                       "cluster_radius_px", "cluster_max_neighbours"});
+  o.detection.detect_every_n_frames = d.Optional("detect_every_n_frames", o.detection.detect_every_n_frames);
+  o.detection.max_features = d.Optional("max_features", o.detection.max_features);
+  o.detection.quality_level = d.Optional("quality_level", o.detection.quality_level);
+  o.detection.min_distance_px = d.Optional("min_distance_px", o.detection.min_distance_px);
+  o.detection.min_brightness = d.Optional("min_brightness", o.detection.min_brightness);
+  o.detection.cluster_radius_px = d.Optional("cluster_radius_px", o.detection.cluster_radius_px);
+  o.detection.cluster_max_neighbours = d.Optional("cluster_max_neighbours", o.detection.cluster_max_neighbours);
+  const YamlReader t = y.Child("tracker");
+  t.RejectUnknownKeys({"method", "track_length_frames", "template_size_px", "search_margin_px", "subpixel", "min_score",
+                       "forward_backward"});
+  o.tracker.method = t.Optional("method", o.tracker.method);
+  o.tracker.track_length_frames = t.Optional("track_length_frames", o.tracker.track_length_frames);
+  o.tracker.template_size_px = t.Optional("template_size_px", o.tracker.template_size_px);
+  o.tracker.search_margin_px = t.Optional("search_margin_px", o.tracker.search_margin_px);
+  o.tracker.subpixel = t.Optional("subpixel", o.tracker.subpixel);
+  o.tracker.min_score = t.Optional("min_score", o.tracker.min_score);
+  o.tracker.forward_backward = t.Optional("forward_backward", o.tracker.forward_backward);
+  const YamlReader fl = y.Child("filters");
+  fl.RejectUnknownKeys({"min_tracked_fraction", "min_step_px", "max_step_px", "max_direction_std_deg",
+                        "max_direction_range_deg", "max_main_direction_deviation_deg", "statistical_k", "local_filter"});
+  o.filters.min_tracked_fraction = fl.Optional("min_tracked_fraction", o.filters.min_tracked_fraction);
+  o.filters.min_step_px = fl.Optional("min_step_px", o.filters.min_step_px);
+  o.filters.max_step_px = fl.Optional("max_step_px", o.filters.max_step_px);
+  o.filters.max_direction_std_deg = fl.Optional("max_direction_std_deg", o.filters.max_direction_std_deg);
+  o.filters.max_direction_range_deg = fl.Optional("max_direction_range_deg", o.filters.max_direction_range_deg);
+  o.filters.max_main_direction_deviation_deg =
+      fl.Optional("max_main_direction_deviation_deg", o.filters.max_main_direction_deviation_deg);
+  o.filters.statistical_k = fl.Optional("statistical_k", o.filters.statistical_k);
+  o.filters.local_filter = fl.Optional("local_filter", o.filters.local_filter);
+  const YamlReader c = y.Child("coregistration");
+  c.RejectUnknownKeys({"detector", "max_keypoints", "ratio_test", "back_and_forth", "frame_to_frame", "min_good_matches"});
+  o.coregistration.detector = c.Optional("detector", o.coregistration.detector);
+  o.coregistration.max_keypoints = c.Optional("max_keypoints", o.coregistration.max_keypoints);
+  o.coregistration.ratio_test = c.Optional("ratio_test", o.coregistration.ratio_test);
+  o.coregistration.back_and_forth = c.Optional("back_and_forth", o.coregistration.back_and_forth);
+  o.coregistration.frame_to_frame = c.Optional("frame_to_frame", o.coregistration.frame_to_frame);
+  o.coregistration.min_good_matches = c.Optional("min_good_matches", o.coregistration.min_good_matches);
+  o.max_incidence_deg = y.Optional("max_incidence_deg", o.max_incidence_deg);
+  o.velocity_method = y.Optional("velocity_method", o.velocity_method);
+  o.min_registered_fraction = y.Optional("min_registered_fraction", o.min_registered_fraction);
+  return o;  // checked per video, once frames.path is set
+}
+
 SurfaceStageOptions SurfaceOptionsOf(const Project& p) {
   const YamlReader y = Block(p, p.surface, "surface");
   y.RejectUnknownKeys({"dem", "tin", "mesh_from"});
@@ -129,7 +187,11 @@ void ValidateProjectOptions(const Project& p) {
   RefractionOptionsFromYaml(Block(p, p.refraction, "refraction"), false);
   SurfaceOptionsOf(p);
   Block(p, p.sections_options, "sections").RejectUnknownKeys({});
-  Block(p, p.ptv, "ptv").RejectUnknownKeys({});
+  for (const auto& v : p.videos) {
+    PtvOptions o = PtvOptionsOf(p);
+    o.frames.path = v.file;
+    o.Check();
+  }
   discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
 }
 
@@ -186,6 +248,8 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                      WaterLevelStageInputs in;
                      in.observations_csv = p.waterline_observations;
                      in.cameras_json = JoinPath(sfm_dir, "cameras.json");
+                     // Single-image clicks are intersected with the dry banks of the SfM cloud (gridded).
+                     in.surface_cloud_ply = JoinPath(sfm_dir, "dense.ply");
                      const WaterLevelStageReport r = RunWaterLevelStage(
                          in, WaterLevelOptionsFromYaml(Block(p, p.water_level, "water_level")), CloudLevelOptions{}, ctx.dir);
                      ctx.summary = LoadJsonFile(JoinPath(ctx.dir, "water_level.json"));
@@ -229,7 +293,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                      for (const auto& v : p.videos) {
                        LogInfo("ptv: video '{}' ({})", v.name, v.file);
                        const std::string d = JoinPath(ctx.dir, v.name);
-                       ctx.summary["videos"][v.name] = RunVideo(p, v, d, JoinPath(surf_dir, "mesh.ply"), level, PtvOptions{});
+                       ctx.summary["videos"][v.name] = RunVideo(p, v, d, JoinPath(surf_dir, "mesh.ply"), level, PtvOptionsOf(p));
                        velocity_files.push_back(JoinPath(d, "velocities.csv"));
                      }
                      MergeVelocities(velocity_files, JoinPath(ctx.dir, "velocities_all.csv"));

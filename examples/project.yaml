@@ -62,6 +62,22 @@ surface:
     statistic: median
     max_gap_fill_m: 0.5                  # gaps wider than this stay empty (and flagged)
 
+ptv:                                     # particle tracking (defaults: Eltner et al. 2020)
+  detection:
+    detect_every_n_frames: 15            # new Shi-Tomasi features every N frames
+    max_features: 800
+  tracker:
+    method: ncc                          # ncc (paper) or lk (pyramidal Lucas-Kanade)
+    track_length_frames: 20
+    template_size_px: 11
+    search_margin_px: 7
+  filters:
+    min_tracked_fraction: 0.65
+    max_direction_std_deg: 30
+    statistical_k: 1.5                   # keep speeds within mean +- k sigma
+  coregistration:                        # only for videos with moving: true
+    detector: orb                        # orb, sift, akaze or harris
+
 discharge:
   station_count: 25                      # verticals across the section (USGS: 25-30)
   max_distance_to_section_m: 1.0         # tracks used within this distance of the section line

@@ -30,6 +30,7 @@ void CoregistrationOptions::Check() const {
   RM_CHECK_OPTION(check_template_px >= 5 && check_template_px % 2 == 1, "coregistration.check_template_px",
                   check_template_px);
   RM_CHECK_OPTION(check_search_px >= 1, "coregistration.check_search_px", check_search_px);
+  RM_CHECK_OPTION(check_every_n_frames >= 1, "coregistration.check_every_n_frames", check_every_n_frames);
 }
 
 Eigen::Vector2d ApplyHomography(const Eigen::Matrix3d& h, const Eigen::Vector2d& p) {
@@ -298,8 +299,8 @@ CoregistrationFrame Coregistration::Register(int64_t frame_index, const cv::Mat&
     }
   }
   if (f.ok) {
+    if (s.registered % s.options.check_every_n_frames == 0) s.MeasureTemplates(gray, &f);
     ++s.registered;
-    s.MeasureTemplates(gray, &f);
   } else {
     ++s.failed;
   }

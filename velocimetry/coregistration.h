@@ -31,7 +31,7 @@ namespace rivermetry {
 
 struct CoregistrationOptions {
   std::string detector = "orb";     // orb, sift, akaze, harris (Harris corners + ORB descriptors)
-  int max_keypoints = 2000;         // per frame
+  int max_keypoints = 1000;         // per frame
   double ratio_test = 0.8;          // Lowe's ratio: best / second best descriptor distance must be below
   bool back_and_forth = false;      // keep only matches that are also best in the reverse direction
   bool frame_to_frame = false;      // chain frame-to-frame homographies instead of matching the reference
@@ -45,6 +45,7 @@ struct CoregistrationOptions {
   int num_check_templates = 40;     // stable templates for the accuracy measure (0: off)
   int check_template_px = 21;       // their size
   int check_search_px = 10;         // search margin around the predicted position
+  int check_every_n_frames = 5;     // measure the stable-template accuracy on every N-th registered frame
   void Check() const;
 };
 

@@ -87,6 +87,7 @@ Json PtvOptions::ToJson() const {
                   {"track_length_frames", tracker.track_length_frames},
                   {"template_size_px", tracker.template_size_px},
                   {"search_margin_px", tracker.search_margin_px},
+                  {"predicted_margin_px", tracker.predicted_margin_px},
                   {"search_offset_px", {tracker.search_offset_px.x(), tracker.search_offset_px.y()}},
                   {"predict", tracker.predict},
                   {"template_update", tracker.template_update},
@@ -127,7 +128,8 @@ Json PtvOptions::ToJson() const {
                          {"mask_dilate_px", coregistration.mask_dilate_px},
                          {"num_check_templates", coregistration.num_check_templates},
                          {"check_template_px", coregistration.check_template_px},
-                         {"check_search_px", coregistration.check_search_px}};
+                         {"check_search_px", coregistration.check_search_px},
+                         {"check_every_n_frames", coregistration.check_every_n_frames}};
   j["min_registered_fraction"] = min_registered_fraction;
   j["max_incidence_deg"] = max_incidence_deg;
   j["velocity_method"] = velocity_method;
@@ -455,7 +457,10 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
     ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
                source.height(), inputs.camera.width, inputs.camera.height);
-  ParticleTracker tracker(options.detection, options.tracker, result.search_mask);
+  TrackerOptions tracker_options = options.tracker;
+  // A moving camera's jitter changes image displacements by pixels from frame to frame: keep the full search.
+  if (moving) tracker_options.predicted_margin_px = tracker_options.search_margin_px;
+  ParticleTracker tracker(options.detection, tracker_options, result.search_mask);
   std::unique_ptr<Coregistration> coreg;
   std::map<int64_t, Eigen::Matrix3d> homographies;
   Frame frame;

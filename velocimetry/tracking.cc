@@ -33,6 +33,7 @@ void TrackerOptions::Check() const {
   RM_CHECK_OPTION(template_size_px >= 5 && template_size_px % 2 == 1 && template_size_px <= 101,
                   "tracker.template_size_px", template_size_px);
   RM_CHECK_OPTION(search_margin_px >= 1 && search_margin_px <= 200, "tracker.search_margin_px", search_margin_px);
+  RM_CHECK_OPTION(predicted_margin_px >= 1, "tracker.predicted_margin_px", predicted_margin_px);
   RM_CHECK_OPTION(search_offset_px.allFinite(), "tracker.search_offset_px", "non-finite");
   ParseSubpixelMethod(subpixel);
   RM_CHECK_OPTION(min_score >= -1 && min_score <= 1, "tracker.min_score", min_score);
@@ -123,7 +124,9 @@ struct ParticleTracker::Impl {
       r.reason = "low_variance";
       return r;
     }
-    const NccMatch m = MatchTemplateNcc(cur, templ, Predict(t), trk.search_margin_px, subpixel);
+    const int margin = trk.predict && t.points.size() >= 2 ? std::min(trk.search_margin_px, trk.predicted_margin_px)
+                                                           : trk.search_margin_px;
+    const NccMatch m = MatchTemplateNcc(cur, templ, Predict(t), margin, subpixel);
     if (!m.ok) {
       r.reason = m.at_border ? "lost" : "border";
       return r;

@@ -51,6 +51,9 @@ struct TrackerOptions {
   int template_size_px = 11;        // NCC template side, odd (paper: ~10 px)
   int search_margin_px = 7;         // search +-margin around the predicted position (a 15 px search area,
                                     // the paper's ~15 px)
+  int predicted_margin_px = 3;      // search margin once a track has a displacement to predict from (with
+                                    // `predict`): particles do not accelerate by pixels per frame
+                                    // (RunPtv uses the full margin for moving cameras)
   Eigen::Vector2d search_offset_px = Eigen::Vector2d::Zero();  // constant offset of the search centre
   bool predict = true;              // centre the search on the last displacement (constant velocity)
   std::string template_update = "first";  // first: every frame is matched against the template cut at the

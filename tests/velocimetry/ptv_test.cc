@@ -184,6 +184,7 @@ TEST(Coregistration, RecoversKnownHomographyAndRejectsRandomFrames) {
   cv::Mat water(480, 640, CV_8U, cv::Scalar(0));
   water(cv::Rect(200, 150, 240, 180)).setTo(255);
   CoregistrationOptions o;
+  o.check_every_n_frames = 1;
   Coregistration coreg(o, cam, ref, water);
   const CoregistrationFrame self = coreg.Register(0, ref);
   ASSERT_TRUE(self.ok) << self.failure;

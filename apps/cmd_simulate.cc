@@ -20,9 +20,9 @@ void SetupSimulate(CLI::App* sub) {
     uint64_t seed = 1;
     bool no_video = false;
     int threads = 2;
-    double water_level_m = -1e300;
-    double discharge_m3s = -1;
-    double duration_s = -1;
+    double water_level_m = 0;
+    double discharge_m3s = 0;
+    double duration_s = 0;
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--preset", a->preset, "small (tests, < 1 min) or reach (demo, ~1 cm GSD, 1080p video)")
@@ -31,18 +31,18 @@ void SetupSimulate(CLI::App* sub) {
   sub->add_option("--seed", a->seed, "random seed (same seed, same bytes)")->capture_default_str();
   sub->add_flag("--no-video", a->no_video, "skip the videos");
   sub->add_option("--threads", a->threads, "rendering threads")->capture_default_str();
-  sub->add_option("--water-level", a->water_level_m, "override the water level (m)");
-  sub->add_option("--discharge", a->discharge_m3s, "override the true discharge (m^3/s)");
-  sub->add_option("--duration", a->duration_s, "override the video duration (s)");
-  sub->callback([a]() {
+  CLI::Option* level = sub->add_option("--water-level", a->water_level_m, "override the water level (m)");
+  CLI::Option* discharge = sub->add_option("--discharge", a->discharge_m3s, "override the true discharge (m^3/s)");
+  CLI::Option* duration = sub->add_option("--duration", a->duration_s, "override the video duration (s)");
+  sub->callback([a, level, discharge, duration]() {
     SurveyOptions o = SurveyPreset(a->preset);
     o.seed = a->seed;
     o.videos = !a->no_video;
     o.render.threads = a->threads;
     o.video.threads = a->threads;
-    if (a->water_level_m > -1e299) o.scene.water_level_m = a->water_level_m;
-    if (a->discharge_m3s >= 0) o.scene.discharge_m3s = a->discharge_m3s;
-    if (a->duration_s >= 0) o.video.duration_s = a->duration_s;
+    if (level->count()) o.scene.water_level_m = a->water_level_m;
+    if (discharge->count()) o.scene.discharge_m3s = a->discharge_m3s;
+    if (duration->count()) o.video.duration_s = a->duration_s;
     const SurveyReport r = GenerateSurvey(o, a->out);
     std::cout << fmt::format(
         "simulate: preset {} -> {}: {} photos ({:.2f} Mpixel/s), {} GCP and {} water-line observations, "

@@ -1,6 +1,7 @@
 // Benchmark of the virtual river: ray tracing rate, photo rendering (pixels/s), video frames/s, and the
 // time to generate a preset. Usage: bench_simulation [--preset small|reach|none] [--out DIR] [--threads N]
 #include <cstdio>
+#include <ctime>
 #include <cstring>
 #include <string>
 
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
   }
   SetLogLevel(LogLevel::kWarning);
+  setvbuf(stdout, nullptr, _IOLBF, 0);
   const VirtualRiver river{SceneOptions{}};
   const Appearance look(river, AppearanceOptions{});
 
@@ -69,10 +71,12 @@ int main(int argc, char** argv) {
     ro.threads = threads;
     cv::Mat img;
     Timer t;
+    const std::clock_t cpu0 = std::clock();
     RenderView(river, look, cam, pose, ro, &img);
-    const double s = t.Seconds();
-    std::printf("photo %dx%d supersampling %d, %d threads: %.2f s, %.2f Mpixel/s\n", cam.width, cam.height,
-                ro.supersampling, threads, s, cam.width * cam.height / s * 1e-6);
+    const double s = t.Seconds(), cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC;
+    std::printf("photo %dx%d supersampling %d, %d threads: %.2f s wall (%.2f Mpixel/s), %.2f s CPU (%.2f Mpixel per CPU s)\n",
+                cam.width, cam.height, ro.supersampling, threads, s, cam.width * cam.height / s * 1e-6, cpu,
+                cam.width * cam.height / cpu * 1e-6);
   }
 
   // Video frames (both views of the small preset, 1 s).
@@ -83,19 +87,23 @@ int main(int argc, char** argv) {
     vo.threads = threads;
     const std::string dir = out + "_video";
     EnsureDirectory(dir);
+    const std::clock_t cpu0 = std::clock();
     const VideoReport r = RenderVideos(river, look, DefaultVideoViews(river, so), vo, dir);
-    std::printf("video 2 views %dx%d, %d frames each: %.2f s including the ray-traced backgrounds, %.1f frames/s\n",
-                so.video_width, so.video_height, r.frames, r.seconds, r.frames_per_second);
+    const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC;
+    std::printf("video 2 views %dx%d, %d frames each: %.2f s wall including the ray-traced backgrounds, %.1f frames/s, "
+                "%.2f s CPU\n", so.video_width, so.video_height, r.frames, r.seconds, r.frames_per_second, cpu);
   }
 
   if (preset != "none") {
     SurveyOptions o = SurveyPreset(preset);
     o.render.threads = threads;
     o.video.threads = threads;
+    const std::clock_t cpu0 = std::clock();
     const SurveyReport r = GenerateSurvey(o, out);
-    std::printf("preset %s: %.1f s total (photos %.1f s for %d photos, %.2f Mpixel/s; truth %.1f s; videos %.1f s, "
+    const double cpu_s = double(std::clock() - cpu0) / CLOCKS_PER_SEC;
+    std::printf("preset %s: %.1f s CPU (all threads), %.1f s wall total (photos %.1f s for %d photos, %.2f Mpixel/s; truth %.1f s; videos %.1f s, "
                 "%d frames per view, %.1f frames/s), peak memory %.0f MiB\n",
-                preset.c_str(), r.seconds_total, r.seconds_photos, r.photos, r.photo_pixels_per_second * 1e-6,
+                preset.c_str(), cpu_s, r.seconds_total, r.seconds_photos, r.photos, r.photo_pixels_per_second * 1e-6,
                 r.seconds_truth, r.video.seconds, r.video.frames, r.video.frames_per_second, PeakMemoryMiB());
   }
   return 0;

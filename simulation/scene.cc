@@ -305,7 +305,18 @@ TerrainHit VirtualRiver::IntersectRay(const Ray& ray_in_world, bool refract) con
   if (o.z() > level) {
     const double t_water = d0.z() < 0 ? (level - o.z()) / d0.z() : kMaxT;
     double t_hit;
-    if (march(o, d0, t_start, t_water, &t_hit) && t_hit < t_water) {
+    // Fast path: land rises above the water only outside the water edges, which move by at most
+    // ~0.25 m per metre along s; if the surface point is farther inside the water than 1.5 x the
+    // horizontal length of the air segment, no land can be crossed on the way down.
+    bool over_water_only = false;
+    if (d0.z() < 0) {
+      const Eigen::Vector3d p = o + t_water * d0;
+      const double h_len = std::hypot(d0.x(), d0.y()) * (t_water - t_start);
+      const Eigen::Vector2d sn = ToRiver(p.x(), p.y());
+      const Shape sh = ShapeAt(sn.x());
+      over_water_only = std::min(sn.y() - sh.n_lo, sh.n_hi - sn.y()) > 1.5 * h_len + 1e-3;
+    }
+    if (!over_water_only && march(o, d0, t_start, t_water, &t_hit) && t_hit < t_water) {
       out.hit = true;
       out.point_in_world = o + t_hit * d0;
       out.path_in_air_m = t_hit;
@@ -348,14 +359,21 @@ TerrainHit VirtualRiver::IntersectRay(const Ray& ray_in_world, bool refract) con
 
 std::vector<Gcp> VirtualRiver::Gcps() const {
   std::vector<Gcp> gcps;
-  const double stations[] = {3.0, 12.0, 21.0, 30.0, 38.0};
+  // Every 4.5 m on both banks, so each video view (and not only the survey) sees enough GCPs for a
+  // redundant spatial resection (>= 4 plus checks).
+  const double stations[] = {3.0, 7.5, 12.0, 16.5, 21.0, 25.5, 30.0, 34.5, 38.0};
   const double scale = options_.reach_length_m / 40.0;
   int k = 0;
+  int station_index = 0;
   for (double s0 : stations) {
+    // Setback from the water edge alternates between 2.5 m and 4.5 m, as field crews stagger targets:
+    // GCPs in one line along a bank are nearly collinear in an oblique video frame, where no resection
+    // can be trusted.
+    const double setback = (station_index++ % 2 == 0) ? 2.5 : 4.5;
     for (int side : {-1, 1}) {
       const double s = s0 * scale + (side > 0 ? 1.5 : 0.0);
       const Shape sh = ShapeAt(s);
-      const double n = side < 0 ? sh.n_lo - 2.5 : sh.n_hi + 2.5;
+      const double n = side < 0 ? sh.n_lo - setback : sh.n_hi + setback;
       const Eigen::Vector2d en = FromRiver(s, n);
       Gcp g;
       ++k;
@@ -363,7 +381,7 @@ std::vector<Gcp> VirtualRiver::Gcps() const {
       g.point_in_world = Eigen::Vector3d(en.x(), en.y(), BedElevation(en.x(), en.y()));
       g.sigma_xy_m = 0.005;
       g.sigma_z_m = 0.01;
-      g.is_check = (k == 3 || k == 8);
+      g.is_check = (k == 5 || k == 14);
       gcps.push_back(g);
     }
   }

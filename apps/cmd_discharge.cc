@@ -95,6 +95,7 @@ void SetupDischarge(CLI::App* sub) {
         std::cout << fmt::format("{}: Q = {:.4f} m^3/s, u(Q) = {:.4f}, 95 % [{:.4f}, {:.4f}], {} warnings\n",
                                  r.section_id, r.discharge_m3s, r.uncertainty.std_m3s, r.uncertainty.p025_m3s,
                                  r.uncertainty.p975_m3s, r.warnings.size());
+      for (const auto& [id, err] : s.failed) std::cout << fmt::format("{}: skipped: {}\n", id, err);
       std::cout << fmt::format("{} sections: mean Q = {:.4f} m^3/s, spread {:.4f}; wrote {}\n", s.sections.size(),
                                s.mean_discharge_m3s, s.spread_std_m3s, a->out);
       return;

@@ -101,6 +101,17 @@ double Median(std::vector<double> v) {
   return 0.5 * (lo + hi);
 }
 
+// Small-sample factor t(0.975, n - 1) / 1.96 for the standard uncertainty of a station's median: a station with
+// few tracks has a poorly known spread, so its uncertainty is widened (Student t).
+double SmallSampleFactor(int n) {
+  static const double kT[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+                              2.201,  2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+                              2.080,  2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045};
+  const int df = n - 1;
+  if (df < 1) return kT[0] / 1.96;
+  return df <= 29 ? kT[df - 1] / 1.96 : 1.0;
+}
+
 double Quantile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return 0;
   const double x = p * (sorted.size() - 1);
@@ -268,11 +279,13 @@ std::vector<double> MonteCarlo(const SectionModel& m, const WaterLevel& wl, cons
   for (int t = 0; t < draws; ++t) {
     // Always draw every variate in the same order so that runs with different active sources stay aligned.
     Perturbation p;
-    const double zl = n01(rng), zc = n01(rng), zs = n01(rng);
+    const double zl = n01(rng), zc = n01(rng), zs = n01(rng), zfill = n01(rng);
     for (int i = 0; i < m.n; ++i) {
       const double zv = n01(rng), zf = n01(rng), zb = n01(rng);
       dv[i] = src.velocity ? zv * m.velocity_std_mps[i] : 0.0;
-      ff[i] = src.velocity ? std::max(0.0, 1.0 + o.fill_relative_std * zf) : 1.0;
+      // Fill model error: a common part (all filled stations share the law and its anchors) and an
+      // independent part, each with half the variance.
+      ff[i] = src.velocity ? std::max(0.0, 1.0 + o.fill_relative_std * std::sqrt(0.5) * (zf + zfill)) : 1.0;
       db[i] = src.bed ? zb * o.bed_std_m : 0.0;
     }
     p.level_offset_m = src.level ? zl * wl.std_m : 0.0;
@@ -422,7 +435,9 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
     // Standard uncertainty of a median: sqrt(pi/2) sigma / sqrt(n); sigma from the MAD (robust), but not
     // below the standard deviation's estimate when the MAD collapses (many identical values).
     const double sigma = st.spread_mad_mps > 0 ? st.spread_mad_mps : st.spread_std_mps;
-    st.velocity_uncertainty_mps = std::max(o.velocity_std_floor_mps, 1.2533 * sigma / std::sqrt(double(v.size())));
+    st.velocity_uncertainty_mps =
+        std::max(o.velocity_std_floor_mps,
+                 SmallSampleFactor(st.track_count) * 1.2533 * sigma / std::sqrt(double(v.size())));
     if (st.track_count >= o.min_tracks_per_station) {
       m.measured[i] = 1;
       m.velocity_mps[i] = med;
@@ -544,6 +559,9 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   if (method_diff > 0.02)
     r.warnings.push_back(fmt::format("mid- and mean-section discharges differ by {:.1f} % (discretisation error not "
                                      "in u(Q)): add verticals", 100 * method_diff));
+  if (r.measured_stations < 5)
+    r.warnings.push_back(fmt::format("only {} measured stations (>= {} tracks each): the discharge rests on the fill "
+                                     "law", r.measured_stations, o.min_tracks_per_station));
   if (reverse > 0)
     r.warnings.push_back(fmt::format("{} measured stations have reverse (upstream) flow", reverse));
   if (r.wetted_intervals > 1)

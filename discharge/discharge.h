@@ -6,7 +6,8 @@
 //     edge, by count or spacing. Edge verticals sit on the water edges (depth 0 on a sloping bank).
 //  2. Per station, the tracks within `max_distance_to_section_m` of the section line and within the station's
 //     window along it; their velocity component normal to the section; median, count, MAD-based spread and
-//     the standard uncertainty of the median (1.2533 sigma / sqrt(n), floored). A station with fewer than
+//     the standard uncertainty of the median (1.2533 sigma / sqrt(n), widened by t(0.975, n-1)/1.96 for n < 30,
+//     floored). A station with fewer than
 //     `min_tracks_per_station` tracks is unmeasured.
 //  3. Unmeasured stations filled (flagged): depth law u_s = k d^p (p = 2/3) with k interpolated between the
 //     nearest measured stations (constant beyond them), linear interpolation (to 0 at the water edges beyond
@@ -56,7 +57,8 @@ struct DischargeOptions {
   double velocity_std_floor_mps = 0.01;  // lower bound of a measured station's velocity standard uncertainty
   double velocity_scale_std = 0.01;    // relative standard uncertainty common to all velocities (georeferencing,
                                        // frame timing, camera scale): one factor per draw
-  double fill_relative_std = 0.10;     // relative standard uncertainty of a filled station's velocity (model error)
+  double fill_relative_std = 0.10;     // relative standard uncertainty of a filled station's velocity (model
+                                       // error; half of its variance common to all filled stations)
   // Checks and warnings
   double far_away_m = 1000;            // no track within this distance of the section: a CRS mismatch error
   double max_subsection_share = 0.10;  // warn when one vertical carries more than this share of Q (USGS/ISO)

@@ -175,6 +175,9 @@ Json SectionsSummary::ToJson() const {
   j["median_discharge_m3s"] = median_discharge_m3s;
   j["spread_std_m3s"] = spread_std_m3s;
   j["warnings"] = warnings;
+  Json f = Json::array();
+  for (const auto& [id, err] : failed) f.push_back({{"section_id", id}, {"error", err}});
+  j["failed_sections"] = f;
   return j;
 }
 
@@ -193,9 +196,17 @@ SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profil
       if (std::find(seen.begin(), seen.end(), name) != seen.end())
         ThrowInput("discharge: section id '{}' appears twice ({}); ids must be unique", name, csv);
       seen.push_back(name);
-      sum.sections.push_back(RunDischargeStage(in, options, JoinPath(out_dir, name)));
+      try {
+        sum.sections.push_back(RunDischargeStage(in, options, JoinPath(out_dir, name)));
+      } catch (const InputError& e) {
+        LogWarning("discharge: section '{}' skipped: {}", name, e.what());
+        sum.failed.emplace_back(name, e.what());
+      }
     }
   }
+  if (sum.sections.empty())
+    ThrowInput("discharge: every section failed ({} sections; first: {})", sum.failed.size(),
+               sum.failed.front().second);
   std::vector<double> q;
   for (const auto& r : sum.sections) q.push_back(r.discharge_m3s);
   for (double x : q) sum.mean_discharge_m3s += x / q.size();

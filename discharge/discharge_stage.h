@@ -42,13 +42,16 @@ DischargeReport RunDischargeStage(const DischargeStageInputs& inputs, const Disc
 // `section`/`id` column holds several) goes to <out_dir>/<section id>/ (discharge.json, stations.csv,
 // discharge.svg, options.json), and <out_dir>/discharge_summary.json + discharge_summary.csv list Q, u(Q) and
 // the 95 % interval per section, their mean and spread (mass conservation: all sections should agree), and
-// warn about sections more than 2 u(Q) from the median. Section ids must be unique.
+// warn about sections more than 2 u(Q) from the median. Section ids must be unique. A section failing with an
+// InputError is listed in `failed` (and the JSON); an InputError is thrown only when every section fails.
 struct SectionsSummary {
   std::vector<DischargeReport> sections;
   double mean_discharge_m3s = 0;
   double median_discharge_m3s = 0;
   double spread_std_m3s = 0;       // standard deviation of the section discharges
   std::vector<std::string> warnings;
+  std::vector<std::pair<std::string, std::string>> failed;  // section id, error: a section whose input is unusable
+                                                            // (e.g. no track near it) does not stop the others
   Json ToJson() const;
 };
 SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profile_csvs,

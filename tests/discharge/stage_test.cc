@@ -159,6 +159,17 @@ TEST(DischargeStage, VirtualRiverSectionsThroughFiles) {
   const Json j = LoadJsonFile(dir + "/out/discharge_summary.json");
   EXPECT_EQ(j["sections"].size(), 5u);
   EXPECT_EQ(CsvTable::Read(dir + "/out/discharge_summary.csv").rows(), 5u);
+  // Tracks of XS1 only: the other sections are skipped and listed; no track at all is an error.
+  std::vector<SurfaceTrack> xs1 = SampleSyntheticTracks(river, river.TruthSections()[0], {});
+  WriteTracksCsv(dir + "/xs1.csv", xs1);
+  in.tracks_csv = dir + "/xs1.csv";
+  const SectionsSummary one = RunDischargeStageSections({dir + "/profiles.csv"}, in, o, dir + "/out1");
+  ASSERT_EQ(one.sections.size(), 1u);
+  EXPECT_EQ(one.failed.size(), 4u);
+  EXPECT_EQ(LoadJsonFile(dir + "/out1/discharge_summary.json")["failed_sections"].size(), 4u);
+  WriteTracksCsv(dir + "/far.csv", {{{0.0, 0.0}, {1.0, 0.0}}});
+  in.tracks_csv = dir + "/far.csv";
+  EXPECT_THROW(RunDischargeStageSections({dir + "/profiles.csv"}, in, o, dir + "/out2"), InputError);
 }
 
 // Real surveyed section (Ngwerere, EPSG:32735) at the water level of its camera configuration (z_0 = 1182.2 m):

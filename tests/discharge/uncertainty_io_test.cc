@@ -53,7 +53,7 @@ TEST(DischargeUncertainty, WaterLevelOnlyMatchesClosedForm) {
   EXPECT_LT(r.uncertainty.std_bed_m3s, 1e-9);
 }
 
-// Each measured station's median has u = 1.2533 sigma / sqrt(n); Q = alpha h sum w_i v_i, so
+// Each measured station's median has u = (t(0.975, n-1) / 1.96) 1.2533 sigma / sqrt(n); Q = alpha h sum w_i v_i, so
 // u(Q) = alpha h sqrt(sum (w_i u_i)^2).
 TEST(DischargeUncertainty, VelocityOnlyMatchesClosedForm) {
   const Line line;
@@ -62,7 +62,7 @@ TEST(DischargeUncertainty, VelocityOnlyMatchesClosedForm) {
     for (double dv : {-0.1, -0.05, 0.0, 0.05, 0.1}) tracks.push_back({line.At(s, dv), (0.6 + dv) * line.Normal()});
   DischargeOptions o = OnlyMonteCarlo();
   const DischargeReport r = ComputeDischarge(Rectangle(line), tracks, {11.0, 0.0}, o);
-  const double sigma = 1.4826 * 0.05, ui = 1.2533 * sigma / std::sqrt(5.0);
+  const double sigma = 1.4826 * 0.05, ui = 2.776 / 1.96 * 1.2533 * sigma / std::sqrt(5.0);
   double s2 = 0;
   for (const auto& st : r.stations) {
     EXPECT_NEAR(st.velocity_uncertainty_mps, ui, 1e-12);

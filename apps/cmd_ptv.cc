@@ -70,6 +70,8 @@ void SetupPtv(CLI::App* sub) {
   sub->add_option("--search-margin-px", o.tracker.search_margin_px, "search +- margin")->capture_default_str();
   sub->add_option("--search-offset-x", a->search_offset_x, "constant search offset x (px)");
   sub->add_option("--search-offset-y", a->search_offset_y, "constant search offset y (px)");
+  sub->add_option("--background", o.background, "static background removal: auto (fixed camera), on, off")->capture_default_str();
+  sub->add_option("--template-update", o.tracker.template_update, "first (detection template) or previous (paper)")->capture_default_str();
   sub->add_option("--subpixel", o.tracker.subpixel, "parabola, gaussian, centroid")->capture_default_str();
   sub->add_option("--track-length", o.tracker.track_length_frames, "frames per track")->capture_default_str();
   sub->add_option("--min-score", o.tracker.min_score, "minimum NCC score")->capture_default_str();

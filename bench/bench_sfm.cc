@@ -21,7 +21,8 @@
 using namespace rivermetry;
 
 int main(int argc, char** argv) {
-  std::string survey, lund, out, model;
+  std::string survey, lund, out, model, matcher;
+  int max_features = 0;
   bool estimate = false;
   double downscale = 0;
   for (int i = 1; i < argc; ++i) {
@@ -39,9 +40,11 @@ int main(int argc, char** argv) {
     else if (a == "--model") model = next();
     else if (a == "--downscale") downscale = std::stod(next());
     else if (a == "--estimate-intrinsics") estimate = true;
+    else if (a == "--matcher") matcher = next();
+    else if (a == "--max-features") max_features = std::stoi(next());
     else {
       std::cerr << "usage: bench_sfm (--survey DIR | --lund DIR) --out DIR [--model DIR] [--estimate-intrinsics] "
-                   "[--downscale S]\n";
+                   "[--downscale S] [--matcher M] [--max-features N]\n";
       return 1;
     }
   }
@@ -54,6 +57,8 @@ int main(int argc, char** argv) {
     o.out_dir = out;
     o.input_model = model;
     if (downscale > 0) o.dense_options.downscale = downscale;
+    if (!matcher.empty()) o.colmap.matcher = matcher;
+    if (max_features > 0) o.colmap.max_num_features = max_features;
     if (!survey.empty()) {
       o.images_dir = survey + "/photos";
       o.gcps = survey + "/gcps.csv";

@@ -134,7 +134,7 @@ ProcessResult RunColmapStage(const std::string& stage, const std::vector<std::st
   po.stderr_path = JoinPath(work_dir, "logs/" + stage + ".log");
   po.extra_env = {{"QT_QPA_PLATFORM", "offscreen"}};
   po.nice_increment = o.nice_increment;
-  LogProgress lp("sfm: " + stage, po.stderr_path);
+  LogProgress lp("sfm: " + stage, po.stdout_path);  // COLMAP prints "[i/N]" progress on stdout
   po.on_poll = [&lp](double t) { lp.Poll(t); };
   po.poll_interval_s = 2.0;
   const ProcessResult r = RunProcess(argv, po);

@@ -161,6 +161,8 @@ Camera ReadOpenCvCameraYaml(const std::string& path) {
     if (!fs.open(path, cv::FileStorage::READ)) ThrowInput("{}: cannot be parsed as OpenCV YAML/JSON", path);
   } catch (const cv::Exception& e) {
     ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.err);
+  } catch (const std::exception& e) {  // cv::FileStorage can throw std::length_error on garbled keys (fuzz_camera)
+    ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.what());
   }
   cv::Mat K, D;
   int w = 0, h = 0;
@@ -178,6 +180,10 @@ Camera ReadOpenCvCameraYaml(const std::string& path) {
     fs["image_height"] >> h;
   } catch (const cv::Exception& e) {
     ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.err);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.what());
   }
   K.convertTo(K, CV_64F);
   Eigen::Matrix3d Ke;

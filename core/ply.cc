@@ -12,6 +12,11 @@
 
 namespace rivermetry {
 namespace {
+// Colour value -> byte. NaN (a float colour property) would make the cast undefined (found by fuzz_ply): 0.
+uint8_t ColorByte(double v) {
+  if (!std::isfinite(v)) return 0;
+  return static_cast<uint8_t>(std::clamp(std::round(v), 0.0, 255.0));
+}
 
 enum class PType { kI8, kU8, kI16, kU16, kI32, kU32, kF32, kF64 };
 
@@ -316,7 +321,7 @@ PointCloud ParsePlyPointCloud(const std::string& bytes, const std::string& name,
       for (size_t i = 0; i < n; ++i) {
         double val = is_float ? col[i] * 255.0 : col[i];
         if (!std::isfinite(val)) val = 0;
-        c.rgb[i][k] = static_cast<uint8_t>(std::clamp(std::round(val), 0.0, 255.0));
+        c.rgb[i][k] = ColorByte(val);
       }
       used.push_back(rgbn[k]);
     }
@@ -395,9 +400,8 @@ TriangleMesh ParsePlyMesh(const std::string& bytes, const std::string& name, con
   if (Column(*v, "red") && Column(*v, "green") && Column(*v, "blue")) {
     m.vertex_rgb.resize(v->count);
     for (size_t i = 0; i < v->count; ++i)
-      m.vertex_rgb[i] = Rgb(static_cast<uint8_t>(std::clamp((*Column(*v, "red"))[i], 0.0, 255.0)),
-                            static_cast<uint8_t>(std::clamp((*Column(*v, "green"))[i], 0.0, 255.0)),
-                            static_cast<uint8_t>(std::clamp((*Column(*v, "blue"))[i], 0.0, 255.0)));
+      m.vertex_rgb[i] = Rgb(ColorByte((*Column(*v, "red"))[i]), ColorByte((*Column(*v, "green"))[i]),
+                            ColorByte((*Column(*v, "blue"))[i]));
   }
   const Element* f = d.Get("face");
   if (!f) ThrowInput("{}: PLY file has no 'face' element (not a mesh)", name);

@@ -124,6 +124,29 @@ TEST(FuzzRegressions, PlyInputsGiveAResultOrAnInputError) {
   }
 }
 
+TEST(FuzzRegressions, NanFloatColourInAMeshBecomesZero) {
+  // Found by fuzz_ply (UBSan): a float colour property holding NaN was cast to uint8_t.
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "property float red\nproperty float green\nproperty float blue\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n0 0 0 nan 300 -5\n1 0 0 1 2 3\n0 1 0 4 5 6\n3 0 1 2\n";
+  const TriangleMesh m = ParsePlyMesh(ply, "nan_colour.ply");
+  ASSERT_EQ(m.vertex_rgb.size(), 3u);
+  EXPECT_EQ(int(m.vertex_rgb[0][0]), 0);
+  EXPECT_EQ(int(m.vertex_rgb[0][1]), 255);
+  EXPECT_EQ(int(m.vertex_rgb[0][2]), 0);
+  EXPECT_EQ(int(m.vertex_rgb[2][1]), 5);
+}
+
+TEST(FuzzRegressions, OpenCvYamlWithGarbledKeyIsAnInputError) {
+  // Found by fuzz_camera: cv::FileStorage threw std::length_error on a garbled key.
+  const std::string tmp = testing::TempDir("fuzz_regressions_key");
+  const std::string bytes = ReadFileToString(std::string(RIVERMETRY_SOURCE_DIR) +
+                                             "/tests/data/fuzz_regressions/fuzz_camera/opencv_yaml_garbled_key_length_error");
+  WriteFileAtomic(tmp + "/c.yaml", bytes.substr(1));
+  EXPECT_THROW(ReadOpenCvCameraYaml(tmp + "/c.yaml"), InputError);
+}
+
 TEST(FuzzRegressions, CsvInputsGiveAResultOrAnInputError) {
   const std::string tmp = testing::TempDir("fuzz_regressions_csv");
   for (const auto& file : RegressionInputs("fuzz_csv")) {

@@ -4,3 +4,10 @@ rivermetry_add_module(NAME rivermetry_refraction DIR refraction
   PRIVATE_DEPS rivermetry_simulation Ceres::ceres ${PCL_LIBRARIES})
 target_include_directories(rivermetry_refraction PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(rivermetry_refraction PRIVATE ${PCL_DEFINITIONS})
+if(RIVERMETRY_SANITIZE OR RIVERMETRY_FUZZ)
+  # Eigen disables its "malloc is already aligned" fast path under AddressSanitizer, but the prebuilt (not
+  # sanitized) libpcl allocates pcl::PointCloud storage with plain malloc: freeing it here with Eigen's
+  # handmade aligned free is a false heap-buffer-overflow. Keep this PCL translation unit on PCL's convention.
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/refraction/bed_filter.cc PROPERTIES
+    COMPILE_DEFINITIONS EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()

@@ -23,7 +23,7 @@ using namespace rivermetry;
 int main(int argc, char** argv) {
   std::string survey, lund, out, model, matcher;
   int max_features = 0;
-  bool estimate = false;
+  bool estimate = false, refine = false;
   double downscale = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -41,10 +41,11 @@ int main(int argc, char** argv) {
     else if (a == "--downscale") downscale = std::stod(next());
     else if (a == "--estimate-intrinsics") estimate = true;
     else if (a == "--matcher") matcher = next();
+    else if (a == "--refine-intrinsics") refine = true;
     else if (a == "--max-features") max_features = std::stoi(next());
     else {
       std::cerr << "usage: bench_sfm (--survey DIR | --lund DIR) --out DIR [--model DIR] [--estimate-intrinsics] "
-                   "[--downscale S] [--matcher M] [--max-features N]\n";
+                   "[--downscale S] [--matcher M] [--max-features N] [--refine-intrinsics]\n";
       return 1;
     }
   }
@@ -58,6 +59,7 @@ int main(int argc, char** argv) {
     o.input_model = model;
     if (downscale > 0) o.dense_options.downscale = downscale;
     if (!matcher.empty()) o.colmap.matcher = matcher;
+    o.georef.ba.refine_intrinsics = refine;
     if (max_features > 0) o.colmap.max_num_features = max_features;
     if (!survey.empty()) {
       o.images_dir = survey + "/photos";

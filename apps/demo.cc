@@ -89,16 +89,19 @@ Json CompareWithTruth(const std::string& survey_dir, const Json& s, std::string*
     so.scene.seed = so.seed;
     const VirtualRiver river(so.scene);
     const CsvTable t = CsvTable::Read(vel);
-    const int x = t.Column("X"), y = t.Column("Y"), sp = t.Column("speed_m_s");
+    const int x = t.Column("X"), y = t.Column("Y"), sp = t.Column("speed_m_s"), status = t.Find("status");
     double sm = 0, st = 0;
+    size_t n = 0;
     for (size_t r = 0; r < t.rows(); ++r) {
+      if (status >= 0 && t.Cell(r, status) != "kept") continue;  // rejected by the track filters
       sm += t.Number(r, sp);
       st += river.SurfaceVelocity(t.Number(r, x), t.Number(r, y)).norm();
+      ++n;
     }
-    if (t.rows() > 0) {
-      sm /= t.rows();
-      st /= t.rows();
-      row(fmt::format("mean surface speed at {} track positions (m/s)", t.rows()), sm, st,
+    if (n > 0) {
+      sm /= n;
+      st /= n;
+      row(fmt::format("mean surface speed at {} track positions (m/s)", n), sm, st,
           fmt::format("{:+.1f} %", 100 * (sm - st) / st));
     }
   }

@@ -321,14 +321,22 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                        in.profile_csv = profile_csv;
                        in.tracks_csv = JoinPath(ptv_dir, "velocities_all.csv");
                        in.water_level_json = JoinPath(wl_dir, "water_level.json");
-                       in.section_id = l.name;
-                       const auto r = discharge::RunDischargeStage(in, o, JoinPath(ctx.dir, l.name));
+                       discharge::DischargeReport r;
+                       try {
+                         r = discharge::RunDischargeStage(in, o, JoinPath(ctx.dir, l.name));
+                       } catch (const InputError& e) {
+                         // e.g. no track near this section: reported for it, the other sections go on
+                         LogWarning("discharge[{}]: no discharge: {}", l.name, e.what());
+                         ctx.summary["sections"][l.name] = {{"error", e.what()}};
+                         continue;
+                       }
                        ctx.summary["sections"][l.name] = r.ToJson();
                        LogInfo("discharge[{}]: Q = {:.3f} m3/s, u(Q) = {:.3f}, 95 % [{:.3f}, {:.3f}]", l.name,
                                r.discharge_m3s, r.uncertainty.std_m3s, r.uncertainty.p025_m3s, r.uncertainty.p975_m3s);
                        ++done;
                      }
-                     if (done == 0) ThrowProcessing("discharge: no section has a usable profile");
+                     if (done == 0)
+                       ThrowProcessing("discharge: no section gave a discharge (see the warnings above and discharge/stage.json)");
                    }});
   }
   RunResult result;

@@ -42,7 +42,9 @@ void PlanView(const std::string& out_dir, const std::string& svg_path) {
     const int x = t.Find("X"), y = t.Find("Y"), vx = t.Find("vx_m_s"), vy = t.Find("vy_m_s");
     if (x >= 0 && y >= 0 && vx >= 0 && vy >= 0) {
       std::vector<double> xs, ys, dx, dy;
+      const int st = t.Find("status");
       for (size_t r = 0; r < t.rows(); ++r) {
+        if (st >= 0 && t.Cell(r, st) != "kept") continue;
         xs.push_back(t.Number(r, x));
         ys.push_back(t.Number(r, y));
         dx.push_back(5 * t.Number(r, vx));
@@ -73,7 +75,9 @@ void PlanView(const std::string& out_dir, const std::string& svg_path) {
     const int x = t.Find("X") >= 0 ? t.Find("X") : t.Find("x"), y = t.Find("Y") >= 0 ? t.Find("Y") : t.Find("y");
     if (x >= 0 && y >= 0) {
       std::vector<double> xs, ys;
+      const int st = t.Find("status");
       for (size_t r = 0; r < t.rows(); ++r) {
+        if (st >= 0 && t.Cell(r, st) != "kept") continue;
         xs.push_back(t.Number(r, x));
         ys.push_back(t.Number(r, y));
       }
@@ -128,7 +132,11 @@ Json BuildRunSummary(const Project& p, const std::vector<StageOutcome>& stages) 
       if (x.contains("geometry")) e["geometry"] = x["geometry"];
       if (x.contains("sensitivity")) e["area_sensitivity"] = x["sensitivity"];
       if (x.contains("error")) e["error"] = x["error"];
-      const Json d = LoadIf(JoinPath(out, "discharge/" + name + "/discharge.json"));
+      const Json dstage = LoadIf(JoinPath(out, "discharge/stage.json"));
+      if (dstage.contains("summary") && dstage["summary"].contains("sections") &&
+          dstage["summary"]["sections"].contains(name) && dstage["summary"]["sections"][name].contains("error"))
+        e["discharge_error"] = dstage["summary"]["sections"][name]["error"];
+      const Json d = e.contains("discharge_error") ? Json() : LoadIf(JoinPath(out, "discharge/" + name + "/discharge.json"));
       if (!d.is_null()) {
         Json dd;
         for (const char* k : {"discharge_m3s", "method", "discharge_mid_section_m3s", "discharge_mean_section_m3s",
@@ -160,11 +168,17 @@ Json BuildRunSummary(const Project& p, const std::vector<StageOutcome>& stages) 
   const std::string vel = JoinPath(out, "ptv/velocities_all.csv");
   if (FileExists(vel)) {
     const CsvTable t = CsvTable::Read(vel);
-    const int sp = t.Find("speed_m_s");
+    const int sp = t.Find("speed_m_s"), st = t.Find("status");
     double sum = 0;
-    for (size_t r = 0; r < t.rows() && sp >= 0; ++r) sum += t.Number(r, sp);
-    s["velocimetry"]["tracks"] = t.rows();
-    if (t.rows() > 0 && sp >= 0) s["velocimetry"]["mean_surface_speed_m_s"] = sum / t.rows();
+    size_t kept = 0;
+    for (size_t r = 0; r < t.rows() && sp >= 0; ++r) {
+      if (st >= 0 && t.Cell(r, st) != "kept") continue;
+      sum += t.Number(r, sp);
+      ++kept;
+    }
+    s["velocimetry"]["tracks"] = kept;
+    s["velocimetry"]["tracks_rejected"] = t.rows() - kept;
+    if (kept > 0) s["velocimetry"]["mean_surface_speed_m_s"] = sum / kept;
   }
   return s;
 }
@@ -242,6 +256,8 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
     const std::string id = e["id"];
     x.title = "Cross section " + id;
     if (e.contains("error")) x.paragraphs.push_back("Section error: " + e["error"].dump());
+    if (e.contains("discharge_error"))
+      x.paragraphs.push_back("No discharge for this section: " + e["discharge_error"].get<std::string>());
     if (e.contains("geometry")) {
       const Json& gm = e["geometry"];
       ReportTable gt{"Wetted geometry at the water level", {"area (m²)", "top width (m)", "wetted perimeter (m)",

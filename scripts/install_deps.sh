@@ -6,7 +6,7 @@ PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev libceres-dev libopencv-dev libpcl-dev libcgal-dev libgeographiclib-dev libgdal-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtbb-dev
-  libgtest-dev libgmock-dev
+  libgtest-dev libgmock-dev libsqlite3-dev
   colmap ffmpeg
   clang-14 libclang-rt-14-dev
 )

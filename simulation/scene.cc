@@ -385,6 +385,20 @@ std::vector<Gcp> VirtualRiver::Gcps() const {
       gcps.push_back(g);
     }
   }
+  // Two targets on the near (left) bank slope in the middle of the reach, 1.2 m from the water edge: the
+  // fixed bank camera (simulation/survey.cc, DefaultVideoViews) sees the far bank only as a thin band at
+  // the top of its frame, and needs these near-field targets for a well-conditioned resection.
+  for (double s0 : {19.0, 23.0}) {
+    const double s = s0 * scale;
+    const Shape sh = ShapeAt(s);
+    const Eigen::Vector2d en = FromRiver(s, sh.n_lo - 1.2);
+    Gcp g;
+    g.id = fmt::format("GCP{:02d}", ++k);
+    g.point_in_world = Eigen::Vector3d(en.x(), en.y(), BedElevation(en.x(), en.y()));
+    g.sigma_xy_m = 0.005;
+    g.sigma_z_m = 0.01;
+    gcps.push_back(g);
+  }
   return gcps;
 }
 

@@ -56,18 +56,11 @@ void PlanView(const std::string& out_dir, const std::string& svg_path) {
   const Json sections = LoadIf(JoinPath(out_dir, "sections/sections.json"));
   if (sections.contains("sections"))
     for (const auto& s : sections["sections"]) {
-      if (!s.contains("profile") || !s["profile"].contains("points")) continue;
-      std::vector<double> xs, ys;
-      for (const auto& p : s["profile"]["points"]) {
-        if (p.contains("x") && p.contains("y")) {
-          xs.push_back(p["x"]);
-          ys.push_back(p["y"]);
-        }
-      }
-      if (!xs.empty()) {
-        plot.AddLine(xs, ys, "#d62728", 2.0);
-        plot.AddText(xs.front(), ys.front(), s.value("name", ""), "#d62728");
-      }
+      if (!s.contains("profile") || !s["profile"].contains("start_xy") || !s["profile"].contains("end_xy")) continue;
+      const Json& a = s["profile"]["start_xy"];
+      const Json& b = s["profile"]["end_xy"];
+      plot.AddLine({a[0].get<double>(), b[0].get<double>()}, {a[1].get<double>(), b[1].get<double>()}, "#d62728", 2.0);
+      plot.AddText(a[0].get<double>(), a[1].get<double>(), s.value("name", ""), "#d62728");
     }
   const std::string wl = JoinPath(out_dir, "water_level/waterline_points.csv");
   if (FileExists(wl)) {

@@ -80,7 +80,7 @@ std::string SvgPlot::Render(int W, int H) const {
   if (y1 - y0 < 1e-12) { y0 -= 0.5; y1 += 0.5; }
   const double padx = 0.03 * (x1 - x0), pady = 0.06 * (y1 - y0);
   x0 -= padx; x1 += padx; y0 -= pady; y1 += pady;
-  const double L = 70, R = 20, T = 40, B = 55;
+  const double L = 85, R = 20, T = 40, B = 55;  // room for 7-digit northings
   double pw = W - L - R, ph = H - T - B;
   if (equal_aspect_) {
     const double sx = pw / (x1 - x0), sy = ph / (y1 - y0);
@@ -98,12 +98,12 @@ std::string SvgPlot::Render(int W, int H) const {
   const double sxs = NiceStep(x1 - x0, 8), sys = NiceStep(y1 - y0, 6);
   for (double gx = std::ceil(x0 / sxs) * sxs; gx <= x1; gx += sxs) {
     s += fmt::format("<line x1=\"{:.1f}\" y1=\"{}\" x2=\"{:.1f}\" y2=\"{}\" stroke=\"#e5e5e5\"/>", X(gx), T, X(gx), T + ph);
-    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:g}</text>\n", X(gx), T + ph + 16,
+    s += fmt::format("<text x=\"{:.1f}\" y=\"{}\" text-anchor=\"middle\">{:.10g}</text>\n", X(gx), T + ph + 16,
                      std::abs(gx) < 1e-9 * sxs ? 0.0 : gx);
   }
   for (double gy = std::ceil(y0 / sys) * sys; gy <= y1; gy += sys) {
     s += fmt::format("<line x1=\"{}\" y1=\"{:.1f}\" x2=\"{}\" y2=\"{:.1f}\" stroke=\"#e5e5e5\"/>", L, Y(gy), L + pw, Y(gy));
-    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:g}</text>\n", L - 6, Y(gy) + 4,
+    s += fmt::format("<text x=\"{}\" y=\"{:.1f}\" text-anchor=\"end\">{:.10g}</text>\n", L - 6, Y(gy) + 4,
                      std::abs(gy) < 1e-9 * sys ? 0.0 : gy);
   }
   s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#444\"/>\n", L, T, pw, ph);

@@ -470,7 +470,8 @@ SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_lev
   t.id = line.id;
   t.water_level_m = water_level_m;
   const auto wet = WetIntervals([&](double l) { return bed(l) < water_level_m; }, length);
-  for (const auto& [l0, l1] : wet) {
+  for (const auto& interval : wet) {
+    const double l0 = interval.first, l1 = interval.second;  // not a structured binding: lambdas capture them
     const int panels = std::max(8, int(std::ceil((l1 - l0) / 0.02)));
     t.top_width_m += l1 - l0;
     t.wetted_area_m2 += Integrate([&](double l) { return std::max(0.0, water_level_m - bed(l)); }, l0, l1, panels);
@@ -486,7 +487,8 @@ SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_lev
   }
   // Discharge of the true flow (true level).
   const auto wet_true = WetIntervals([&](double l) { return bed(l) < WaterLevel(); }, length);
-  for (const auto& [l0, l1] : wet_true) {
+  for (const auto& interval : wet_true) {
+    const double l0 = interval.first, l1 = interval.second;
     const int panels = std::max(8, int(std::ceil((l1 - l0) / 0.05)));
     t.discharge_m3s += Integrate(
         [&](double l) {

@@ -25,7 +25,8 @@ function(rivermetry_add_test MODULE)
   target_compile_definitions(${MODULE}_tests PRIVATE
     RIVERMETRY_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     RIVERMETRY_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  include(GoogleTest)
-  gtest_discover_tests(${MODULE}_tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS ${MODULE})
+  # One CTest entry per binary (not per test case): the suites' fixtures generate a virtual river or run
+  # COLMAP once in SetUpTestSuite, which per-case processes would repeat (and, under ctest -j, race on).
+  add_test(NAME ${MODULE}_tests COMMAND ${MODULE}_tests WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(${MODULE}_tests PROPERTIES LABELS ${MODULE} TIMEOUT 1800)
 endfunction()

@@ -1,6 +1,8 @@
 // Helpers shared by the module test binaries.
 #pragma once
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <string>
 
@@ -8,9 +10,10 @@
 
 namespace rivermetry::testing {
 
-// A fresh empty directory under the build tree for one test; removed at the start of the next run.
+// A fresh empty directory under the build tree for one test, unique to this process (test binaries may
+// run in parallel); removed when the same test runs again in a process with the same id.
 inline std::string TempDir(const std::string& name) {
-  const std::string dir = std::string(RIVERMETRY_BINARY_DIR) + "/test_tmp/" + name;
+  const std::string dir = std::string(RIVERMETRY_BINARY_DIR) + "/test_tmp/" + std::to_string(::getpid()) + "/" + name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

@@ -1,7 +1,9 @@
 // `rivermetry sfm` - survey photos + GCPs (and/or GNSS) -> georeferenced COLMAP model, cameras.json, dense
 // cloud with observations and a georeferencing report. Maps flags onto SfmOptions and calls RunSfm
 // (sfm/sfm_pipeline.h). A --config YAML (keys as the project's `sfm:` section) is applied first, flags over it.
+#include <cmath>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include <CLI/CLI.hpp>
@@ -20,6 +22,7 @@ struct SfmArgs {
   bool no_dense = false, refine_intrinsics = false;
   int max_features = 0, threads = 0;
   double downscale = 0;
+  double water_level = std::numeric_limits<double>::quiet_NaN();
   std::string matcher;
 };
 
@@ -29,6 +32,9 @@ void SetupSfm(CLI::App* sub) {
   sub->add_option("--out", a->o.out_dir, "output folder (the project's sfm/ folder)")->required();
   sub->add_option("--gcps", a->o.gcps, "GCP CSV id,X,Y,Z[,sigma_xy,sigma_z,check]");
   sub->add_option("--gcp-observations", a->o.gcp_observations, "GCP pixel observations CSV image,id,x,y");
+  sub->add_option("--waterline-observations", a->o.waterline_observations,
+                  "water-line clicks image,id,x,y: their level keeps underwater tie points out of the adjustment");
+  sub->add_option("--water-level", a->water_level, "known water level (m, CRS Z), instead of water-line clicks");
   sub->add_option("--gnss", a->o.gnss_csv, "camera positions CSV (image + X,Y,Z or lat,lon,alt)");
   sub->add_flag("--gnss-from-exif", a->o.gnss_from_exif, "camera positions from the photos' EXIF GPS");
   sub->add_option("--camera", a->o.camera_file, "known intrinsics (kept fixed in COLMAP)");
@@ -57,6 +63,7 @@ void SetupSfm(CLI::App* sub) {
     if (a->downscale > 0) o.dense_options.downscale = a->downscale;
     if (a->no_dense) o.dense = false;
     if (a->refine_intrinsics) o.georef.ba.refine_intrinsics = true;
+    if (std::isfinite(a->water_level)) o.georef.water_level_m = a->water_level;
     const SfmReport r = RunSfm(o);
     std::cout << fmt::format("sfm: {} of {} images registered, {} sparse points, {} dense points\n",
                              r.registered_images, r.colmap.input_images.size(), r.colmap.points3d, r.dense_points);

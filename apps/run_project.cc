@@ -211,7 +211,13 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
     std::vector<std::string> inputs;
     for (const auto* f : {&p.photos, &p.camera, &p.gcps, &p.gcp_observations, &p.gnss})
       if (!f->empty()) inputs.push_back(*f);
-    pipe.AddStage({"sfm", {}, inputs, YamlToJson(p.sfm), [&p](StageContext& ctx) {
+    // The water level keeps the tie points seen through the water out of the adjustment (sfm/georef.h).
+    Json sfm_key = YamlToJson(p.sfm);
+    if (p.water_level_m)
+      sfm_key["given_water_level_m"] = *p.water_level_m;
+    else if (!p.waterline_observations.empty())
+      inputs.push_back(p.waterline_observations);
+    pipe.AddStage({"sfm", {}, inputs, sfm_key, [&p](StageContext& ctx) {
                      SfmOptions o;
                      ApplySfmYaml(Block(p, p.sfm, "sfm"), &o);
                      o.images_dir = p.photos;
@@ -221,6 +227,10 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                      o.gcp_observations = p.gcp_observations;
                      o.gnss_csv = p.gnss;
                      o.crs = p.crs;
+                     if (p.water_level_m && !std::isfinite(o.georef.water_level_m))
+                       o.georef.water_level_m = *p.water_level_m;
+                     else if (!p.water_level_m)
+                       o.waterline_observations = p.waterline_observations;
                      const SfmReport r = RunSfm(o);
                      ctx.summary = r.ToJson();
                    }});

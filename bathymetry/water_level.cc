@@ -11,6 +11,7 @@
 #include "bathymetry/surface.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/stats.h"
 
 namespace rivermetry {
 namespace {
@@ -18,15 +19,6 @@ namespace {
 std::string BaseName(const std::string& path) {
   const size_t k = path.find_last_of("/\\");
   return k == std::string::npos ? path : path.substr(k + 1);
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const size_t n = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + n, v.end());
-  const double hi = v[n];
-  if (v.size() % 2) return hi;
-  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + n));
 }
 
 double Mad(const std::vector<double>& v, double med) {

@@ -1,9 +1,10 @@
 // SfM benchmark: seconds per stage (extraction, matching, mapping, adjustment, dense) and peak memory, plus
 // the accuracy figures of the targets against the virtual river's truth.
 //
-//   bench_sfm --survey DIR --out DIR [--model DIR] [--estimate-intrinsics] [--downscale S]
+//   bench_sfm --survey DIR --out DIR [--model DIR] [--estimate-intrinsics] [--downscale S] [--keep-underwater]
 //       DIR from `rivermetry simulate --preset small|reach --no-video --out DIR`; prints check-point RMSE
 //       in GSD, dense dry-ground median |dz| in GSD and coverage of the dry area seen by >= 2 images.
+//       --config takes a YAML with the project's `sfm:` keys (colmap:, georef:, dense:).
 //   bench_sfm --lund DIR --out DIR [--model DIR]
 //       the real photos (../shared/data/lund/images), georeferenced from EXIF GPS.
 #include <cstring>
@@ -21,9 +22,9 @@
 using namespace rivermetry;
 
 int main(int argc, char** argv) {
-  std::string survey, lund, out, model, matcher;
+  std::string survey, lund, out, model, matcher, config;
   int max_features = 0;
-  bool estimate = false, refine = false;
+  bool estimate = false, refine = false, keep_underwater = false;
   double downscale = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -42,10 +43,12 @@ int main(int argc, char** argv) {
     else if (a == "--estimate-intrinsics") estimate = true;
     else if (a == "--matcher") matcher = next();
     else if (a == "--refine-intrinsics") refine = true;
+    else if (a == "--keep-underwater") keep_underwater = true;
+    else if (a == "--config") config = next();
     else if (a == "--max-features") max_features = std::stoi(next());
     else {
       std::cerr << "usage: bench_sfm (--survey DIR | --lund DIR) --out DIR [--model DIR] [--estimate-intrinsics] "
-                   "[--downscale S] [--matcher M] [--max-features N] [--refine-intrinsics]\n";
+                   "[--downscale S] [--matcher M] [--max-features N] [--refine-intrinsics] [--keep-underwater] [--config SFM.yaml]\n";
       return 1;
     }
   }
@@ -55,6 +58,7 @@ int main(int argc, char** argv) {
   }
   try {
     SfmOptions o;
+    if (!config.empty()) ApplySfmYaml(YamlReader(LoadYamlFile(config), config), &o);
     o.out_dir = out;
     o.input_model = model;
     if (downscale > 0) o.dense_options.downscale = downscale;
@@ -66,6 +70,9 @@ int main(int argc, char** argv) {
       o.gcps = survey + "/gcps.csv";
       o.gcp_observations = survey + "/gcp_observations.csv";
       o.gnss_csv = survey + "/gnss.csv";
+      // The water-line clicks give the level below which tie points stay out of the adjustment.
+      o.waterline_observations = survey + "/waterline_observations.csv";
+      o.georef.exclude_underwater_tie_points = !keep_underwater;
       o.crs = "EPSG:32633";
       if (!estimate) o.camera_file = survey + "/cameras/survey_camera.yaml";
     } else {
@@ -104,6 +111,7 @@ int main(int argc, char** argv) {
         // not sampling aliasing
         const double spacing_m = o.dense_options.sample_step_px / o.dense_options.downscale * gsd;
         eo.coverage_cell_m = 2 * spacing_m;
+        eo.coverage_png = JoinPath(out, "dense_coverage.png");
         const DenseEvaluation ev = EvaluateDenseAgainstGrid(cloud, dem, net, eo);
         std::cout << fmt::format("dense: {} points, {} over dry ground: median |dz| {:.4f} m = {:.2f} GSD (target <= 2), "
                                  "mean dz {:.4f}, RMSE {:.4f}, p90 |dz| {:.4f} m\n",

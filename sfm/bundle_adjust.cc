@@ -1,11 +1,13 @@
 #include "sfm/bundle_adjust.h"
 
 #include <cmath>
+#include <set>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
 #include "core/error.h"
+#include "core/geometry.h"
 #include "core/log.h"
 
 namespace rivermetry {
@@ -17,6 +19,7 @@ void BundleAdjustOptions::Check() const {
   RM_CHECK_OPTION(max_iterations >= 1, "max_iterations", max_iterations);
   RM_CHECK_OPTION(num_threads >= 1, "num_threads", num_threads);
   RM_CHECK_OPTION(max_tie_error_px > 0, "max_tie_error_px", max_tie_error_px);
+  RM_CHECK_OPTION(!std::isnan(min_tie_point_z), "min_tie_point_z", min_tie_point_z);
 }
 
 namespace {
@@ -91,12 +94,13 @@ struct PoseBlock {
 
 }  // namespace
 
-double TieReprojectionRms(const ColmapModel& model) {
+double TieReprojectionRms(const ColmapModel& model, double min_z) {
   std::map<uint32_t, Camera> cams;
   for (const auto& [id, c] : model.cameras) cams[id] = c.ToCamera();
   double sum = 0;
   size_t n = 0;
-  for (const auto& [pid, p] : model.points3d)
+  for (const auto& [pid, p] : model.points3d) {
+    if (p.xyz.z() < min_z) continue;
     for (const auto& te : p.track) {
       const ColmapImage& im = model.images.at(te.image_id);
       const Eigen::Vector2d uv = cams.at(im.camera_id).Project(im.CamFromWorld().Apply(p.xyz));
@@ -105,6 +109,7 @@ double TieReprojectionRms(const ColmapModel& model) {
       sum += (uv - obs).squaredNorm();
       ++n;
     }
+  }
   return n ? std::sqrt(sum / n) : 0.0;
 }
 
@@ -113,7 +118,7 @@ BundleAdjustReport BundleAdjust(ColmapModel* model, std::vector<BaGcp>* gcps,
   o.Check();
   BundleAdjustReport rep;
   Timer timer;
-  rep.tie_rms_px_before = TieReprojectionRms(*model);
+  rep.tie_rms_px_before = TieReprojectionRms(*model, o.min_tie_point_z);
 
   std::map<uint32_t, std::array<double, kNumIntrinsics>> intr;
   std::map<uint32_t, double> k3;
@@ -136,7 +141,12 @@ BundleAdjustReport BundleAdjust(ColmapModel* model, std::vector<BaGcp>* gcps,
 
   ceres::Problem problem;
   ceres::LossFunction* huber = new ceres::HuberLoss(o.huber_px);
+  std::vector<uint64_t> excluded;
   for (auto& [pid, p] : model->points3d) {
+    if (p.xyz.z() < o.min_tie_point_z) {
+      excluded.push_back(pid);
+      continue;
+    }
     for (const auto& te : p.track) {
       const ColmapImage& im = model->images.at(te.image_id);
       const Eigen::Vector2d px = KeypointToPixel(im.points2d[te.point2d_idx].xy);
@@ -211,6 +221,30 @@ BundleAdjustReport BundleAdjust(ColmapModel* model, std::vector<BaGcp>* gcps,
     im.translation = {b.t[0], b.t[1], b.t[2]};
   }
   for (auto& [id, p] : model->points3d) p.xyz = points[id];
+  // Excluded points follow the adjusted cameras: linear re-triangulation of their tracks.
+  rep.num_points_excluded = excluded.size();
+  bool removed = false;
+  for (uint64_t pid : excluded) {
+    ColmapPoint3D& p = model->points3d.at(pid);
+    std::vector<Ray> rays;
+    for (const auto& te : p.track) {
+      const ColmapImage& im = model->images.at(te.image_id);
+      rays.push_back(PixelRayInWorld(model->cameras.at(im.camera_id).ToCamera(), im.CamFromWorld(),
+                                     KeypointToPixel(im.points2d[te.point2d_idx].xy)));
+    }
+    Eigen::Vector3d x;
+    if (rays.size() >= 2 && TriangulateRays(rays, &x) && x.allFinite()) {
+      p.xyz = x;
+      ++rep.num_points_retriangulated;
+    } else {
+      model->points3d.erase(pid);
+      removed = true;
+    }
+  }
+  if (removed) model->RelinkObservations();
+  if (!excluded.empty())
+    LogInfo("sfm: {} tie points below Z {:.3f} (model frame) kept out of the adjustment, {} re-triangulated",
+            excluded.size(), o.min_tie_point_z, rep.num_points_retriangulated);
   if (o.refine_intrinsics) {
     for (auto& [id, c] : model->cameras) {
       Camera cam = c.ToCamera();
@@ -228,14 +262,17 @@ BundleAdjustReport BundleAdjust(ColmapModel* model, std::vector<BaGcp>* gcps,
   for (const auto& [id, c] : model->cameras) cams[id] = c.ToCamera();
   double sum = 0;
   size_t n = 0;
+  const std::set<uint64_t> excluded_set(excluded.begin(), excluded.end());
   for (auto& [pid, p] : model->points3d) {
     double ps = 0;
+    const bool adjusted = !excluded_set.count(pid);
     for (const auto& te : p.track) {
       const ColmapImage& im = model->images.at(te.image_id);
       const Eigen::Vector2d uv = cams.at(im.camera_id).Project(im.CamFromWorld().Apply(p.xyz));
       const double e = (uv - KeypointToPixel(im.points2d[te.point2d_idx].xy)).norm();
       if (!std::isfinite(e)) continue;
       ps += e;
+      if (!adjusted) continue;  // the RMS and the count describe the adjusted tie points
       sum += e * e;
       ++n;
       if (e > o.max_tie_error_px) ++rep.tie_observations_above_max;

@@ -7,6 +7,7 @@
 // Projection is rivermetry's Brown model (core/camera.h); COLMAP keypoints are shifted by 0.5 px first.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,10 @@ struct BundleAdjustOptions {
   int max_iterations = 100;              // Levenberg-Marquardt iterations
   int num_threads = 2;
   double max_tie_error_px = 4.0;         // tie observations with larger error after the solve are reported
+  // Tie points whose Z (in the model's frame) is below this stay out of the adjustment and are re-triangulated
+  // from the adjusted cameras afterwards. Points seen through a water surface are refracted differently in
+  // every view, so they fit no single 3D position; kept in, they bend the block (sfm/georef.h).
+  double min_tie_point_z = -std::numeric_limits<double>::infinity();
   void Check() const;
 };
 
@@ -52,6 +57,8 @@ struct BundleAdjustReport {
   std::string termination;
   bool usable = false;
   size_t num_tie_observations = 0, num_gcp_observations = 0, num_camera_priors = 0;
+  size_t num_points_excluded = 0;        // tie points below min_tie_point_z (re-triangulated, not adjusted)
+  size_t num_points_retriangulated = 0;  // of those, with a valid new position (the others are removed)
   double tie_rms_px_before = 0, tie_rms_px_after = 0;
   size_t tie_observations_above_max = 0;
   double seconds = 0;
@@ -62,7 +69,7 @@ struct BundleAdjustReport {
 BundleAdjustReport BundleAdjust(ColmapModel* model, std::vector<BaGcp>* gcps,
                                 const std::vector<BaCameraPrior>& camera_priors, const BundleAdjustOptions& options);
 
-// RMS reprojection error (px) of all tie observations of the model.
-double TieReprojectionRms(const ColmapModel& model);
+// RMS reprojection error (px) of the tie observations of the model's points with Z >= min_z.
+double TieReprojectionRms(const ColmapModel& model, double min_z = -std::numeric_limits<double>::infinity());
 
 }  // namespace rivermetry

@@ -199,6 +199,8 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     DensePair dp;
     dp.image_a = A.image->image_id;
     dp.image_b = B.image->image_id;
+    dp.name_a = A.image->name;
+    dp.name_b = B.image->name;
     dp.shared_points = pair_info[key].first;
     dp.baseline_ratio = pair_info[key].second;
     const Eigen::Matrix3d Rrel = B.R * A.R.transpose();
@@ -273,63 +275,96 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     const Eigen::Matrix3d& RR = standard ? eR2 : eR1;
     const int il = standard ? ia : ib, ir = standard ? ib : ia;
     size_t matched = 0;
+    // One match: left pixel (xl, y) with disparity d (matching frame, transposed when vertical); `sample`
+    // says whether it also becomes a point candidate (every sample_step-th pixel of its disparity map).
+    auto add_match = [&](double xl, int y, double d, bool sample) {
+      const double xr = xl - d;
+      if (xl < 0 || xl > disp16.cols - 1 || xr < 0 || !lmask.at<uint8_t>(y, static_cast<int>(xl)) ||
+          !rmask.at<uint8_t>(y, static_cast<int>(xr)))
+        return;
+      const double x = xl;
+      // rectified pixel coordinates (untransposed)
+      Eigen::Vector2d pl(x, y), pr(xr, y);
+      if (vertical) {
+        pl = {static_cast<double>(y), static_cast<double>(x)};
+        pr = {static_cast<double>(y), xr};
+      }
+      const Eigen::Vector3d rayl_rect((pl.x() - pcx) / f, (pl.y() - pcy) / f, 1.0);
+      const Eigen::Vector3d rayr_rect((pr.x() - pcx) / f, (pr.y() - pcy) / f, 1.0);
+      const Eigen::Vector3d rayl_cam = RL.transpose() * rayl_rect, rayr_cam = RR.transpose() * rayr_rect;
+      const Eigen::Vector3d dl = (L.R.transpose() * rayl_cam).normalized(), dr = (Rv.R.transpose() * rayr_cam).normalized();
+      const double c = dl.dot(dr);
+      if (c > min_cos) return;
+      // closest points of the two rays
+      const Eigen::Vector3d w0 = L.center - Rv.center;
+      const double bq = dl.dot(dr), dq = dl.dot(w0), eq = dr.dot(w0);
+      const double den = 1 - bq * bq;
+      if (den < 1e-12) return;
+      const double sl = (bq * eq - dq) / den, sr = (eq - bq * dq) / den;
+      if (sl <= 0 || sr <= 0) return;
+      const Eigen::Vector3d ql = L.center + sl * dl, qr = Rv.center + sr * dr;
+      const Eigen::Vector3d X = 0.5 * (ql + qr);
+      const double zl = (L.R * (X - L.center)).z(), zr = (Rv.R * (X - Rv.center)).z();
+      if (zl <= 0 || zr <= 0) return;
+      if ((ql - qr).norm() > o.max_ray_distance_px * zl / L.scaled.fx) return;
+      const Eigen::Vector2d full_l = L.image->camera.Project(rayl_cam), full_r = Rv.image->camera.Project(rayr_cam);
+      if (!full_l.allFinite() || !full_r.allFinite()) return;
+      const Eigen::Vector2d sc_l = (full_l.array() + 0.5) * o.downscale - 0.5;
+      const Eigen::Vector2d sc_r = (full_r.array() + 0.5) * o.downscale - 0.5;
+      Splat(&L.depth, sc_l, static_cast<float>(zl));
+      Splat(&Rv.depth, sc_r, static_cast<float>(zr));
+      ++matched;
+      if (!sample) return;
+      Candidate cd;
+      const Eigen::Vector3d loc = frame.ToLocal(X);
+      for (int k = 0; k < 3; ++k) cd.xyz[k] = static_cast<float>(loc[k]);
+      cd.a = il;
+      cd.b = ir;
+      cd.pa[0] = static_cast<float>(full_l.x());
+      cd.pa[1] = static_cast<float>(full_l.y());
+      cd.pb[0] = static_cast<float>(full_r.x());
+      cd.pb[1] = static_cast<float>(full_r.y());
+      const int u = std::clamp(static_cast<int>(std::lround(sc_l.x())), 0, L.colour.cols - 1);
+      const int v = std::clamp(static_cast<int>(std::lround(sc_l.y())), 0, L.colour.rows - 1);
+      const cv::Vec3b bgr = L.colour.at<cv::Vec3b>(v, u);
+      cd.rgb[0] = bgr[2];
+      cd.rgb[1] = bgr[1];
+      cd.rgb[2] = bgr[0];
+      cands.push_back(cd);
+    };
     for (int y = 0; y < disp16.rows; ++y) {
       const short* drow = disp16.ptr<short>(y);
       for (int x = 0; x < disp16.cols; ++x) {
         const short d16 = drow[x];
-        if (d16 < (min_disp) * 16 || d16 <= 0) continue;
-        if (!lmask.at<uint8_t>(y, x)) continue;
-        const double d = d16 / 16.0;
-        const double xr = x - d;
-        if (xr < 0 || !rmask.at<uint8_t>(y, static_cast<int>(xr))) continue;
-        // rectified pixel coordinates (untransposed)
-        Eigen::Vector2d pl(x, y), pr(xr, y);
-        if (vertical) {
-          pl = {static_cast<double>(y), static_cast<double>(x)};
-          pr = {static_cast<double>(y), xr};
+        if (d16 < min_disp * 16 || d16 <= 0) continue;
+        add_match(x, y, d16 / 16.0, x % o.sample_step_px == 0 && y % o.sample_step_px == 0);
+      }
+    }
+    // SGBM leaves the first min_disp + num_disp columns of the left image without disparity; their matches
+    // lie in the first num_disp columns of the right image. Matching the mirrored pair (right image as the
+    // left one) recovers that band, which otherwise is a hole along the edge of every pair's overlap.
+    {
+      cv::Mat fl, fr, disp_mirror;
+      cv::flip(right, fl, 1);
+      cv::flip(left, fr, 1);
+      bool ok = true;
+      try {
+        sgbm->compute(fl, fr, disp_mirror);
+      } catch (const cv::Exception& e) {
+        LogWarning("dense: pair {}-{}: mirrored matching failed: {}", A.image->name, B.image->name, e.what());
+        ok = false;
+      }
+      const int band = min_disp + num_disp;
+      for (int y = 0; ok && y < disp_mirror.rows; ++y) {
+        const short* drow = disp_mirror.ptr<short>(y);
+        for (int xm = 0; xm < disp_mirror.cols; ++xm) {
+          const short d16 = drow[xm];
+          if (d16 < min_disp * 16 || d16 <= 0) continue;
+          const int xr = disp_mirror.cols - 1 - xm;
+          const double d = d16 / 16.0, xl = xr + d;
+          if (xl >= band) continue;  // the direct pass has this pixel
+          add_match(xl, y, d, xr % o.sample_step_px == 0 && y % o.sample_step_px == 0);
         }
-        const Eigen::Vector3d rayl_rect((pl.x() - pcx) / f, (pl.y() - pcy) / f, 1.0);
-        const Eigen::Vector3d rayr_rect((pr.x() - pcx) / f, (pr.y() - pcy) / f, 1.0);
-        const Eigen::Vector3d rayl_cam = RL.transpose() * rayl_rect, rayr_cam = RR.transpose() * rayr_rect;
-        const Eigen::Vector3d dl = (L.R.transpose() * rayl_cam).normalized(), dr = (Rv.R.transpose() * rayr_cam).normalized();
-        const double c = dl.dot(dr);
-        if (c > min_cos) continue;
-        // closest points of the two rays
-        const Eigen::Vector3d w0 = L.center - Rv.center;
-        const double bq = dl.dot(dr), dq = dl.dot(w0), eq = dr.dot(w0);
-        const double den = 1 - bq * bq;
-        if (den < 1e-12) continue;
-        const double sl = (bq * eq - dq) / den, sr = (eq - bq * dq) / den;
-        if (sl <= 0 || sr <= 0) continue;
-        const Eigen::Vector3d ql = L.center + sl * dl, qr = Rv.center + sr * dr;
-        const Eigen::Vector3d X = 0.5 * (ql + qr);
-        const double zl = (L.R * (X - L.center)).z(), zr = (Rv.R * (X - Rv.center)).z();
-        if (zl <= 0 || zr <= 0) continue;
-        if ((ql - qr).norm() > o.max_ray_distance_px * zl / L.scaled.fx) continue;
-        const Eigen::Vector2d full_l = L.image->camera.Project(rayl_cam), full_r = Rv.image->camera.Project(rayr_cam);
-        if (!full_l.allFinite() || !full_r.allFinite()) continue;
-        const Eigen::Vector2d sc_l = (full_l.array() + 0.5) * o.downscale - 0.5;
-        const Eigen::Vector2d sc_r = (full_r.array() + 0.5) * o.downscale - 0.5;
-        Splat(&L.depth, sc_l, static_cast<float>(zl));
-        Splat(&Rv.depth, sc_r, static_cast<float>(zr));
-        ++matched;
-        if (x % o.sample_step_px != 0 || y % o.sample_step_px != 0) continue;
-        Candidate cd;
-        const Eigen::Vector3d loc = frame.ToLocal(X);
-        for (int k = 0; k < 3; ++k) cd.xyz[k] = static_cast<float>(loc[k]);
-        cd.a = il;
-        cd.b = ir;
-        cd.pa[0] = static_cast<float>(full_l.x());
-        cd.pa[1] = static_cast<float>(full_l.y());
-        cd.pb[0] = static_cast<float>(full_r.x());
-        cd.pb[1] = static_cast<float>(full_r.y());
-        const int u = std::clamp(static_cast<int>(std::lround(sc_l.x())), 0, L.colour.cols - 1);
-        const int v = std::clamp(static_cast<int>(std::lround(sc_l.y())), 0, L.colour.rows - 1);
-        const cv::Vec3b bgr = L.colour.at<cv::Vec3b>(v, u);
-        cd.rgb[0] = bgr[2];
-        cd.rgb[1] = bgr[1];
-        cd.rgb[2] = bgr[0];
-        cands.push_back(cd);
       }
     }
     dp.matched_pixels = matched;

@@ -52,6 +52,7 @@ struct DenseOptions {
 
 struct DensePair {
   int32_t image_a = -1, image_b = -1;
+  std::string name_a, name_b;
   int shared_points = 0;
   double baseline_ratio = 0;
   size_t matched_pixels = 0;

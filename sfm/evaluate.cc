@@ -5,6 +5,8 @@
 #include <set>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/config.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -96,8 +98,17 @@ DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGri
   // Coverage cells over the reference extent.
   const double xmin = ref.x0, ymin = ref.y0, xmax = ref.x0 + (ref.ncols - 1) * ref.cell,
                ymax = ref.y0 + (ref.nrows - 1) * ref.cell;
-  for (int64_t i = static_cast<int64_t>(std::floor(xmin / o.coverage_cell_m)); (i + 0.5) * o.coverage_cell_m < xmax; ++i)
-    for (int64_t j = static_cast<int64_t>(std::floor(ymin / o.coverage_cell_m)); (j + 0.5) * o.coverage_cell_m < ymax; ++j) {
+  const int64_t i0 = static_cast<int64_t>(std::floor(xmin / o.coverage_cell_m)),
+                j0 = static_cast<int64_t>(std::floor(ymin / o.coverage_cell_m));
+  const int64_t ni = static_cast<int64_t>(std::ceil(xmax / o.coverage_cell_m)) - i0 + 1,
+                nj = static_cast<int64_t>(std::ceil(ymax / o.coverage_cell_m)) - j0 + 1;
+  cv::Mat map;
+  if (!o.coverage_png.empty()) {
+    if (ni * nj > 64LL * 1024 * 1024) ThrowInput("coverage map of {} x {} cells is too large", ni, nj);
+    map = cv::Mat(int(nj), int(ni), CV_8UC3, cv::Scalar(0, 0, 0));
+  }
+  for (int64_t i = i0; (i + 0.5) * o.coverage_cell_m < xmax; ++i)
+    for (int64_t j = j0; (j + 0.5) * o.coverage_cell_m < ymax; ++j) {
       const double x = (i + 0.5) * o.coverage_cell_m, y = (j + 0.5) * o.coverage_cell_m;
       const double z = ref.Sample(x, y);
       if (!std::isfinite(z) || z <= o.dry_above_m) continue;
@@ -108,10 +119,19 @@ DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGri
         const Eigen::Vector2d px = im.camera.Project(pc);
         if (px.allFinite() && im.camera.IsInImage(px, o.margin_px) && ++seen >= 2) break;
       }
+      const bool covered = seen >= 2 && occupied.count({i, j});
+      if (!map.empty())
+        map.at<cv::Vec3b>(int(nj - 1 - (j - j0)), int(i - i0)) =
+            seen < 2 ? cv::Vec3b(60, 60, 60) : covered ? cv::Vec3b(60, 200, 60) : cv::Vec3b(40, 40, 230);
       if (seen < 2) continue;
       ++ev.dry_cells_seen_twice;
-      ev.dry_cells_covered += occupied.count({i, j});
+      ev.dry_cells_covered += covered;
     }
+  if (!map.empty()) {
+    std::vector<uchar> buf;
+    if (!cv::imencode(".png", map, buf)) ThrowProcessing("{}: PNG encoding failed", o.coverage_png);
+    WriteFileAtomic(o.coverage_png, std::string(buf.begin(), buf.end()));
+  }
   ev.coverage = ev.dry_cells_seen_twice ? double(ev.dry_cells_covered) / ev.dry_cells_seen_twice : 0.0;
   return ev;
 }

@@ -28,6 +28,8 @@ struct DenseEvaluationOptions {
   double dry_above_m = 0;     // reference surface heights above this count as dry ground
   double coverage_cell_m = 0.5;  // cell size of the coverage test
   double margin_px = 10;      // a cell centre must project this far inside an image to count as seen
+  std::string coverage_png;   // if set: map of the coverage cells (green covered, red seen twice but empty,
+                              // dark grey seen by fewer than two images, black wet or outside), north up
   void Check() const;
 };
 

@@ -12,6 +12,7 @@
 #include "core/geodesy.h"
 #include "core/log.h"
 #include "core/point_cloud.h"
+#include "core/stats.h"
 #include "sfm/exif.h"
 
 namespace rivermetry {
@@ -24,6 +25,9 @@ void GeorefOptions::Check() const {
   RM_CHECK_OPTION(min_gcp_ray_angle_deg >= 0 && min_gcp_ray_angle_deg < 90, "min_gcp_ray_angle_deg",
                   min_gcp_ray_angle_deg);
   RM_CHECK_OPTION(collinearity_ratio > 0 && collinearity_ratio < 1, "collinearity_ratio", collinearity_ratio);
+  RM_CHECK_OPTION(std::isnan(water_level_m) || std::isfinite(water_level_m), "water_level_m", water_level_m);
+  RM_CHECK_OPTION(underwater_margin_m >= 0 && underwater_margin_m < 5, "underwater_margin_m", underwater_margin_m);
+  RM_CHECK_OPTION(min_waterline_points >= 1, "min_waterline_points", min_waterline_points);
   ba.Check();
 }
 
@@ -152,9 +156,36 @@ bool EstimateSim3dRansac(const std::vector<Eigen::Vector3d>& src, const std::vec
   return true;
 }
 
+namespace {
+
+// Median Z (model frame) of the water-line points seen in two or more registered images, with their median
+// absolute deviation; NaN when fewer than `min_points` triangulate within `max_rms_px`.
+double WaterLevelFromWaterline(const ColmapModel& model, const std::vector<ImageObservation>& observations,
+                               double max_rms_px, int min_points, size_t* used, double* mad) {
+  std::map<std::string, std::vector<std::pair<uint32_t, Eigen::Vector2d>>> by_id;
+  for (const auto& ob : observations) {
+    const int64_t id = model.FindImage(ob.image);
+    if (id >= 0) by_id[ob.id].emplace_back(uint32_t(id), ob.pixel);
+  }
+  std::vector<double> z;
+  for (const auto& [id, obs] : by_id) {
+    if (obs.size() < 2) continue;
+    Eigen::Vector3d p;
+    double rms = 0, angle = 0;
+    if (TriangulateInModel(model, obs, &p, &rms, &angle) && rms <= max_rms_px && angle >= 1.0) z.push_back(p.z());
+  }
+  *used = z.size();
+  if (z.size() < size_t(std::max(1, min_points))) return std::numeric_limits<double>::quiet_NaN();
+  *mad = MedianAbsoluteDeviation(z);
+  return Median(z);
+}
+
+}  // namespace
+
 GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
                           const std::vector<ImageObservation>& observations, const std::vector<GnssPosition>& gnss,
-                          const GeorefOptions& o, const std::string& gcp_file, const std::string& obs_file) {
+                          const GeorefOptions& o, const std::string& gcp_file, const std::string& obs_file,
+                          const std::vector<ImageObservation>& waterline) {
   o.Check();
   if (model->images.empty()) ThrowInput("georeferencing: the model has no registered image");
   if (gcps.empty() && gnss.empty())
@@ -333,7 +364,41 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
     if (rep.gcps[i].excluded_reason.empty() || rep.gcps[i].used)
       rep.gcps[i].residual_after_sim3_m = world_from_model.Apply(tri_model[i]) - gcps[i].point_in_world;
   if (o.bundle_adjust) {
-    rep.ba = BundleAdjust(model, &ba_gcps, priors, o.ba);
+    UnderwaterExclusion& uw = rep.underwater;
+    uw.points_total = model->points3d.size();
+    BundleAdjustOptions ba = o.ba;
+    if (!o.exclude_underwater_tie_points) {
+      uw.level_source = "disabled (exclude_underwater_tie_points: false)";
+    } else if (std::isfinite(o.water_level_m)) {
+      uw.level_source = "given";
+      uw.water_level_m = o.water_level_m;
+      ba.min_tie_point_z = o.water_level_m + o.underwater_margin_m - frame.origin.z();
+    } else if (waterline.empty()) {
+      uw.level_source = "not applied: no water level and no water-line observations given";
+    }
+    rep.ba = BundleAdjust(model, &ba_gcps, priors, ba);
+    if (o.exclude_underwater_tie_points && !std::isfinite(o.water_level_m) && !waterline.empty()) {
+      // The level from the first adjustment's cameras is good to a few centimetres: enough to sort the tie
+      // points (the margin covers it); the water-level stage measures it properly on the final cameras.
+      const double level_local = WaterLevelFromWaterline(*model, waterline, o.max_gcp_triangulation_rms_px,
+                                                         o.min_waterline_points, &uw.waterline_points,
+                                                         &uw.waterline_spread_m);
+      if (std::isfinite(level_local)) {
+        uw.level_source = "water-line observations";
+        uw.water_level_m = level_local + frame.origin.z();
+        ba.min_tie_point_z = level_local + o.underwater_margin_m;
+        LogInfo("sfm: water level {:.3f} m from {} water-line points (MAD {:.3f} m): adjusting again without the "
+                "tie points below {:.3f} m",
+                uw.water_level_m, uw.waterline_points, uw.waterline_spread_m, uw.water_level_m + o.underwater_margin_m);
+        rep.ba = BundleAdjust(model, &ba_gcps, priors, ba);
+      } else {
+        uw.level_source = fmt::format("not applied: {} water-line point(s) seen in two or more images, {} needed",
+                                      uw.waterline_points, o.min_waterline_points);
+        LogWarning("sfm: underwater tie points kept in the adjustment: {}", uw.level_source);
+      }
+    }
+    uw.points_excluded = rep.ba.num_points_excluded;
+    uw.applied = uw.points_excluded > 0 || std::isfinite(ba.min_tie_point_z);
     rep.adjusted = true;
   }
 
@@ -437,6 +502,13 @@ Json GeorefReport::ToJson() const {
                             {"tie_rms_px_before", ba.tie_rms_px_before},
                             {"tie_rms_px_after", ba.tie_rms_px_after},
                             {"seconds", ba.seconds}};
+  j["underwater_tie_points"] = {{"applied", underwater.applied},
+                                {"level_source", underwater.level_source},
+                                {"water_level_m", underwater.water_level_m},
+                                {"waterline_points", underwater.waterline_points},
+                                {"waterline_mad_m", underwater.waterline_spread_m},
+                                {"points_excluded", underwater.points_excluded},
+                                {"points_total", underwater.points_total}};
   return j;
 }
 
@@ -449,6 +521,15 @@ std::string GeorefReport::Summary() const {
                      "GCP observations, {} camera priors)\n",
                      ba.iterations, ba.termination, ba.tie_rms_px_before, ba.tie_rms_px_after, ba.num_tie_observations,
                      ba.num_gcp_observations, ba.num_camera_priors);
+  if (adjusted) {
+    if (underwater.applied)
+      s += fmt::format("underwater tie points: {} of {} below {:.3f} m (water level {:.3f} m, {}) kept out of the "
+                       "adjustment\n",
+                       underwater.points_excluded, underwater.points_total, underwater.water_level_m,
+                       underwater.water_level_m, underwater.level_source);
+    else
+      s += fmt::format("underwater tie points: {}\n", underwater.level_source);
+  }
   if (!gcps.empty()) {
     s += "\nGround control (residual = model - surveyed, m)\n";
     s += fmt::format("{:<12} {:<7} {:>4} {:>9} {:>9} {:>9} {:>8}  {}\n", "id", "type", "imgs", "dX", "dY", "dZ",

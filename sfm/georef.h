@@ -43,7 +43,26 @@ struct GeorefOptions {
   bool bundle_adjust = true;              // run the Ceres adjustment after the similarity
   bool use_gnss_priors = true;            // GNSS positions as priors in the adjustment (when given)
   BundleAdjustOptions ba;                 // adjustment settings
+  // Tie points seen through the water surface are refracted differently in every view: they fit no single 3D
+  // position and, kept in the adjustment, bend the whole block (on the virtual river reach, where 80 % of the
+  // tie observations are under water: cameras 5-10 cm high, dense cloud +4 cm over dry ground). With a water
+  // level (given here, or estimated from water-line observations after a first adjustment) the tie points
+  // below level + underwater_margin_m are left out of the adjustment and re-triangulated afterwards.
+  bool exclude_underwater_tie_points = true;
+  double water_level_m = std::numeric_limits<double>::quiet_NaN();  // known level (world Z); NaN = estimate
+  double underwater_margin_m = 0.05;      // also excludes this much above the level (level uncertainty)
+  int min_waterline_points = 3;           // multi-image water-line points needed for an estimated level
   void Check() const;
+};
+
+// What the underwater tie-point exclusion did.
+struct UnderwaterExclusion {
+  bool applied = false;
+  std::string level_source;             // "given", "water-line observations" or why it was not applied
+  double water_level_m = 0;             // world Z used
+  size_t waterline_points = 0;          // multi-image water-line points triangulated (estimated level)
+  double waterline_spread_m = 0;        // their median absolute deviation
+  size_t points_excluded = 0, points_total = 0;
 };
 
 struct GcpResult {
@@ -78,6 +97,7 @@ struct GeorefReport {
   double check_rmse_x_m = 0, check_rmse_y_m = 0, check_rmse_xy_m = 0, check_rmse_z_m = 0;
   double camera_rmse_xy_m = 0, camera_rmse_z_m = 0;
   bool adjusted = false;
+  UnderwaterExclusion underwater;
   BundleAdjustReport ba;
   Json ToJson() const;
   std::string Summary() const;   // human-readable survey-style report
@@ -85,12 +105,15 @@ struct GeorefReport {
 
 // Georeferences `model` in place (afterwards in world coordinates). Either GCPs (with observations) or GNSS
 // positions (or both) must be given. `gcp_file` / `observation_file` name the inputs in messages.
+// `waterline_observations` (image,id,x,y; ids seen in two or more images) give the water level for the
+// underwater tie-point exclusion when options.water_level_m is not set.
 // InputError: GCPs seen in fewer than two images, fewer than three usable control GCPs, collinear GCPs,
 // observation ids without a GCP, observations of images not in the model only, too few GNSS positions.
 GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
                           const std::vector<ImageObservation>& observations, const std::vector<GnssPosition>& gnss,
                           const GeorefOptions& options, const std::string& gcp_file = "GCP file",
-                          const std::string& observation_file = "GCP observation file");
+                          const std::string& observation_file = "GCP observation file",
+                          const std::vector<ImageObservation>& waterline_observations = {});
 
 // Robust similarity dst ≈ s R src + t: all triples (or `iterations` random ones), Umeyama on the largest
 // inlier set (distance < threshold). Returns false when no non-degenerate triple exists.

@@ -40,6 +40,11 @@ Json SfmReport::ToJson() const {
   j["verified_pairs"] = colmap.verified_pairs;
   j["dense_points"] = dense_points;
   j["dense_pairs"] = dense.pairs.size();
+  Json pairs = Json::array();
+  for (const DensePair& p : dense.pairs)
+    pairs.push_back({{"a", p.name_a}, {"b", p.name_b}, {"shared_points", p.shared_points},
+                     {"baseline_ratio", p.baseline_ratio}, {"matched_pixels", p.matched_pixels}});
+  j["dense_pair_list"] = pairs;
   j["dense_voxel_m"] = dense.voxel_m;
   j["median_gsd_m"] = dense.median_gsd_m;
   j["seconds"] = {{"extraction", seconds_extraction}, {"matching", seconds_matching}, {"mapping", seconds_mapping},
@@ -76,6 +81,8 @@ SfmReport RunSfm(const SfmOptions& o) {
     colmap.known_intrinsics = true;
     colmap.intrinsics = ReadCameraFile(o.camera_file);
   }
+  std::vector<ImageObservation> waterline;
+  if (!o.waterline_observations.empty()) waterline = ReadImageObservations(o.waterline_observations);
   std::vector<GnssPosition> gnss;
   std::string crs = o.crs;
   if (!o.gnss_csv.empty()) gnss = ReadGnssCsv(o.gnss_csv);
@@ -111,7 +118,7 @@ SfmReport RunSfm(const SfmOptions& o) {
 
   // ---- georeferencing
   Timer tg;
-  rep.georef = Georeference(&model, gcps, obs, gnss, o.georef, o.gcps, o.gcp_observations);
+  rep.georef = Georeference(&model, gcps, obs, gnss, o.georef, o.gcps, o.gcp_observations, waterline);
   rep.seconds_georef = tg.Seconds();
   rep.model_dir = JoinPath(o.out_dir, "model");
   WriteColmapModelText(model, rep.model_dir);
@@ -171,7 +178,8 @@ void ApplySfmYaml(const YamlReader& y, SfmOptions* o) {
   const YamlReader g = y.Child("georef");
   g.RejectUnknownKeys({"ransac_threshold_m", "gnss_ransac_threshold_m", "bundle_adjust", "use_gnss_priors",
                        "refine_intrinsics", "refine_principal_point", "gcp_sigma_px", "tie_sigma_px",
-                       "max_gcp_triangulation_rms_px"});
+                       "max_gcp_triangulation_rms_px", "exclude_underwater_tie_points", "water_level_m",
+                       "underwater_margin_m"});
   GeorefOptions& go = o->georef;
   go.ransac_threshold_m = g.Optional<double>("ransac_threshold_m", go.ransac_threshold_m);
   go.gnss_ransac_threshold_m = g.Optional<double>("gnss_ransac_threshold_m", go.gnss_ransac_threshold_m);
@@ -182,6 +190,10 @@ void ApplySfmYaml(const YamlReader& y, SfmOptions* o) {
   go.ba.gcp_sigma_px = g.Optional<double>("gcp_sigma_px", go.ba.gcp_sigma_px);
   go.ba.tie_sigma_px = g.Optional<double>("tie_sigma_px", go.ba.tie_sigma_px);
   go.max_gcp_triangulation_rms_px = g.Optional<double>("max_gcp_triangulation_rms_px", go.max_gcp_triangulation_rms_px);
+  go.exclude_underwater_tie_points =
+      g.Optional<bool>("exclude_underwater_tie_points", go.exclude_underwater_tie_points);
+  go.water_level_m = g.Optional<double>("water_level_m", go.water_level_m);
+  go.underwater_margin_m = g.Optional<double>("underwater_margin_m", go.underwater_margin_m);
   const YamlReader d = y.Child("dense");
   d.RejectUnknownKeys({"downscale", "pairs_per_image", "min_baseline_ratio", "max_baseline_ratio", "block_size",
                        "uniqueness_ratio", "sample_step_px", "consistency_rel", "min_agreeing_views", "voxel_m"});
@@ -204,6 +216,7 @@ Json SfmOptionsToJson(const SfmOptions& o) {
   const DenseOptions& d = o.dense_options;
   return {{"images_dir", o.images_dir}, {"out_dir", o.out_dir}, {"input_model", o.input_model},
           {"camera_file", o.camera_file}, {"gcps", o.gcps}, {"gcp_observations", o.gcp_observations},
+          {"waterline_observations", o.waterline_observations},
           {"gnss_csv", o.gnss_csv}, {"gnss_from_exif", o.gnss_from_exif}, {"crs", o.crs}, {"run_dense", o.dense},
           {"colmap",
            {{"binary", c.colmap_binary}, {"camera_model", c.camera_model}, {"single_camera", c.single_camera},
@@ -217,7 +230,10 @@ Json SfmOptionsToJson(const SfmOptions& o) {
             {"bundle_adjust", g.bundle_adjust}, {"use_gnss_priors", g.use_gnss_priors},
             {"refine_intrinsics", g.ba.refine_intrinsics}, {"refine_principal_point", g.ba.refine_principal_point},
             {"gcp_sigma_px", g.ba.gcp_sigma_px}, {"tie_sigma_px", g.ba.tie_sigma_px},
-            {"max_gcp_triangulation_rms_px", g.max_gcp_triangulation_rms_px}}},
+            {"max_gcp_triangulation_rms_px", g.max_gcp_triangulation_rms_px},
+            {"exclude_underwater_tie_points", g.exclude_underwater_tie_points},
+            {"water_level_m", std::isfinite(g.water_level_m) ? Json(g.water_level_m) : Json(nullptr)},
+            {"underwater_margin_m", g.underwater_margin_m}}},
           {"dense",
            {{"downscale", d.downscale}, {"pairs_per_image", d.pairs_per_image},
             {"min_baseline_ratio", d.min_baseline_ratio}, {"max_baseline_ratio", d.max_baseline_ratio},

@@ -27,6 +27,8 @@ struct SfmOptions {
   std::string camera_file;         // known intrinsics (OpenCV YAML / interior orientation / COLMAP line); "" = estimate
   std::string gcps;                // GCP CSV id,X,Y,Z[,sigma_xy,sigma_z,check]
   std::string gcp_observations;    // image,id,x,y
+  std::string waterline_observations;  // image,id,x,y water-line clicks: the level that keeps underwater tie
+                                      // points out of the adjustment (GeorefOptions::exclude_underwater_tie_points)
   std::string gnss_csv;            // camera positions CSV (image + X,Y,Z or lat,lon,alt)
   bool gnss_from_exif = false;     // camera positions from the photos' EXIF GPS (WGS84 -> UTM)
   std::string crs;                 // project CRS label (e.g. EPSG:32633); set from EXIF when empty

@@ -192,5 +192,119 @@ TEST(Georef, WrongObservationIsExcludedNotFatal) {
   EXPECT_LT(rep.check_rmse_xy_m, 0.01);
 }
 
+// Tie points on a river bed seen through a flat water surface at `level` (world Z): every view sees the
+// point where its refracted ray leaves the water (Snell, n = 1.333), so the observations of one bed point
+// fit no single 3D position. Returns the water-line observations (points on the level contour) as well.
+std::vector<ImageObservation> Submerge(testing::SyntheticSurvey* s, double level, ColmapModel* model) {
+  const double n = 1.333;
+  auto apparent = [&](const Eigen::Vector3d& c, const Eigen::Vector3d& p) {
+    const double d = level - p.z(), h = c.z() - level;
+    Eigen::Vector2d dir = (c - p).head<2>();
+    const double D = dir.norm();
+    if (D < 1e-9) return Eigen::Vector3d(p.x(), p.y(), level);
+    dir /= D;
+    double lo = 0, hi = D;  // horizontal offset of the exit point from the bed point, towards the camera
+    for (int it = 0; it < 100; ++it) {
+      const double x = 0.5 * (lo + hi);
+      const double f = (D - x) / std::hypot(D - x, h) - n * x / std::hypot(x, d);
+      (f > 0 ? lo : hi) = x;
+    }
+    const Eigen::Vector2d e = p.head<2>() + 0.5 * (lo + hi) * dir;
+    return Eigen::Vector3d(e.x(), e.y(), level);
+  };
+  for (auto& [pid, pt] : model->points3d) {
+    const Eigen::Vector3d p = s->points[pid - 1];
+    if (p.z() >= level) continue;
+    for (const auto& te : pt.track) {
+      ColmapImage& im = model->images.at(te.image_id);
+      const Eigen::Vector3d c = CameraCenterInWorld(im.CamFromWorld());
+      im.points2d[te.point2d_idx].xy = PixelToKeypoint(s->camera.Project(im.CamFromWorld().Apply(apparent(c, p))));
+    }
+  }
+  // Water-line points: the level contour of the ground, found by bisection along x on lines of constant y.
+  std::vector<ImageObservation> wl;
+  int k = 0;
+  for (double y = -8; y <= 26; y += 2.0) {
+    for (double x0 = -10; x0 < 40; x0 += 1.0) {
+      const double z0 = testing::GroundZ(x0, y) + s->offset.z() - level, z1 = testing::GroundZ(x0 + 1, y) + s->offset.z() - level;
+      if ((z0 < 0) == (z1 < 0)) continue;
+      double a = x0, b = x0 + 1;
+      for (int it = 0; it < 60; ++it) {
+        const double m = 0.5 * (a + b);
+        ((testing::GroundZ(m, y) + s->offset.z() - level < 0) == (z0 < 0) ? a : b) = m;
+      }
+      const Eigen::Vector3d w = Eigen::Vector3d(0.5 * (a + b), y, 0) + s->offset;
+      const Eigen::Vector3d q(w.x(), w.y(), level);
+      const std::string id = "WL" + std::to_string(++k);
+      for (const auto& [iid, im] : s->model_true.images) {
+        const Eigen::Vector2d px = s->camera.Project(im.CamFromWorld().Apply(q));
+        if (px.allFinite() && s->camera.IsInImage(px, 2.0)) wl.push_back({im.name, id, px});
+      }
+    }
+  }
+  return wl;
+}
+
+TEST(Georef, UnderwaterTiePointsAreKeptOutOfTheAdjustment) {
+  auto s = MakeSyntheticSurvey(1500, 0.3, 21);
+  const double level = s.offset.z() + 0.6;  // about two thirds of the ground under water
+  ColmapModel world = s.model_true;
+  const std::vector<ImageObservation> wl = Submerge(&s, level, &world);
+  size_t wet = 0;
+  for (const auto& [pid, p] : world.points3d) wet += s.points[pid - 1].z() < level;
+  ASSERT_GT(wet, world.points3d.size() / 3);
+  ASSERT_GT(wl.size(), 20u);
+
+  auto camera_error = [&](const ColmapModel& m) {
+    double worst = 0;
+    for (size_t i = 0; i < s.cam_from_world.size(); ++i)
+      worst = std::max(worst, (CameraCenterInWorld(m.images.at(uint32_t(i + 1)).CamFromWorld()) -
+                               CameraCenterInWorld(s.cam_from_world[i])).norm());
+    return worst;
+  };
+  auto run = [&](GeorefOptions o, const std::vector<ImageObservation>& waterline, double* cam_err) {
+    ColmapModel m = ToArbitraryFrame(world, SomeSimilarity(s.offset));
+    PerturbPoses(&m, 0.002, 0.002, 3);
+    const GeorefReport r = Georeference(&m, s.gcps, s.gcp_obs, {}, o, "gcps.csv", "obs.csv", waterline);
+    *cam_err = camera_error(m);
+    return r;
+  };
+  GeorefOptions keep;
+  keep.exclude_underwater_tie_points = false;
+  double err_keep = 0, err_given = 0, err_wl = 0;
+  const GeorefReport r_keep = run(keep, wl, &err_keep);
+  EXPECT_FALSE(r_keep.underwater.applied);
+  EXPECT_EQ(r_keep.ba.num_points_excluded, 0u);
+
+  GeorefOptions given;
+  given.water_level_m = level;
+  const GeorefReport r_given = run(given, {}, &err_given);
+  EXPECT_TRUE(r_given.underwater.applied);
+  EXPECT_EQ(r_given.underwater.level_source, "given");
+  EXPECT_GE(r_given.ba.num_points_excluded, wet);  // the margin also takes the points just above the level
+  EXPECT_EQ(r_given.ba.num_points_retriangulated, r_given.ba.num_points_excluded);
+
+  const GeorefReport r_wl = run(GeorefOptions(), wl, &err_wl);
+  EXPECT_TRUE(r_wl.underwater.applied);
+  EXPECT_EQ(r_wl.underwater.level_source, "water-line observations");
+  EXPECT_NEAR(r_wl.underwater.water_level_m, level, 0.02);
+  EXPECT_GT(r_wl.underwater.waterline_points, 10u);
+
+  // GSD 4.7 cm. Dry tie points alone: the check points and cameras are as good as without water.
+  for (const GeorefReport* r : {&r_given, &r_wl}) {
+    EXPECT_LT(r->check_rmse_xy_m, 0.01);
+    EXPECT_LT(r->check_rmse_z_m, 0.02);
+    EXPECT_LT(r->ba.tie_rms_px_after, 0.5);
+  }
+  EXPECT_LT(err_given, 0.05);
+  EXPECT_LT(err_wl, 0.05);
+  // Kept in, the refracted points bend the block: the cameras move away from the truth. (On this 40 m high
+  // block the check points barely notice; on the virtual river reach, 14 m high, they move by 3 cm, see
+  // docs/sfm.md.)
+  EXPECT_GT(err_keep, 2 * std::max(err_given, err_wl)) << err_keep << " " << err_given << " " << err_wl;
+  EXPECT_NE(r_wl.Summary().find("underwater tie points:"), std::string::npos);
+  EXPECT_TRUE(r_wl.ToJson()["underwater_tie_points"]["applied"].get<bool>());
+}
+
 }  // namespace
 }  // namespace rivermetry

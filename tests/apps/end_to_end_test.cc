@@ -17,16 +17,16 @@ namespace rivermetry {
 namespace {
 
 // Tolerances for the `small` preset (640x480 photos at ~5 cm GSD, 640x360 videos of 2.5 s). Measured over
-// three runs here (COLMAP with 2 threads is not deterministic): water level -0.1 cm; wetted areas
-// -2 .. -12 %; section discharges -5 .. -17 % (the worst at sections with few tracks from the short clips);
-// mean discharge -8 .. -11 %; mean surface speed +0.3 .. +1.6 %. The areas are low because the corrected bed
-// of the dense cloud sits ~4 cm too high (docs/run.md, docs/sfm.md). The accuracy targets of the issues are
-// measured on the reach preset (`rivermetry demo`, README); these bounds keep the chain honest and catch
-// regressions without failing on run-to-run spread.
-constexpr double kAreaTolerance = 0.15;
+// runs here (COLMAP with 2 threads is not deterministic), since the underwater tie points stay out of the
+// SfM adjustment: water level +0.0 cm; wetted areas -1.7 .. -6.4 %; section discharges -2.5 .. -18.8 % (the
+// worst at sections with few tracks from the short clips: 175-195 tracks in all); mean discharge -8.7 ..
+// -10.5 %; mean surface speed -0.5 .. +4.9 %. The accuracy targets of the issues are measured on the reach
+// preset (`rivermetry demo`, README: mean discharge +0.4 %); these bounds keep the chain honest and catch
+// regressions (the bed 4 cm too high before that fix gave areas down to -12 %) without failing on spread.
+constexpr double kAreaTolerance = 0.10;
 constexpr double kSectionQTolerance = 0.22;
 constexpr double kMeanQTolerance = 0.15;
-constexpr double kSpeedTolerance = 0.05;
+constexpr double kSpeedTolerance = 0.07;
 
 class EndToEnd : public ::testing::Test {
  protected:

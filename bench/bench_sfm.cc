@@ -120,6 +120,9 @@ int main(int argc, char** argv) {
         std::cout << fmt::format("dense coverage of dry ground seen by >= 2 images ({:.2f} m cells): {:.1f} % ({} of {}) "
                                  "(target >= 80 %)\n",
                                  eo.coverage_cell_m, 100 * ev.coverage, ev.dry_cells_covered, ev.dry_cells_seen_twice);
+        std::cout << fmt::format("dense coverage of dry ground seen by >= 2 near-nadir images: {:.1f} % ({} of {}); "
+                                 "the rest is seen by oblique photos only\n",
+                                 100 * ev.coverage_nadir, ev.dry_cells_covered_nadir, ev.dry_cells_seen_twice_nadir);
       }
     } else {
       std::cout << fmt::format("camera positions vs EXIF GPS: {} cameras, RMSE xy {:.2f} m, z {:.2f} m ({})\n",

@@ -102,6 +102,11 @@ DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGri
                 j0 = static_cast<int64_t>(std::floor(ymin / o.coverage_cell_m));
   const int64_t ni = static_cast<int64_t>(std::ceil(xmax / o.coverage_cell_m)) - i0 + 1,
                 nj = static_cast<int64_t>(std::ceil(ymax / o.coverage_cell_m)) - j0 + 1;
+  std::vector<char> nadir;  // optical axis within 20 degrees of straight down
+  for (const auto& im : net.images) {
+    const Eigen::Vector3d axis = im.cam_from_world.rotation.inverse() * Eigen::Vector3d::UnitZ();
+    nadir.push_back(-axis.z() > std::cos(20.0 * 3.14159265358979323846 / 180.0));
+  }
   cv::Mat map;
   if (!o.coverage_png.empty()) {
     if (ni * nj > 64LL * 1024 * 1024) ThrowInput("coverage map of {} x {} cells is too large", ni, nj);
@@ -112,14 +117,22 @@ DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGri
       const double x = (i + 0.5) * o.coverage_cell_m, y = (j + 0.5) * o.coverage_cell_m;
       const double z = ref.Sample(x, y);
       if (!std::isfinite(z) || z <= o.dry_above_m) continue;
-      int seen = 0;
-      for (const auto& im : net.images) {
+      int seen = 0, seen_nadir = 0;
+      for (size_t k = 0; k < net.images.size(); ++k) {
+        const auto& im = net.images[k];
         const Eigen::Vector3d pc = im.cam_from_world.Apply(Eigen::Vector3d(x, y, z));
         if (pc.z() <= 0) continue;
         const Eigen::Vector2d px = im.camera.Project(pc);
-        if (px.allFinite() && im.camera.IsInImage(px, o.margin_px) && ++seen >= 2) break;
+        if (!px.allFinite() || !im.camera.IsInImage(px, o.margin_px)) continue;
+        ++seen;
+        seen_nadir += nadir[k];
+        if (seen_nadir >= 2) break;
       }
       const bool covered = seen >= 2 && occupied.count({i, j});
+      if (seen_nadir >= 2) {
+        ++ev.dry_cells_seen_twice_nadir;
+        ev.dry_cells_covered_nadir += covered;
+      }
       if (!map.empty())
         map.at<cv::Vec3b>(int(nj - 1 - (j - j0)), int(i - i0)) =
             seen < 2 ? cv::Vec3b(60, 60, 60) : covered ? cv::Vec3b(60, 200, 60) : cv::Vec3b(40, 40, 230);
@@ -133,6 +146,8 @@ DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGri
     WriteFileAtomic(o.coverage_png, std::string(buf.begin(), buf.end()));
   }
   ev.coverage = ev.dry_cells_seen_twice ? double(ev.dry_cells_covered) / ev.dry_cells_seen_twice : 0.0;
+  ev.coverage_nadir =
+      ev.dry_cells_seen_twice_nadir ? double(ev.dry_cells_covered_nadir) / ev.dry_cells_seen_twice_nadir : 0.0;
   return ev;
 }
 

@@ -39,6 +39,10 @@ struct DenseEvaluation {
   size_t dry_cells_seen_twice = 0;  // coverage cells over dry ground seen by >= 2 cameras
   size_t dry_cells_covered = 0;     // of those, cells holding at least one dense point
   double coverage = 0;
+  // The same over the cells seen by two or more near-nadir images (optical axis within 20 degrees of the
+  // vertical): oblique photos see far ground that only they cover.
+  size_t dry_cells_seen_twice_nadir = 0, dry_cells_covered_nadir = 0;
+  double coverage_nadir = 0;
 };
 
 DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGrid& reference,

@@ -60,7 +60,7 @@ void SetupPtv(CLI::App* sub) {
   sub->add_option("--first-frame", o.frames.first_frame, "first frame used")->capture_default_str();
   sub->add_option("--max-frames", o.frames.max_frames, "frames used at most (-1: all)")->capture_default_str();
   sub->add_flag("--coregister", o.coregister, "co-register frames to the first one (moving camera)");
-  sub->add_option("--coreg-detector", o.coregistration.detector, "orb, sift, akaze, harris")->capture_default_str();
+  sub->add_option("--coreg-detector", o.coregistration.detector, "lk (default), orb, sift, akaze, harris")->capture_default_str();
   sub->add_option("--coreg-max-keypoints", o.coregistration.max_keypoints, "")->capture_default_str();
   sub->add_option("--coreg-min-matches", o.coregistration.min_good_matches, "")->capture_default_str();
   sub->add_flag("--coreg-back-and-forth", o.coregistration.back_and_forth, "cross-check matches");

@@ -153,13 +153,15 @@ PtvOptions PtvOptionsOf(const Project& p) {
   o.filters.statistical_k = fl.Optional("statistical_k", o.filters.statistical_k);
   o.filters.local_filter = fl.Optional("local_filter", o.filters.local_filter);
   const YamlReader c = y.Child("coregistration");
-  c.RejectUnknownKeys({"detector", "max_keypoints", "ratio_test", "back_and_forth", "frame_to_frame", "min_good_matches"});
+  c.RejectUnknownKeys({"detector", "max_keypoints", "ratio_test", "back_and_forth", "frame_to_frame", "min_good_matches",
+                       "lk_max_fb_error_px"});
   o.coregistration.detector = c.Optional("detector", o.coregistration.detector);
   o.coregistration.max_keypoints = c.Optional("max_keypoints", o.coregistration.max_keypoints);
   o.coregistration.ratio_test = c.Optional("ratio_test", o.coregistration.ratio_test);
   o.coregistration.back_and_forth = c.Optional("back_and_forth", o.coregistration.back_and_forth);
   o.coregistration.frame_to_frame = c.Optional("frame_to_frame", o.coregistration.frame_to_frame);
   o.coregistration.min_good_matches = c.Optional("min_good_matches", o.coregistration.min_good_matches);
+  o.coregistration.lk_max_fb_error_px = c.Optional("lk_max_fb_error_px", o.coregistration.lk_max_fb_error_px);
   o.max_incidence_deg = y.Optional("max_incidence_deg", o.max_incidence_deg);
   o.velocity_method = y.Optional("velocity_method", o.velocity_method);
   o.min_registered_fraction = y.Optional("min_registered_fraction", o.min_registered_fraction);

@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include "core/error.h"
 #include "velocimetry/ncc.h"
@@ -15,8 +16,10 @@
 namespace rivermetry {
 
 void CoregistrationOptions::Check() const {
-  RM_CHECK_OPTION(detector == "orb" || detector == "sift" || detector == "akaze" || detector == "harris",
+  RM_CHECK_OPTION(detector == "lk" || detector == "orb" || detector == "sift" || detector == "akaze" ||
+                      detector == "harris",
                   "coregistration.detector", detector);
+  RM_CHECK_OPTION(lk_max_fb_error_px >= 0, "coregistration.lk_max_fb_error_px", lk_max_fb_error_px);
   RM_CHECK_OPTION(max_keypoints >= 10, "coregistration.max_keypoints", max_keypoints);
   RM_CHECK_OPTION(ratio_test > 0 && ratio_test <= 1, "coregistration.ratio_test", ratio_test);
   RM_CHECK_OPTION(min_good_matches >= 4, "coregistration.min_good_matches", min_good_matches);
@@ -52,6 +55,11 @@ struct Coregistration::Impl {
   std::vector<cv::Point2f> prev_points;
   cv::Mat prev_desc;
   Eigen::Matrix3d ref_from_prev = Eigen::Matrix3d::Identity();
+  // lk: reference corners (distorted pixels), the reference pyramid, the last registered frame_from_ref.
+  std::vector<cv::Point2f> ref_corners_raw;
+  std::vector<cv::Mat> ref_pyramid;
+  Eigen::Matrix3d last_frame_from_ref = Eigen::Matrix3d::Identity();
+  static constexpr int kLkWindow = 21, kLkLevels = 3;
   // Accuracy templates.
   std::vector<cv::Point2d> check_centers;  // distorted pixels in the reference
   std::vector<cv::Mat> check_templates;
@@ -184,6 +192,50 @@ struct Coregistration::Impl {
     return true;
   }
 
+  Eigen::Vector2d Distort(const Eigen::Vector2d& undistorted_px) const {
+    const Eigen::Vector3d n3 = camera.K().inverse() * undistorted_px.homogeneous();
+    return camera.NormalizedToPixel(n3.hnormalized());
+  }
+
+  // lk: follows the reference corners into `gray` and fits the homography (ref_from_frame).
+  bool RegisterLk(const cv::Mat& gray, CoregistrationFrame* f, Eigen::Matrix3d* h) {
+    std::vector<cv::Point2f> predicted;
+    predicted.reserve(ref_corners_raw.size());
+    for (size_t i = 0; i < ref_corners_raw.size(); ++i) {
+      const Eigen::Vector2d p = Distort(ApplyHomography(last_frame_from_ref, Eigen::Vector2d(ref_points[i].x, ref_points[i].y)));
+      predicted.emplace_back(float(p.x()), float(p.y()));
+    }
+    std::vector<cv::Mat> pyr;
+    const bool fb = options.lk_max_fb_error_px > 0;  // the backward pass needs this pyramid's derivatives
+    cv::buildOpticalFlowPyramid(gray, pyr, cv::Size(kLkWindow, kLkWindow), kLkLevels, fb);
+    std::vector<uchar> st, st_back;
+    std::vector<float> err;
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+    std::vector<cv::Point2f> found = predicted;
+    cv::calcOpticalFlowPyrLK(ref_pyramid, pyr, ref_corners_raw, found, st, err, cv::Size(kLkWindow, kLkWindow),
+                             kLkLevels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::vector<cv::Point2f> back = ref_corners_raw;
+    if (fb)
+      cv::calcOpticalFlowPyrLK(pyr, ref_pyramid, found, back, st_back, err, cv::Size(kLkWindow, kLkWindow), kLkLevels,
+                               term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    else
+      st_back.assign(found.size(), 1);
+    std::vector<cv::Point2f> frame_pts;
+    std::vector<std::pair<int, int>> matches;
+    for (size_t i = 0; i < found.size(); ++i) {
+      if (!st[i] || !st_back[i]) continue;
+      if (fb && std::hypot(back[i].x - ref_corners_raw[i].x, back[i].y - ref_corners_raw[i].y) >
+                    options.lk_max_fb_error_px)
+        continue;
+      if (found[i].x < 0 || found[i].y < 0 || found[i].x > gray.cols - 1 || found[i].y > gray.rows - 1) continue;
+      const Eigen::Vector2d u = camera.UndistortPixel(Eigen::Vector2d(found[i].x, found[i].y));
+      matches.emplace_back(int(frame_pts.size()), int(i));
+      frame_pts.emplace_back(float(u.x()), float(u.y()));
+    }
+    f->keypoints = int(found.size());
+    return Estimate(frame_pts, ref_points, matches, f, h);
+  }
+
   void MeasureTemplates(const cv::Mat& gray, CoregistrationFrame* f) {
     if (check_templates.empty()) return;
     const Eigen::Matrix3d frame_from_ref = f->ref_from_frame.inverse();
@@ -191,10 +243,7 @@ struct Coregistration::Impl {
     int n = 0;
     for (size_t i = 0; i < check_centers.size(); ++i) {
       const Eigen::Vector2d ur = camera.UndistortPixel(Eigen::Vector2d(check_centers[i].x, check_centers[i].y));
-      const Eigen::Vector2d uf = ApplyHomography(frame_from_ref, ur);
-      // uf is an undistorted pixel: back to normalised coordinates through K, then distort.
-      const Eigen::Vector3d n3 = camera.K().inverse() * uf.homogeneous();
-      const Eigen::Vector2d pd = camera.NormalizedToPixel(n3.hnormalized());  // (distorts)
+      const Eigen::Vector2d pd = Distort(ApplyHomography(frame_from_ref, ur));
       const NccMatch m = MatchTemplateNcc(gray, check_templates[i], cv::Point2d(pd.x(), pd.y()),
                                           options.check_search_px, SubpixelMethod::kParabola);
       if (!m.ok || m.score < 0.8) continue;
@@ -231,7 +280,21 @@ Coregistration::Coregistration(const CoregistrationOptions& options, const Camer
                                            cv::Size(2 * options.mask_dilate_px + 1, 2 * options.mask_dilate_px + 1)));
     s.stable_mask.setTo(0, water);
   }
-  if (options.detector == "orb" || options.detector == "harris") {
+  if (options.detector == "lk") {
+    // Corners spread over the stable ground: the minimum distance lets max_keypoints fill the area.
+    const double area = cv::countNonZero(s.stable_mask);
+    const double spacing = std::clamp(0.5 * std::sqrt(area / options.max_keypoints), 5.0, 60.0);
+    cv::goodFeaturesToTrack(reference_gray, s.ref_corners_raw, options.max_keypoints, 0.005, spacing, s.stable_mask, 7);
+    if (!s.ref_corners_raw.empty())
+      cv::cornerSubPix(reference_gray, s.ref_corners_raw, cv::Size(5, 5), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.01));
+    for (const auto& c : s.ref_corners_raw) {
+      const Eigen::Vector2d u = camera.UndistortPixel(Eigen::Vector2d(c.x, c.y));
+      s.ref_points.emplace_back(float(u.x()), float(u.y()));
+    }
+    cv::buildOpticalFlowPyramid(reference_gray, s.ref_pyramid, cv::Size(Impl::kLkWindow, Impl::kLkWindow),
+                                Impl::kLkLevels);
+  } else if (options.detector == "orb" || options.detector == "harris") {
     s.feature = cv::ORB::create(options.max_keypoints);
     s.norm = cv::NORM_HAMMING;
   } else if (options.detector == "sift") {
@@ -241,7 +304,7 @@ Coregistration::Coregistration(const CoregistrationOptions& options, const Camer
     s.feature = cv::AKAZE::create();
     s.norm = cv::NORM_HAMMING;
   }
-  s.Detect(reference_gray, &s.ref_points, &s.ref_desc);
+  if (options.detector != "lk") s.Detect(reference_gray, &s.ref_points, &s.ref_desc);
   s.ref_keypoints = int(s.ref_points.size());
   if (s.ref_keypoints < options.min_good_matches)
     ThrowProcessing("coregistration: only {} keypoints on stable ground in the reference frame (need >= {}); "
@@ -279,10 +342,16 @@ CoregistrationFrame Coregistration::Register(int64_t frame_index, const cv::Mat&
   ++s.frames;
   std::vector<cv::Point2f> pts;
   cv::Mat desc;
-  s.Detect(gray, &pts, &desc);
-  f.keypoints = int(pts.size());
   Eigen::Matrix3d h;
-  if (s.options.frame_to_frame) {
+  if (s.options.detector == "lk") {
+    if (s.RegisterLk(gray, &f, &h)) {
+      f.ok = true;
+      f.ref_from_frame = h;
+      s.last_frame_from_ref = h.inverse();
+    }
+  } else if (s.options.frame_to_frame) {
+    s.Detect(gray, &pts, &desc);
+    f.keypoints = int(pts.size());
     const auto matches = s.Match(desc, s.prev_desc);
     if (s.Estimate(pts, s.prev_points, matches, &f, &h)) {
       f.ok = true;
@@ -292,6 +361,8 @@ CoregistrationFrame Coregistration::Register(int64_t frame_index, const cv::Mat&
       s.prev_desc = desc;
     }
   } else {
+    s.Detect(gray, &pts, &desc);
+    f.keypoints = int(pts.size());
     const auto matches = s.Match(desc, s.ref_desc);
     if (s.Estimate(pts, s.ref_points, matches, &f, &h)) {
       f.ok = true;

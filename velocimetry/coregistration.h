@@ -30,8 +30,13 @@
 namespace rivermetry {
 
 struct CoregistrationOptions {
-  std::string detector = "orb";     // orb, sift, akaze, harris (Harris corners + ORB descriptors)
-  int max_keypoints = 1000;         // per frame
+  // lk: Shi-Tomasi corners of the reference spread over the stable ground, followed into every frame by
+  // pyramidal Lucas-Kanade from the reference itself (started at the previous frame's homography, checked
+  // forward-backward): sub-pixel, no drift, and several times faster than descriptors on 1080p frames.
+  // orb, sift, akaze, harris (Harris corners + ORB descriptors): descriptor matching to the reference.
+  std::string detector = "lk";
+  int max_keypoints = 500;          // per frame (lk: corners in the reference)
+  double lk_max_fb_error_px = 0.5;  // lk: forward-backward disagreement above this drops a point (0: no check)
   double ratio_test = 0.8;          // Lowe's ratio: best / second best descriptor distance must be below
   bool back_and_forth = false;      // keep only matches that are also best in the reverse direction
   bool frame_to_frame = false;      // chain frame-to-frame homographies instead of matching the reference

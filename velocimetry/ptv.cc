@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <cmath>
 #include <memory>
 
@@ -468,13 +469,17 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   auto t_wait = std::chrono::steady_clock::now();
   while (source.Next(&frame)) {
     rep.seconds_waiting_for_frames += Seconds(t_wait);
+    // Co-registration of this frame runs on a second thread while the tracker works on it (both only read
+    // the frame; the tracks need the homographies only when they are georeferenced, after the loop).
+    std::future<CoregistrationFrame> registering;
     if (options.coregister) {
-      const auto t0 = std::chrono::steady_clock::now();
       if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray, result.search_mask);
-      const CoregistrationFrame cf = coreg->Register(frame.index, frame.gray);
-      if (cf.ok) homographies[frame.index] = cf.ref_from_frame;
-      else rep.coregistration_frames.push_back(cf);
-      rep.seconds_coregistration += Seconds(t0);
+      registering = std::async(std::launch::async, [&coreg, &rep, index = frame.index, gray = frame.gray]() {
+        const auto t0 = std::chrono::steady_clock::now();
+        CoregistrationFrame cf = coreg->Register(index, gray);
+        rep.seconds_coregistration += Seconds(t0);
+        return cf;
+      });
     }
     if (!result.background.empty()) {
       cv::subtract(frame.gray, result.background, diff16, cv::noArray(), CV_16S);
@@ -483,6 +488,11 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
       tracker.ProcessFrame(seq, frame.index, frame.time_s, enhanced);
     } else {
       tracker.ProcessFrame(seq, frame.index, frame.time_s, frame.gray);
+    }
+    if (registering.valid()) {
+      const CoregistrationFrame cf = registering.get();
+      if (cf.ok) homographies[cf.frame_index] = cf.ref_from_frame;
+      else rep.coregistration_frames.push_back(cf);
     }
     ++seq;
     if (seq % 250 == 0) LogInfo("ptv: {} frames, {} tracks started", seq, tracker.counts().tracks_started);

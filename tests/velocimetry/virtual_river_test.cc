@@ -169,11 +169,12 @@ TEST_F(VirtualRiverPtv, HoveringUavWithCoregistration) {
   EXPECT_EQ(c.failed, 0);
   EXPECT_LT(c.template_error_mean_px, 0.5);
   EXPECT_GT(e.n, 15);
-  // KNOWN REGRESSION (open): the target is a median <= 3 %. It was met (0.85 %) before the scene
-  // gained staggered GCPs and two near-bank targets (needed for the fixed view's resection); since then
-  // homography co-registration gives ~36 % here although the stable-template error stays 0.31 px and the true
-  // per-frame poses give 1.0 % (asserted below). Asserted at the measured level so a further regression fails.
-  EXPECT_LT(e.median, 0.45);
+  // The target: median <= 3 %. Measured 1.0 % with the default Lucas-Kanade co-registration (template
+  // error 0.08 px), as good as the true per-frame poses (1.05 %). ORB descriptor matching gave ~36 % here: its
+  // keypoints crowd on the few high-contrast GCP targets, which leaves the homography unconstrained over the
+  // water (the stable-template check, placed on the same corners, did not see it: 0.31 px).
+  EXPECT_LT(e.median, 0.03);
+  EXPECT_LT(c.template_error_mean_px, 0.2);
   // Without co-registration the jitter corrupts the speeds: the test can fail.
   PtvOptions raw = o;
   raw.coregister = false;
@@ -184,8 +185,8 @@ TEST_F(VirtualRiverPtv, HoveringUavWithCoregistration) {
   for (size_t k = 0; k < view.cam_from_world.size(); ++k) posed.cam_from_world_per_frame[int64_t(k)] = view.cam_from_world[k];
   const Errors e_pose = Evaluate(RunPtv(posed, raw));
   std::cout << "uav PTV with true per-frame poses: median relative speed error " << e_pose.median * 100 << " %\n";
-  EXPECT_LT(e_pose.median, 0.06);  // measured 4.8 %: worse than co-registration (not investigated yet)
-  EXPECT_GT(e_raw.median, 2 * e.median);  // co-registration matters (3x before the regression above)
+  EXPECT_LT(e_pose.median, 0.03);  // measured 1.05 %
+  EXPECT_GT(e_raw.median, 10 * e.median);  // co-registration matters: measured 89 % without it
 }
 
 }  // namespace

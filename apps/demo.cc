@@ -1,5 +1,6 @@
 #include "apps/demo.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "apps/project.h"
@@ -106,6 +107,27 @@ Json CompareWithTruth(const std::string& survey_dir, const Json& s, std::string*
       st /= n;
       row(fmt::format("mean surface speed at {} track positions (m/s)", n), sm, st,
           fmt::format("{:+.1f} %", 100 * (sm - st) / st));
+    }
+    // Per video: each kept track's speed against the true field at its position (the PTV issue's measure).
+    std::vector<fs::path> views;
+    for (const auto& entry : fs::directory_iterator(fs::path(vel).parent_path()))
+      if (entry.is_directory() && FileExists((entry.path() / "velocities.csv").string())) views.push_back(entry.path());
+    std::sort(views.begin(), views.end());
+    for (const fs::path& view : views) {
+      const std::string per_view = (view / "velocities.csv").string();
+      const CsvTable v = CsvTable::Read(per_view);
+      const int vx = v.Column("X"), vy = v.Column("Y"), vs = v.Column("speed_m_s"), vst = v.Find("status");
+      std::vector<double> rel;
+      for (size_t r = 0; r < v.rows(); ++r) {
+        if (vst >= 0 && v.Cell(r, vst) != "kept") continue;
+        const double truth_speed = river.SurfaceVelocity(v.Number(r, vx), v.Number(r, vy)).norm();
+        if (truth_speed > 1e-6) rel.push_back(std::abs(v.Number(r, vs) - truth_speed) / truth_speed);
+      }
+      if (rel.empty()) continue;
+      std::sort(rel.begin(), rel.end());
+      const double med = rel[rel.size() / 2], p90 = rel[size_t(0.9 * (rel.size() - 1))];
+      row(fmt::format("{} video: median |speed error| of {} tracks", view.filename().string(), rel.size()),
+          med, 0.0, fmt::format("{:.1f} %, p90 {:.1f} %", 100 * med, 100 * p90));
     }
   }
   if (s.contains("discharge_m3s")) {

@@ -1,9 +1,11 @@
 #include "apps/pipeline.h"
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 
 #include "core/error.h"
 #include "core/file_util.h"
@@ -86,7 +88,17 @@ std::vector<StageOutcome> Pipeline::Run(const PipelineRunOptions& opt) {
   }
   std::map<std::string, std::string> keys;
   std::map<std::string, bool> reran;
+  // Each execution of a stage gets a run id; a stage records the run ids of the upstream outputs it used, so
+  // an upstream stage re-run on its own (--only X --force) makes the stages after it stale.
+  std::map<std::string, std::string> run_ids;
   std::vector<StageOutcome> out;
+  // Stages whose outputs a selected stage reads (directly or through others): these must be complete.
+  std::set<std::string> needed;
+  for (auto it = stages_.rbegin(); it != stages_.rend(); ++it) {
+    const bool sel = opt.only.empty() || std::find(opt.only.begin(), opt.only.end(), it->name) != opt.only.end();
+    if (sel || needed.count(it->name))
+      for (const auto& d : it->depends_on) needed.insert(d);
+  }
   int index = 0;
   for (const auto& s : stages_) {
     ++index;
@@ -110,13 +122,27 @@ std::vector<StageOutcome> Pipeline::Run(const PipelineRunOptions& opt) {
     StageOutcome oc;
     oc.name = s.name;
     const bool selected = opt.only.empty() || std::find(opt.only.begin(), opt.only.end(), s.name) != opt.only.end();
+    Json upstream_runs = Json::object();
+    for (const auto& d : s.depends_on) upstream_runs[d] = run_ids[d];
     bool complete = false;
+    std::string completed_run_id;
     if (FileExists(marker)) {
       try {
-        complete = LoadJsonFile(marker).value("key", "") == key;
+        const Json m = LoadJsonFile(marker);
+        // (markers written before run ids existed carry no upstream_runs: their key decides alone)
+        complete = m.value("key", "") == key && (!m.contains("upstream_runs") || m["upstream_runs"] == upstream_runs);
+        completed_run_id = m.value("run_id", "");
       } catch (const InputError&) {
         complete = false;
       }
+    }
+    if (complete) run_ids[s.name] = completed_run_id;
+    if (!selected && !complete && !needed.count(s.name)) {
+      oc.skipped = true;
+      LogInfo("[{}/{}] {}: not selected and out of date (its inputs changed): the next full run updates it", index,
+              stages_.size(), s.name);
+      out.push_back(oc);
+      continue;
     }
     if (!selected) {
       if (!complete)
@@ -147,6 +173,12 @@ std::vector<StageOutcome> Pipeline::Run(const PipelineRunOptions& opt) {
     Json m;
     m["stage"] = s.name;
     m["key"] = key;
+    const std::string run_id = HexKey(
+        Fnv(h, key.data(), key.size()) ^
+        static_cast<uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()));
+    m["run_id"] = run_id;
+    m["upstream_runs"] = upstream_runs;
+    run_ids[s.name] = run_id;
     m["seconds"] = oc.seconds;
     m["summary"] = ctx.summary;
     WriteJsonFile(marker, m);

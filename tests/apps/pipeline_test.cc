@@ -58,6 +58,16 @@ TEST(Pipeline, SkipsUnchangedRerunsChangedStageAndDownstreamOnly) {
   EXPECT_EQ(n.a, 2);
   EXPECT_EQ(n.b, 4);
   EXPECT_EQ(n.c, 3);
+  // b has new outputs: the next full run re-runs c (which used b's old ones) and nothing else
+  auto r3 = Make(dir, input, &n, Json{{"k", 2}}).Run({});
+  EXPECT_EQ(n.a, 2);
+  EXPECT_EQ(n.b, 4);
+  EXPECT_EQ(n.c, 4);
+  EXPECT_TRUE(r3[0].skipped && r3[1].skipped);
+  EXPECT_FALSE(r3[2].skipped);
+  // and then everything is up to date again
+  auto r4 = Make(dir, input, &n, Json{{"k", 2}}).Run({});
+  EXPECT_TRUE(r4[0].skipped && r4[1].skipped && r4[2].skipped);
 }
 
 TEST(Pipeline, InterruptedRunResumesAtTheFailedStage) {

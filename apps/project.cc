@@ -36,7 +36,11 @@ Json YamlToJson(const YAML::Node& n) {
     return a;
   }
   Json o = Json::object();
-  for (const auto& kv : n) o[kv.first.as<std::string>()] = YamlToJson(kv.second);
+  for (const auto& kv : n) {
+    if (!kv.first.IsScalar())
+      ThrowInput("YAML line {}: a mapping key is not a plain name (a complex key?)", kv.first.Mark().line + 1);
+    o[kv.first.Scalar()] = YamlToJson(kv.second);
+  }
   return o;
 }
 

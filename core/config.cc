@@ -47,7 +47,10 @@ YAML::Node LoadYamlFile(const std::string& path) {
 void YamlReader::RejectUnknownKeys(const std::vector<std::string>& known) const {
   if (!node_ || !node_.IsMap()) return;
   for (const auto& kv : node_) {
-    const std::string k = kv.first.as<std::string>();
+    if (!kv.first.IsScalar())
+      ThrowInput("{}:{}: a key of {} is not a plain name (a YAML complex key?)", file_, kv.first.Mark().line + 1,
+                 prefix_.empty() ? std::string("the document") : "'" + prefix_ + "'");
+    const std::string k = kv.first.Scalar();
     bool ok = false;
     for (const auto& n : known) ok = ok || n == k;
     if (!ok) {
@@ -64,6 +67,8 @@ Json LoadJsonFile(const std::string& path, uint64_t max_bytes) {
     return Json::parse(text);
   } catch (const Json::parse_error& e) {
     ThrowInput("{}: JSON syntax error at byte {}: {}", path, e.byte, e.what());
+  } catch (const Json::exception& e) {  // e.g. out_of_range 406: a number literal that overflows a double
+    ThrowInput("{}: JSON error: {}", path, e.what());
   }
 }
 

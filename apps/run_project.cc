@@ -185,6 +185,9 @@ SurfaceStageOptions SurfaceOptionsOf(const Project& p) {
 void ValidateProjectOptions(const Project& p) {
   SfmOptions sfm;
   ApplySfmYaml(Block(p, p.sfm, "sfm"), &sfm);
+  sfm.colmap.Check();
+  sfm.georef.Check();
+  sfm.dense_options.Check();
   WaterLevelOptionsFromYaml(Block(p, p.water_level, "water_level"));
   RefractionOptionsFromYaml(Block(p, p.refraction, "refraction"), false);
   SurfaceOptionsOf(p);

@@ -43,8 +43,10 @@ sfm:
   georef:
     bundle_adjust: true                  # Ceres adjustment with the GCPs as weighted observations
     refine_intrinsics: false
+    exclude_underwater_tie_points: true  # tie points seen through the water stay out of the adjustment;
+                                         # the level comes from the water-line clicks (or water_level_m)
   dense:
-    downscale: 2                         # dense matching on images downscaled by this factor
+    downscale: 0.5                       # dense matching on images scaled by this factor (0..1]
 
 water_level:
   pixel_sigma_px: 1.0                    # accuracy of the water-line clicks
@@ -76,7 +78,8 @@ ptv:                                     # particle tracking (defaults: Eltner e
     max_direction_std_deg: 30
     statistical_k: 1.5                   # keep speeds within mean +- k sigma
   coregistration:                        # only for videos with moving: true
-    detector: orb                        # orb, sift, akaze or harris
+    detector: lk                         # lk (Lucas-Kanade from the first frame), orb, sift, akaze, harris
+    max_keypoints: 500
 
 discharge:
   station_count: 25                      # verticals across the section (USGS: 25-30)

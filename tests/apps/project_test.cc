@@ -61,6 +61,9 @@ TEST(Project, BadProjectFilesNameTheKeyAndValue) {
   EXPECT_NE(ErrorOf(dir, "    constant: 0.85", "    constant: 1.5").find("coefficient.constant"), std::string::npos);
   EXPECT_NE(ErrorOf(dir, "  sections: sections.geojson", "  # no sections").find("inputs.sections"), std::string::npos);
   EXPECT_NE(ErrorOf(dir, "project:", "projcet:").find("unknown key 'projcet'"), std::string::npos);
+  // sfm options are checked before any stage runs (not minutes later, when the sfm stage starts)
+  EXPECT_NE(ErrorOf(dir, "    downscale: 0.5", "    downscale: 2").find("downscale"), std::string::npos);
+  EXPECT_NE(ErrorOf(dir, "    detector: lk", "    detector: surf").find("surf"), std::string::npos);
 }
 
 }  // namespace

@@ -212,6 +212,17 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   const Json& gr = s["georeferencing"];
   g.paragraphs.push_back(fmt::format("{} images registered, {} dense points.", F(s["sfm"]["registered_images"], 0),
                                      F(s["sfm"]["dense_points"], 0)));
+  if (gr.contains("underwater_tie_points")) {
+    const Json& uw = gr["underwater_tie_points"];
+    g.paragraphs.push_back(
+        uw.value("applied", false)
+            ? fmt::format("Tie points seen through the water: {} of {} below {} m (water level {} m from {}) kept out "
+                          "of the bundle adjustment (they fit no single 3D point and would bend the block).",
+                          F(uw["points_excluded"], 0), F(uw["points_total"], 0),
+                          F(uw.value("excluded_below_m", Json()), 3), F(uw["water_level_m"], 3),
+                          uw.value("level_source", ""))
+            : fmt::format("Tie points seen through the water: {}.", uw.value("level_source", "")));
+  }
   for (const char* kind : {"gcps", "control", "check_points", "checks"}) {
     if (!gr.contains(kind) || !gr[kind].is_array()) continue;
     ReportTable gt{std::string("Residuals: ") + kind, {"id", "dX (m)", "dY (m)", "dZ (m)", "images"}, {}};

@@ -398,6 +398,7 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
       }
     }
     uw.points_excluded = rep.ba.num_points_excluded;
+    if (std::isfinite(ba.min_tie_point_z)) uw.excluded_below_m = ba.min_tie_point_z + frame.origin.z();
     uw.applied = uw.points_excluded > 0 || std::isfinite(ba.min_tie_point_z);
     rep.adjusted = true;
   }
@@ -505,6 +506,7 @@ Json GeorefReport::ToJson() const {
   j["underwater_tie_points"] = {{"applied", underwater.applied},
                                 {"level_source", underwater.level_source},
                                 {"water_level_m", underwater.water_level_m},
+                                {"excluded_below_m", underwater.excluded_below_m},
                                 {"waterline_points", underwater.waterline_points},
                                 {"waterline_mad_m", underwater.waterline_spread_m},
                                 {"points_excluded", underwater.points_excluded},
@@ -525,7 +527,7 @@ std::string GeorefReport::Summary() const {
     if (underwater.applied)
       s += fmt::format("underwater tie points: {} of {} below {:.3f} m (water level {:.3f} m, {}) kept out of the "
                        "adjustment\n",
-                       underwater.points_excluded, underwater.points_total, underwater.water_level_m,
+                       underwater.points_excluded, underwater.points_total, underwater.excluded_below_m,
                        underwater.water_level_m, underwater.level_source);
     else
       s += fmt::format("underwater tie points: {}\n", underwater.level_source);

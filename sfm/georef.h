@@ -60,6 +60,7 @@ struct UnderwaterExclusion {
   bool applied = false;
   std::string level_source;             // "given", "water-line observations" or why it was not applied
   double water_level_m = 0;             // world Z used
+  double excluded_below_m = 0;          // tie points below this world Z were left out (level + margin)
   size_t waterline_points = 0;          // multi-image water-line points triangulated (estimated level)
   double waterline_spread_m = 0;        // their median absolute deviation
   size_t points_excluded = 0, points_total = 0;

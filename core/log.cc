@@ -74,7 +74,8 @@ void Progress::Finish() {
 
 void Progress::Print(bool final_line) {
   const double t = ElapsedSeconds();
-  const double rate = t > 0 ? done_ / t : 0.0;
+  // A rate over less than half a second (the first items) says nothing: shown as "--".
+  const std::string rate = t >= 0.5 ? fmt::format("{:.1f}", done_ / t) : std::string("--");
   const double pct = total_ > 0 ? 100.0 * done_ / total_ : 100.0;
   std::lock_guard<std::mutex> lock(g_mutex);
   if (tty_) {
@@ -82,12 +83,12 @@ void Progress::Print(bool final_line) {
     const int filled = static_cast<int>(width * pct / 100.0);
     std::string bar(std::max(0, std::min(width, filled)), '#');
     bar.resize(width, '.');
-    std::fprintf(stderr, "\r%s [%s] %3.0f%% (%lld/%lld) %.1f %s/s %.1fs%s", label_.c_str(), bar.c_str(), pct,
-                 static_cast<long long>(done_), static_cast<long long>(total_), rate, unit_.c_str(), t,
+    std::fprintf(stderr, "\r%s [%s] %3.0f%% (%lld/%lld) %s %s/s %.1fs%s", label_.c_str(), bar.c_str(), pct,
+                 static_cast<long long>(done_), static_cast<long long>(total_), rate.c_str(), unit_.c_str(), t,
                  final_line ? "\n" : "");
   } else {
-    std::fprintf(stderr, "%s %3.0f%% (%lld/%lld) %.1f %s/s %.1fs\n", label_.c_str(), pct,
-                 static_cast<long long>(done_), static_cast<long long>(total_), rate, unit_.c_str(), t);
+    std::fprintf(stderr, "%s %3.0f%% (%lld/%lld) %s %s/s %.1fs\n", label_.c_str(), pct,
+                 static_cast<long long>(done_), static_cast<long long>(total_), rate.c_str(), unit_.c_str(), t);
   }
   std::fflush(stderr);
 }

@@ -295,8 +295,9 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
         for (const auto& wmsg : d["warnings"]) x.paragraphs.push_back("Warning: " + wmsg.get<std::string>());
     }
     x.figures.push_back({JoinPath(out, "sections/" + id + ".svg"), "Profile cut from the surface mesh with the water level"});
-    x.figures.push_back({JoinPath(out, "discharge/" + id + "/discharge.svg"),
-                         "Velocity distribution along the section (filled stations marked)"});
+    if (!e.contains("discharge_error"))  // a section without tracks has no velocity figure (said above)
+      x.figures.push_back({JoinPath(out, "discharge/" + id + "/discharge.svg"),
+                           "Velocity distribution along the section (filled stations marked)"});
     r.sections.push_back(x);
   }
 

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "core/stats.h"
 
 namespace rivermetry::discharge {
 
@@ -90,16 +91,6 @@ Json DischargeOptions::ToJson() const {
 }
 
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + m, v.end());
-  const double hi = v[m];
-  if (v.size() % 2) return hi;
-  const double lo = *std::max_element(v.begin(), v.begin() + m);
-  return 0.5 * (lo + hi);
-}
 
 // Small-sample factor t(0.975, n - 1) / 1.96 for the standard uncertainty of a station's median: a station with
 // few tracks has a poorly known spread, so its uncertainty is widened (Student t).

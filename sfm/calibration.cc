@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/stats.h"
 
 namespace rivermetry {
 
@@ -244,12 +245,6 @@ Camera CameraFromRun(const CalibRun& run, int w, int h) {
   return cam;
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 std::string CountsText(const CalibrationReport& c) {
   return fmt::format("{} frames examined, board found in {}, {} near-duplicates merged, {} blurred, {} too oblique, {} poor fit",
                      c.frames_examined, c.boards_detected, c.duplicates_merged, c.views_blurred, c.views_oblique,
@@ -287,7 +282,7 @@ CalibrationReport CalibrateFromDetections(std::vector<CalibrationView> detection
   // Blur: relative to the median sharpness of the detected views.
   std::vector<double> sharp;
   for (const auto& v : detections) sharp.push_back(v.sharpness);
-  const double sharp_thr = o.min_relative_sharpness * Median(sharp);
+  const double sharp_thr = sharp.empty() ? 0.0 : o.min_relative_sharpness * Median(sharp);
   std::vector<int> candidates;
   for (size_t i = 0; i < detections.size(); ++i) {
     if (detections[i].sharpness < sharp_thr) {

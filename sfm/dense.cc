@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/stats.h"
 
 namespace rivermetry {
 
@@ -72,12 +73,6 @@ struct Candidate {
   uint8_t rgb[3];
 };
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1)));
@@ -132,7 +127,7 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       if (z > 0) v.depths.push_back(z);
     }
   for (auto& v : views) {
-    v.median_depth = Median(v.depths);
+    v.median_depth = v.depths.empty() ? 0.0 : Median(v.depths);
     if (v.median_depth > 0) gsds.push_back(v.median_depth / v.image->camera.fx);
   }
   rep.median_gsd_m = Median(gsds);

@@ -23,15 +23,6 @@ std::string F(const Json& v, int prec = 3) {
   return "n/a";
 }
 
-double Num(const Json& j, const std::vector<std::string>& path, double fallback = std::nan("")) {
-  const Json* cur = &j;
-  for (const auto& k : path) {
-    if (!cur->is_object() || !cur->contains(k)) return fallback;
-    cur = &(*cur)[k];
-  }
-  return cur->is_number() ? cur->get<double>() : fallback;
-}
-
 // Plan view: section lines, water-line points, and the filtered track velocities as arrows.
 void PlanView(const std::string& out_dir, const std::string& svg_path) {
   SvgPlot plot("Plan view: tracks (velocity x 5 s), section lines", "easting (m)", "northing (m)");

@@ -1,8 +1,8 @@
 // `rivermetry calibrate` — lens calibration from a chessboard video or a folder of photos.
 //
 //   rivermetry calibrate --video board.mkv --pattern 9x6 --square-size-m 0.025 --out calib/
-//   rivermetry calibrate --images photos/ --pattern 9x6 --square-size-m 0.03 --out calib/ \
-//       --sensor-width-mm 6.17 --sensor-height-mm 4.55
+//   rivermetry calibrate --images photos/ --pattern 9x6 --square-size-m 0.03 --out calib/
+//       --sensor-width-mm 6.17 --sensor-height-mm 4.55   (one command line)
 //
 // Writes camera.yaml (OpenCV), camera_colmap.txt, interior_orientation.yaml (with a sensor size),
 // calibration_report.json, views.csv, coverage.png, distortion.png and options.json into --out.

@@ -48,11 +48,6 @@ double Parabola(double l, double c, double r) {
   return std::abs(off) <= 1.0 ? off : 0.0;
 }
 
-double Gaussian(double l, double c, double r) {
-  if (l <= 0 || c <= 0 || r <= 0) return Parabola(l, c, r);
-  return Parabola(std::log(l), std::log(c), std::log(r));
-}
-
 
 // 2D quadratic through the 3x3 neighbourhood of the peak (with the cross term: the correlation peak of a
 // real texture is tilted, and separable 1D fits are then biased). On log scores for the Gaussian variant.

@@ -129,72 +129,82 @@ Camera Camera::FromK(const Eigen::Matrix3d& K, const std::vector<double>& dist, 
 
 // ---------------------------------------------------------------- OpenCV YAML
 namespace {
-// Reads an `!!opencv-matrix` node after checking rows, cols, dt and the data length, so that a garbled size
-// cannot make OpenCV allocate gigabytes (found by fuzz_camera: "cols: )" asked for 48 GB). An absent node
-// gives an empty matrix.
-cv::Mat ReadSmallOpenCvMatrix(const cv::FileNode& node, const std::string& path, const char* key) {
-  if (node.empty() || node.isNone()) return cv::Mat();
-  if (!node.isMap()) ThrowInput("{}: '{}' is not an OpenCV matrix (rows, cols, dt, data)", path, key);
-  const cv::FileNode rows = node["rows"], cols = node["cols"], dt = node["dt"], data = node["data"];
-  if (!rows.isInt() || !cols.isInt()) ThrowInput("{}: '{}' needs integer 'rows' and 'cols'", path, key);
-  const int r = int(rows), c = int(cols);
+// The file is parsed with yaml-cpp, not cv::FileStorage: FileStorage hung (> 10 s) on a 63-byte garbled file
+// found by fuzz_camera, allocated 48 GB for "cols: )" and threw std::length_error on a garbled key.
+// Reads an `!!opencv-matrix` mapping (rows, cols, dt, data) after checking the sizes against the data, into
+// row-major doubles. An absent node gives an empty vector.
+std::vector<double> ReadSmallOpenCvMatrix(const YAML::Node& node, const std::string& path, const char* key,
+                                          int* rows_out, int* cols_out) {
+  *rows_out = *cols_out = 0;
+  if (!node || node.IsNull()) return {};
+  if (!node.IsMap()) ThrowInput("{}: '{}' is not an OpenCV matrix (rows, cols, dt, data)", path, key);
+  const YAML::Node rows = node["rows"], cols = node["cols"], dt = node["dt"], data = node["data"];
+  int r = 0, c = 0;
+  try {
+    if (!rows || !cols || !rows.IsScalar() || !cols.IsScalar()) throw YAML::Exception(YAML::Mark(), "");
+    r = rows.as<int>();
+    c = cols.as<int>();
+  } catch (const YAML::Exception&) {
+    ThrowInput("{}: '{}' needs integer 'rows' and 'cols'", path, key);
+  }
   if (r < 1 || r > 16 || c < 1 || c > 16)
     ThrowInput("{}: '{}' has {}x{} elements (expected at most 16x16)", path, key, r, c);
-  if (!dt.isString() || (dt.string() != "d" && dt.string() != "f"))
+  if (!dt || !dt.IsScalar() || (dt.Scalar() != "d" && dt.Scalar() != "f"))
     ThrowInput("{}: '{}' dt must be 'd' or 'f'", path, key);
-  if (!data.isSeq() || data.size() != size_t(r) * size_t(c))
+  if (!data || !data.IsSequence() || data.size() != size_t(r) * size_t(c))
     ThrowInput("{}: '{}' data must be a list of {} numbers", path, key, r * c);
-  cv::Mat m(r, c, CV_64F);
-  for (int i = 0; i < r * c; ++i) {
-    const cv::FileNode v = data[i];
-    if (!v.isInt() && !v.isReal()) ThrowInput("{}: '{}' element {} is not a number", path, key, i);
-    m.at<double>(i / c, i % c) = double(v);
+  std::vector<double> m(size_t(r) * size_t(c));
+  for (size_t i = 0; i < m.size(); ++i) {
+    const YAML::Node v = data[i];
+    if (!v.IsScalar()) ThrowInput("{}: '{}' element {} is not a number", path, key, i);
+    m[i] = ParseDouble(v.Scalar(), fmt::format("{}: '{}' element {}", path, key, i));
   }
+  *rows_out = r;
+  *cols_out = c;
   return m;
+}
+
+int ReadImageSize(const YAML::Node& root, const char* key, const std::string& path) {
+  const YAML::Node n = root[key];
+  if (!n) ThrowInput("{}: missing field 'image_width' or 'image_height'", path);
+  if (!n.IsScalar()) ThrowInput("{}: image_width and image_height must be integers", path);
+  return static_cast<int>(ParseInt(n.Scalar(), fmt::format("{}: {}", path, key)));
 }
 }  // namespace
 
 Camera ReadOpenCvCameraYaml(const std::string& path) {
   RequireReadableFile(path);
-  cv::FileStorage fs;
+  std::string text = ReadFileToString(path, uint64_t(1) << 20);
+  // OpenCV writes "%YAML:1.0", which is not YAML's directive syntax: drop that first line.
+  if (text.rfind("%YAML", 0) == 0) {
+    const size_t nl = text.find('\n');
+    text = nl == std::string::npos ? std::string() : text.substr(nl + 1);
+  }
+  YAML::Node root;
   try {
-    if (!fs.open(path, cv::FileStorage::READ)) ThrowInput("{}: cannot be parsed as OpenCV YAML/JSON", path);
-  } catch (const cv::Exception& e) {
-    ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.err);
-  } catch (const std::exception& e) {  // cv::FileStorage can throw std::length_error on garbled keys (fuzz_camera)
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
     ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.what());
   }
-  cv::Mat K, D;
-  int w = 0, h = 0;
+  if (!root.IsMap()) ThrowInput("{}: cannot be parsed as an OpenCV camera file (no mapping of fields)", path);
+  std::vector<double> Kv, dist;
+  int w = 0, h = 0, kr = 0, kc = 0, dr = 0, dc = 0;
   try {
-    K = ReadSmallOpenCvMatrix(fs["camera_matrix"], path, "camera_matrix");
-    if (K.empty()) ThrowInput("{}: missing field 'camera_matrix'", path);
-    if (K.rows != 3 || K.cols != 3) ThrowInput("{}: camera_matrix must be 3x3, found {}x{}", path, K.rows, K.cols);
-    D = ReadSmallOpenCvMatrix(fs["distortion_coefficients"], path, "distortion_coefficients");
-    if (D.empty()) D = ReadSmallOpenCvMatrix(fs["dist_coeffs"], path, "dist_coeffs");
-    if (fs["image_width"].empty() || fs["image_height"].empty())
-      ThrowInput("{}: missing field 'image_width' or 'image_height'", path);
-    if (!fs["image_width"].isInt() || !fs["image_height"].isInt())
-      ThrowInput("{}: image_width and image_height must be integers", path);
-    fs["image_width"] >> w;
-    fs["image_height"] >> h;
-  } catch (const cv::Exception& e) {
-    ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.err);
+    Kv = ReadSmallOpenCvMatrix(root["camera_matrix"], path, "camera_matrix", &kr, &kc);
+    if (Kv.empty()) ThrowInput("{}: missing field 'camera_matrix'", path);
+    if (kr != 3 || kc != 3) ThrowInput("{}: camera_matrix must be 3x3, found {}x{}", path, kr, kc);
+    dist = ReadSmallOpenCvMatrix(root["distortion_coefficients"], path, "distortion_coefficients", &dr, &dc);
+    if (dist.empty()) dist = ReadSmallOpenCvMatrix(root["dist_coeffs"], path, "dist_coeffs", &dr, &dc);
+    w = ReadImageSize(root, "image_width", path);
+    h = ReadImageSize(root, "image_height", path);
   } catch (const InputError&) {
     throw;
-  } catch (const std::exception& e) {
+  } catch (const YAML::Exception& e) {
     ThrowInput("{}: not a valid OpenCV camera file ({})", path, e.what());
   }
-  K.convertTo(K, CV_64F);
   Eigen::Matrix3d Ke;
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) Ke(r, c) = K.at<double>(r, c);
-  std::vector<double> dist;
-  if (!D.empty()) {
-    D.convertTo(D, CV_64F);
-    D = D.reshape(1, 1);
-    for (int i = 0; i < D.cols; ++i) dist.push_back(D.at<double>(0, i));
-  }
+    for (int c = 0; c < 3; ++c) Ke(r, c) = Kv[size_t(r) * 3 + c];
   if (!(dist.empty() || dist.size() == 4 || dist.size() == 5 || dist.size() == 8 || dist.size() == 12 ||
         dist.size() == 14))
     ThrowInput("{}: distortion_coefficients has {} values (expected 4, 5, 8, 12 or 14)", path, dist.size());

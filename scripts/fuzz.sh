@@ -20,12 +20,16 @@ FUZZ_WORK=${FUZZ_WORK:-$BUILD_DIR/fuzz_work}
 ALL_TARGETS="fuzz_ply fuzz_camera fuzz_csv fuzz_colmap fuzz_json fuzz_exif fuzz_project"
 TARGETS=${*:-$ALL_TARGETS}
 
+# FUZZ_OPT: optimisation flags of the fuzz build (CI uses -O1 -g0 for a quicker build; default -O2 -g).
+FUZZ_OPT=${FUZZ_OPT:--O2 -g}
 if [ ! -f "$BUILD_DIR/build.ninja" ]; then
   CC=clang-14 CXX=clang++-14 cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DRIVERMETRY_FUZZ=ON \
-    -DRIVERMETRY_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link -DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link
+    -DRIVERMETRY_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=None \
+    "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link $FUZZ_OPT" "-DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link $FUZZ_OPT"
 fi
 nice -n "$NICE" ninja -C "$BUILD_DIR" -j"$JOBS" $TARGETS
+echo "== fuzz targets built"
+
 
 # Per-target input size caps (bytes): big enough for real headers and a few records.
 max_len() {

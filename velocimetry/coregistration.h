@@ -1,8 +1,10 @@
 // Co-registration of a moving camera's frames (hovering UAV) to a reference frame, on stable ground.
 //
-// Features are detected outside the water mask (the mask is dilated first, so features on the water's edge
-// are excluded too), described (ORB by default; SIFT, AKAZE, or Harris corners with ORB descriptors),
-// matched with Lowe's ratio test and optionally a back-and-forth (cross) check, and a RANSAC homography is
+// Points are taken outside the water mask (the mask is dilated first, so features on the water's edge are
+// excluded too). By default (`lk`) Shi-Tomasi corners of the reference, spread over the stable ground, are
+// followed into each frame by pyramidal Lucas-Kanade from the reference itself (forward-backward checked);
+// alternatively features are described (ORB, SIFT, AKAZE, or Harris corners with ORB descriptors) and
+// matched with Lowe's ratio test and optionally a back-and-forth (cross) check. A RANSAC homography is
 // fitted. The homography is estimated between UNDISTORTED pixel coordinates (keypoints are undistorted with
 // the camera model first), so `ref_from_frame` maps an undistorted pixel of the frame to the undistorted
 // pixel of the reference frame: lens distortion is handled once, in the same place as for the tracks.
@@ -39,7 +41,7 @@ struct CoregistrationOptions {
   double lk_max_fb_error_px = 0.5;  // lk: forward-backward disagreement above this drops a point (0: no check)
   double ratio_test = 0.8;          // Lowe's ratio: best / second best descriptor distance must be below
   bool back_and_forth = false;      // keep only matches that are also best in the reverse direction
-  bool frame_to_frame = false;      // chain frame-to-frame homographies instead of matching the reference
+  bool frame_to_frame = false;      // descriptors: chain frame-to-frame homographies instead of the reference
   int min_good_matches = 30;        // after the ratio test
   int min_inliers = 20;             // RANSAC inliers
   double min_inlier_ratio = 0.25;   // inliers / good matches

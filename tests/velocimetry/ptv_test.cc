@@ -13,6 +13,7 @@
 #include "core/file_util.h"
 #include "synthetic.h"
 #include "tests/test_util.h"
+#include "tests/velocimetry/speed_errors.h"
 #include "velocimetry/coregistration.h"
 #include "velocimetry/frame_source.h"
 #include "velocimetry/ptv.h"
@@ -253,25 +254,10 @@ TEST(TrackFilters, PaperFiltersOnHandMadeTracks) {
   EXPECT_EQ(ImageTrackFilter(make(one_turn), 20, o), "direction_range");
 }
 
-struct SpeedErrors {
-  double median = 1, p90 = 1;
-  int n = 0;
-};
+using testing::SpeedErrors;
 
 SpeedErrors Evaluate(const ParticleScene& s, const PtvResult& r) {
-  std::vector<double> e;
-  for (const auto& v : r.velocities) {
-    if (!v.rejected_by.empty()) continue;
-    const Eigen::Vector2d truth = s.Velocity(v.center_in_world.head<2>());
-    e.push_back(std::abs(v.speed_m_s - truth.norm()) / truth.norm());
-  }
-  SpeedErrors out;
-  out.n = int(e.size());
-  if (e.empty()) return out;
-  std::sort(e.begin(), e.end());
-  out.median = e[e.size() / 2];
-  out.p90 = e[size_t(0.9 * (e.size() - 1))];
-  return out;
+  return testing::RelativeSpeedErrors(r, [&](const Eigen::Vector2d& xy) { return s.Velocity(xy); });
 }
 
 class PtvSynthetic : public ::testing::TestWithParam<const char*> {};

@@ -13,6 +13,7 @@
 #include "simulation/survey.h"
 #include "simulation/video.h"
 #include "tests/test_util.h"
+#include "tests/velocimetry/speed_errors.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/ptv_io.h"
 #include "velocimetry/resection.h"
@@ -54,25 +55,10 @@ class VirtualRiverPtv : public ::testing::Test {
       }
     return m;
   }
-  struct Errors {
-    double median = 1, p90 = 1;
-    int n = 0;
-  };
+  using Errors = testing::SpeedErrors;
   static Errors Evaluate(const PtvResult& r) {
-    std::vector<double> e;
-    for (const auto& v : r.velocities) {
-      if (!v.rejected_by.empty()) continue;
-      const Eigen::Vector2d truth = river_->SurfaceVelocity(v.center_in_world.x(), v.center_in_world.y());
-      if (truth.norm() < 1e-6) continue;
-      e.push_back(std::abs(v.speed_m_s - truth.norm()) / truth.norm());
-    }
-    Errors out;
-    out.n = int(e.size());
-    if (e.empty()) return out;
-    std::sort(e.begin(), e.end());
-    out.median = e[e.size() / 2];
-    out.p90 = e[size_t(0.9 * (e.size() - 1))];
-    return out;
+    return testing::RelativeSpeedErrors(
+        r, [](const Eigen::Vector2d& xy) { return river_->SurfaceVelocity(xy.x(), xy.y()); });
   }
   static const VideoViewTruth& View(const std::string& name) {
     for (const auto& v : report_->views)

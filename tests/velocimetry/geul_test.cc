@@ -1,7 +1,16 @@
 // Real data: the Geul bank-camera video with six surveyed GCPs (pyorc example, ../shared/data/geul).
+#include <algorithm>
+#include <cmath>
 #include <iostream>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "core/geometry.h"
+#include "core/stats.h"
 
 #include "core/config.h"
 #include "tests/test_util.h"
@@ -78,6 +87,61 @@ TEST(Geul, PtvOnTheRealVideo) {
   // Plausible for this small stream: decimetres per second.
   EXPECT_GT(rep.speed_median_m_s, 0.05);
   EXPECT_LT(rep.speed_median_m_s, 1.5);
+
+  // Independent check of what the tracker follows: OpenCV's dense Farneback flow between consecutive
+  // frames, sampled along every kept track and georeferenced on the same water plane, must give the same
+  // velocity. (It does: the texture here is ripples without floating tracers, and both methods see it
+  // move at ~0.2 m/s towards 10-25 deg azimuth, 40-50 deg off the bank line at 332 deg; docs/velocimetry.md.)
+  // Measured: speed ratio 1.12, direction difference 14.5 deg (median over the 10 kept tracks).
+  std::vector<cv::Mat> gray;
+  {
+    cv::VideoCapture cap(o.frames.path);
+    cv::Mat f;
+    while (cap.read(f)) {
+      cv::Mat g;
+      cv::cvtColor(f, g, cv::COLOR_BGR2GRAY);
+      gray.push_back(g);
+    }
+  }
+  ASSERT_EQ(gray.size(), 10u);
+  std::vector<cv::Mat> flows(gray.size() - 1);
+  for (size_t i = 0; i + 1 < gray.size(); ++i)
+    cv::calcOpticalFlowFarneback(gray[i], gray[i + 1], flows[i], 0.5, 4, 21, 5, 7, 1.5, 0);
+  auto on_water = [&](const Eigen::Vector2d& px) {
+    return IntersectRayPlane(PixelRayInWorld(in.camera, in.cam_from_world, px), in.water_plane_in_world).point;
+  };
+  std::vector<double> speed_ratio, direction_diff;
+  for (size_t t = 0; t < r.tracks.size(); ++t) {
+    const TrackVelocity& v = r.velocities[t];
+    if (!v.rejected_by.empty()) continue;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int steps = 0;
+    for (const TrackPoint& p : r.tracks[t].points) {
+      if (p.seq + 1 >= int(gray.size())) continue;
+      const int x = int(std::lround(p.pixel.x())), y = int(std::lround(p.pixel.y()));
+      std::vector<double> fx, fy;  // median flow in a 9x9 window around the track point
+      for (int dy = -4; dy <= 4; ++dy)
+        for (int dx = -4; dx <= 4; ++dx) {
+          const cv::Vec2f f = flows[p.seq].at<cv::Vec2f>(std::clamp(y + dy, 0, 1079), std::clamp(x + dx, 0, 1919));
+          fx.push_back(f[0]);
+          fy.push_back(f[1]);
+        }
+      const Eigen::Vector2d flow(Median(fx), Median(fy));
+      const Eigen::Vector3d a = on_water(p.pixel), b = on_water(p.pixel + flow);
+      sum += (b - a).head<2>() * rep.frames.effective_frame_rate_hz;
+      ++steps;
+    }
+    ASSERT_GT(steps, 0);
+    const Eigen::Vector2d dense = sum / steps;
+    speed_ratio.push_back(dense.norm() / v.speed_m_s);
+    const double az = std::atan2(dense.x(), dense.y()) * 180 / M_PI;
+    direction_diff.push_back(std::abs(std::remainder(az - v.direction_deg, 360.0)));
+  }
+  const double ratio = Median(speed_ratio), ddir = Median(direction_diff);
+  std::cout << "geul dense-flow check over " << speed_ratio.size() << " kept tracks: speed ratio (Farneback / PTV) "
+            << "median " << ratio << ", direction difference median " << ddir << " deg\n";
+  EXPECT_NEAR(ratio, 1.0, 0.25);
+  EXPECT_LT(ddir, 20.0);
   WritePtvOutputs(::rivermetry::testing::TempDir("geul_ptv"), o, r, cfg.crs, Json::object());
 }
 

@@ -56,6 +56,7 @@ class VirtualRiverPtv : public ::testing::Test {
     return m;
   }
   using Errors = testing::SpeedErrors;
+  static Errors RunFixedView(const VideoReport& videos, const std::string& dir, const std::string& label);
   static Errors Evaluate(const PtvResult& r) {
     return testing::RelativeSpeedErrors(
         r, [](const Eigen::Vector2d& xy) { return river_->SurfaceVelocity(xy.x(), xy.y()); });
@@ -73,63 +74,80 @@ VirtualRiver* VirtualRiverPtv::river_ = nullptr;
 VideoReport* VirtualRiverPtv::report_ = nullptr;
 std::string* VirtualRiverPtv::dir_ = nullptr;
 
-TEST_F(VirtualRiverPtv, FixedObliqueViewWithResection) {
-  const VideoViewTruth& view = View("fixed");
-  // GCP pixels with 0.3 px noise.
+// The fixed bank camera of `videos` (rendered into `dir`): pose by resection from the GCP pixels (0.3 px
+// noise) when the view's GCPs allow it, search mask from the bed mesh, PTV with the default options.
+VirtualRiverPtv::Errors VirtualRiverPtv::RunFixedView(const VideoReport& videos, const std::string& dir,
+                                                     const std::string& label) {
+  const VideoViewTruth* view = nullptr;
+  for (const auto& v : videos.views)
+    if (v.name == "fixed") view = &v;
+  if (view == nullptr) throw std::runtime_error("no fixed view");
   std::vector<GcpPixel> gcps;
   std::map<std::string, Eigen::Vector3d> world;
   for (const auto& g : river_->Gcps()) world[g.id] = g.point_in_world;
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0, 0.3);
-  for (const auto& o : ReadImageObservations(*dir_ + "/video_fixed_gcp_observations.csv"))
+  for (const auto& o : ReadImageObservations(dir + "/video_fixed_gcp_observations.csv"))
     gcps.push_back({o.id, world.at(o.id), o.pixel + Eigen::Vector2d(noise(rng), noise(rng))});
   PtvInputs in;
-  in.camera = view.camera;
-  in.cam_from_world = view.cam_from_world.front();
+  in.camera = view->camera;
+  in.cam_from_world = view->cam_from_world.front();
   // Resection when the view's GCPs allow it; the gates must refuse a view with too few or (nearly)
-  // collinear GCPs (the small preset's fixed view sees its GCPs along one bank).
+  // collinear GCPs (the fixed view sees its GCPs along one bank).
   try {
-    const ResectionReport rr = ResectCamera(view.camera, gcps);
-    const double pose_error_m = (rr.center_in_world - CameraCenterInWorld(view.cam_from_world.front())).norm();
-    std::cout << "fixed view resection: " << gcps.size() << " GCPs, RMS " << rr.rms_px << " px, centre error "
+    const ResectionReport rr = ResectCamera(view->camera, gcps);
+    const double pose_error_m = (rr.center_in_world - CameraCenterInWorld(view->cam_from_world.front())).norm();
+    std::cout << label << " resection: " << gcps.size() << " GCPs, RMS " << rr.rms_px << " px, centre error "
               << pose_error_m * 100 << " cm (reported std " << rr.center_std_m.transpose() * 100 << " cm)\n";
     EXPECT_LT(pose_error_m, 0.05);
     in.cam_from_world = rr.cam_from_world;
   } catch (const InputError& e) {
-    std::cout << "fixed view: resection refused (" << e.what() << "); using the true pose\n";
+    std::cout << label << ": resection refused (" << e.what() << "); using the true pose\n";
   }
   in.water_plane_in_world = river_->WaterPlane();
   SearchMaskOptions mo;
   mo.water_level_m = river_->WaterLevel();
   mo.erode_px = 3;
   SearchMaskReport mr;
-  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, BedMesh(), mo, &mr);
-  ASSERT_GT(mr.mask_fraction, 0.05);
+  in.search_mask = MaskFromMesh(view->camera, in.cam_from_world, BedMesh(), mo, &mr);
+  EXPECT_GT(mr.mask_fraction, 0.05);
   PtvOptions o;
-  o.frames.path = *dir_ + "/" + view.video_file;
+  o.frames.path = dir + "/" + view->video_file;
   const PtvResult r = RunPtv(in, o);
-  {
-    // Error distribution against the true speed (diagnostic).
-    std::vector<std::pair<double, double>> ev;
-    for (const auto& v : r.velocities) {
-      if (!v.rejected_by.empty()) continue;
-      const double t = river_->SurfaceVelocity(v.center_in_world.x(), v.center_in_world.y()).norm();
-      ev.emplace_back(t, (v.speed_m_s - t) / t);
-    }
-    std::sort(ev.begin(), ev.end(), [](const auto& a, const auto& b) { return std::abs(a.second) > std::abs(b.second); });
-    for (size_t i = 0; i < std::min<size_t>(ev.size(), 5); ++i)
-      std::cout << "  worst: true " << ev[i].first << " m/s, rel. error " << ev[i].second * 100 << " %\n";
-  }
   const Errors e = Evaluate(r);
-  std::cout << "fixed view PTV: " << r.report.frames.frames_delivered << " frames, " << r.report.tracks_total
-            << " tracks, " << e.n << " kept; median relative speed error " << e.median * 100 << " %, p90 "
-            << e.p90 * 100 << " %\n";
+  std::cout << label << " PTV: " << view->camera.width << "x" << view->camera.height << ", "
+            << r.report.frames.frames_delivered << " frames, " << r.report.tracks_total << " tracks, " << e.n
+            << " kept; median relative speed error " << e.median * 100 << " %, p90 " << e.p90 * 100 << " %\n";
+  WritePtvOutputs(testing::TempDir(label + "_out"), o, r, "EPSG:32633", Json::object());
+  return e;
+}
+
+TEST_F(VirtualRiverPtv, FixedObliqueViewWithResection) {
+  const Errors e = RunFixedView(*report_, *dir_, "fixed_small");
   EXPECT_GT(e.n, 30);
   EXPECT_LT(e.median, 0.02);
-  // The target is p90 <= 6 %; measured here ~9.6 % on the small 640x360 preset (1 px ~ 5-10 cm on the
-  // far side of this oblique view). Asserted at the level reached so that a regression fails.
+  // Measured 8.4-9.8 % on the small 640x360 preset (1 px ~ 5-10 cm on the far side of this oblique view);
+  // asserted at the level reached so that a regression fails. The p90 <= 6 % is asserted at the
+  // resolution of a real bank camera in the next test.
   EXPECT_LT(e.p90, 0.11);
-  WritePtvOutputs(testing::TempDir("ptv_virtual_river_fixed_out"), o, r, "EPSG:32633", Json::object());
+}
+
+// The same fixed view rendered as a real bank camera records it: 1920x1080 at 25 fps (the `reach` preset's
+// video camera and particles), 4 s. The targets: median <= 2 %, p90 <= 6 %.
+TEST_F(VirtualRiverPtv, FixedObliqueViewFullHd) {
+  const SurveyOptions so = SurveyPreset("reach");
+  VideoOptions vo = so.video;
+  vo.duration_s = 4.0;
+  const std::string dir = testing::TempDir("ptv_virtual_river_full_hd");
+  const Appearance appearance(*river_, AppearanceOptions{});
+  std::vector<VideoViewOptions> views = DefaultVideoViews(*river_, so);
+  views.resize(1);  // the fixed view only
+  ASSERT_EQ(views.front().name, "fixed");
+  const VideoReport videos = RenderVideos(*river_, appearance, views, vo, dir);
+  const Errors e = RunFixedView(videos, dir, "fixed_full_hd");
+  EXPECT_GT(e.n, 300);
+  EXPECT_LT(e.median, 0.02);
+  EXPECT_LT(e.p90, 0.06);
 }
 
 TEST_F(VirtualRiverPtv, HoveringUavWithCoregistration) {

@@ -24,6 +24,10 @@ void DenseOptions::Check() const {
   RM_CHECK_OPTION(pairs_per_image >= 1, "pairs_per_image", pairs_per_image);
   RM_CHECK_OPTION(min_baseline_ratio > 0, "min_baseline_ratio", min_baseline_ratio);
   RM_CHECK_OPTION(max_baseline_ratio > min_baseline_ratio, "max_baseline_ratio", max_baseline_ratio);
+  RM_CHECK_OPTION(same_direction_max_baseline_ratio >= 0, "same_direction_max_baseline_ratio",
+                  same_direction_max_baseline_ratio);
+  RM_CHECK_OPTION(same_direction_max_angle_deg >= 0 && same_direction_max_angle_deg < 90,
+                  "same_direction_max_angle_deg", same_direction_max_angle_deg);
   RM_CHECK_OPTION(min_shared_points >= 1, "min_shared_points", min_shared_points);
   RM_CHECK_OPTION(block_size >= 1 && block_size % 2 == 1 && block_size <= 21, "block_size", block_size);
   RM_CHECK_OPTION(uniqueness_ratio >= 0 && uniqueness_ratio <= 100, "uniqueness_ratio", uniqueness_ratio);
@@ -131,29 +135,48 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     if (v.median_depth > 0) gsds.push_back(v.median_depth / v.image->camera.fx);
   }
   rep.median_gsd_m = Median(gsds);
+  std::vector<double> median_depths;
+  for (const auto& v : views)
+    if (v.median_depth > 0) median_depths.push_back(v.median_depth);
+  const double network_depth = Median(median_depths);
   if (!(rep.median_gsd_m > 0)) ThrowProcessing("dense: no sparse point in front of any camera (depth range unknown)");
   rep.voxel_m = o.voxel_m > 0 ? o.voxel_m : rep.median_gsd_m / o.downscale;
   const LocalFrame frame = LocalFrame::AroundPoints(centers);
 
   // ---- pair selection
+  auto axis_angle = [&](int i, int j) {  // angle between the optical axes, degrees
+    const double c = views[i].R.row(2).dot(views[j].R.row(2));
+    return std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / kPi;
+  };
   std::set<std::pair<int, int>> pair_set;
   std::map<std::pair<int, int>, std::pair<int, double>> pair_info;
   for (int i = 0; i < n; ++i) {
     std::vector<std::tuple<double, int, int, double>> cand;  // score, j, shared, ratio
+    std::tuple<double, int, int, double> same_direction{0.0, -1, 0, 0.0};  // best same-direction partner
     for (int j = 0; j < n; ++j) {
       if (j == i || views[i].median_depth <= 0) continue;
       int shared = 0;
       for (uint64_t id : views[i].sparse_ids) shared += views[j].sparse_ids.count(id);
       if (shared < o.min_shared_points) continue;
       const double ratio = (views[i].center - views[j].center).norm() / views[i].median_depth;
-      if (ratio < o.min_baseline_ratio || ratio > o.max_baseline_ratio) continue;
-      cand.emplace_back(shared * std::min(1.0, ratio / 0.15), j, shared, ratio);
+      if (ratio < o.min_baseline_ratio) continue;
+      if (ratio <= o.max_baseline_ratio) cand.emplace_back(shared * std::min(1.0, ratio / 0.15), j, shared, ratio);
+      if (ratio <= o.same_direction_max_baseline_ratio && axis_angle(i, j) < o.same_direction_max_angle_deg &&
+          shared > std::get<2>(same_direction))
+        same_direction = {double(shared), j, shared, ratio};
     }
     std::sort(cand.begin(), cand.end(), [](const auto& a, const auto& b) { return std::get<0>(a) > std::get<0>(b); });
-    for (int k = 0; k < static_cast<int>(cand.size()) && k < o.pairs_per_image; ++k) {
-      const int j = std::get<1>(cand[k]);
+    if (static_cast<int>(cand.size()) > o.pairs_per_image) cand.resize(o.pairs_per_image);
+    // An image whose partners all look in other directions (an oblique photo among nadir ones) also gets
+    // its best partner looking the same way: only such a pair sees the ground the oblique photos add.
+    const bool has_same_direction = std::any_of(cand.begin(), cand.end(), [&](const auto& c) {
+      return axis_angle(i, std::get<1>(c)) < o.same_direction_max_angle_deg;
+    });
+    if (!has_same_direction && std::get<1>(same_direction) >= 0) cand.push_back(same_direction);
+    for (const auto& c : cand) {
+      const int j = std::get<1>(c);
       const auto key = std::make_pair(std::min(i, j), std::max(i, j));
-      if (pair_set.insert(key).second) pair_info[key] = {std::get<2>(cand[k]), std::get<3>(cand[k])};
+      if (pair_set.insert(key).second) pair_info[key] = {std::get<2>(c), std::get<3>(c)};
     }
   }
   if (pair_set.empty())
@@ -222,27 +245,81 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     const double tx = P2.at<double>(0, 3), ty = P2.at<double>(1, 3);
     const bool vertical = std::fabs(ty) > std::fabs(tx);
     const bool standard = vertical ? ty < 0 : tx < 0;  // camera A is the "left" (or "upper") image
-    const double baseline = std::hypot(tx, ty) / f;
     // rectified rotations: ray_in_rect = Ri * ray_in_cam
     Eigen::Matrix3d eR1, eR2;
     cv::cv2eigen(R1, eR1);
     cv::cv2eigen(R2, eR2);
-    // disparity range from the sparse depths seen by A
-    std::vector<double> zs = A.depths;
-    const double zmin = Percentile(zs, 0.02) * (1 - o.depth_margin), zmax = Percentile(zs, 0.98) * (1 + o.depth_margin);
-    const double dmin = f * baseline / zmax, dmax = f * baseline / std::max(zmin, 1e-6);
-    const int min_disp = static_cast<int>(std::floor(dmin));
-    int num_disp = static_cast<int>(std::ceil((dmax - min_disp) / 16.0)) * 16;
-    num_disp = std::max(num_disp, 16);
-    // OpenCV 4.6 SGBM aborts (an exception thrown during cleanup -> std::terminate) when the disparity range
-    // does not fit the image: check the range against the matched dimension first.
+    View& L = standard ? A : B;
+    View& Rv = standard ? B : A;
+    const Eigen::Matrix3d& RL = standard ? eR1 : eR2;
+    const Eigen::Matrix3d& RR = standard ? eR2 : eR1;
+    const int il = standard ? ia : ib, ir = standard ? ib : ia;
     const int match_width = vertical ? size.height : size.width;
-    const int max_num_disp = std::min(16 * 40, (match_width / 2) / 16 * 16);
-    if (max_num_disp < 16 || num_disp > max_num_disp || min_disp + num_disp >= match_width - o.block_size) {
-      LogWarning("dense: pair {}-{} skipped: disparity range {}..{} px does not fit the {} px image",
-                 A.image->name, B.image->name, min_disp, min_disp + num_disp, match_width);
+    // The sparse points both images see, in the matching frame (columns along the baseline; transposed when
+    // vertical): left column, row and disparity. Disparity = |t| / depth in the rectified frame.
+    struct Seed {
+      double x, y, d;
+    };
+    std::vector<Seed> seeds;
+    std::vector<double> ds;
+    for (uint64_t id : A.sparse_ids) {
+      if (!B.sparse_ids.count(id)) continue;
+      const Eigen::Vector3d& X = sparse.points3d.at(id).xyz;
+      const Eigen::Vector3d pl = RL * (L.R * (X - L.center)), pr = RR * (Rv.R * (X - Rv.center));
+      if (pl.z() <= 0 || pr.z() <= 0) continue;
+      const Eigen::Vector2d ul(f * pl.x() / pl.z() + pcx, f * pl.y() / pl.z() + pcy);
+      const Eigen::Vector2d ur(f * pr.x() / pr.z() + pcx, f * pr.y() / pr.z() + pcy);
+      const Seed sd = vertical ? Seed{ul.y(), ul.x(), ul.y() - ur.y()} : Seed{ul.x(), ul.y(), ul.x() - ur.x()};
+      if (sd.d <= 0) continue;
+      seeds.push_back(sd);
+      ds.push_back(sd.d);
+    }
+    if (seeds.size() < 3) {
+      LogWarning("dense: pair {}-{} skipped: fewer than 3 shared sparse points in front of the cameras",
+                 A.image->name, B.image->name);
       progress.Increment();
       continue;
+    }
+    // Global disparity range, widened by depth_margin in depth.
+    const double dmin = Percentile(ds, 0.02) / (1 + o.depth_margin), dmax = Percentile(ds, 0.98) / (1 - o.depth_margin);
+    // Plane prior: disparity of a plane is affine in the rectified pixel, d = a x + b y + c. In an oblique pair
+    // the depth, and so the disparity, changes strongly from the top to the bottom of the image while the
+    // ground stays close to a plane: matching the residual to the plane needs a much smaller search range.
+    double pa = 0, pb = 0, pc = 0;
+    bool use_plane = false;
+    double e_lo = 0, e_hi = 0;
+    if (o.plane_prior && seeds.size() >= 10) {
+      // Least squares, then again without the seeds beyond 3 MADs of the first fit (mismatches, water).
+      std::vector<const Seed*> used_seeds;
+      for (const auto& sd : seeds) used_seeds.push_back(&sd);
+      std::vector<double> res;
+      for (int round = 0; round < 2 && used_seeds.size() >= 10; ++round) {
+        Eigen::MatrixXd M(used_seeds.size(), 3);
+        Eigen::VectorXd rhs(used_seeds.size());
+        for (size_t k = 0; k < used_seeds.size(); ++k) {
+          M.row(Eigen::Index(k)) << used_seeds[k]->x, used_seeds[k]->y, 1.0;
+          rhs(Eigen::Index(k)) = used_seeds[k]->d;
+        }
+        const Eigen::Vector3d abc = M.colPivHouseholderQr().solve(rhs);
+        pa = abc.x();
+        pb = abc.y();
+        pc = abc.z();
+        res.clear();
+        for (const Seed* sd : used_seeds) res.push_back(sd->d - (pa * sd->x + pb * sd->y + pc));
+        if (round == 1) break;
+        const double med = Median(res), mad = std::max(1.0, 1.4826 * MedianAbsoluteDeviation(res));
+        std::vector<const Seed*> kept;
+        for (size_t k = 0; k < used_seeds.size(); ++k)
+          if (std::fabs(res[k] - med) < 3 * mad) kept.push_back(used_seeds[k]);
+        used_seeds.swap(kept);
+      }
+      if (used_seeds.size() >= 10 && !res.empty()) {
+        // Residual range of the seeds, widened by 8 % of the typical disparity (relief the seeds missed).
+        const double margin = std::max(16.0, 0.08 * Median(ds));
+        e_lo = Percentile(res, 0.02) - margin;
+        e_hi = Percentile(res, 0.98) + margin;
+        use_plane = o.plane_prior && std::fabs(1 - pa) > 0.5 && (e_hi - e_lo) < 0.5 * (dmax - dmin);
+      }
     }
     cv::Mat left = standard ? ra : rb, right = standard ? rb : ra;
     cv::Mat lmask = standard ? mask1 : mask2, rmask = standard ? mask2 : mask1;
@@ -253,28 +330,12 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       cv::transpose(rmask, rmask);
     }
     const int bs = o.block_size;
-    auto sgbm = cv::StereoSGBM::create(min_disp, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
-                                       o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
-    cv::Mat disp16;
-    try {
-      sgbm->compute(left, right, disp16);
-    } catch (const cv::Exception& e) {
-      LogWarning("dense: pair {}-{} skipped: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
-      progress.Increment();
-      continue;
-    }
-    // Pixels of the left image map back to camera (standard ? A : B).
-    View& L = standard ? A : B;
-    View& Rv = standard ? B : A;
-    const Eigen::Matrix3d& RL = standard ? eR1 : eR2;
-    const Eigen::Matrix3d& RR = standard ? eR2 : eR1;
-    const int il = standard ? ia : ib, ir = standard ? ib : ia;
     size_t matched = 0;
-    // One match: left pixel (xl, y) with disparity d (matching frame, transposed when vertical); `sample`
-    // says whether it also becomes a point candidate (every sample_step-th pixel of its disparity map).
-    auto add_match = [&](double xl, int y, double d, bool sample) {
+    // One match: left pixel (xl, y) with disparity d (matching frame, transposed when vertical); `sample_x`
+    // is the column of the disparity map it came from, which decides whether it also becomes a candidate.
+    auto add_match = [&](double xl, int y, double d, int sample_x) {
       const double xr = xl - d;
-      if (xl < 0 || xl > disp16.cols - 1 || xr < 0 || !lmask.at<uint8_t>(y, static_cast<int>(xl)) ||
+      if (xl < 0 || xl > match_width - 1 || xr < 0 || !lmask.at<uint8_t>(y, static_cast<int>(xl)) ||
           !rmask.at<uint8_t>(y, static_cast<int>(xr)))
         return;
       const double x = xl;
@@ -309,7 +370,11 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       Splat(&L.depth, sc_l, static_cast<float>(zl));
       Splat(&Rv.depth, sc_r, static_cast<float>(zr));
       ++matched;
-      if (!sample) return;
+      // Candidates: every sample_step_px-th pixel at the network's typical depth, denser where the ground is
+      // farther (the far field of oblique photos, whose pixels each cover several nadir pixels of ground),
+      // sparser where it is closer, so that candidates are spread about evenly over the ground.
+      const int step = std::max(1, static_cast<int>(std::lround(o.sample_step_px * network_depth / zl)));
+      if (sample_x % step != 0 || y % step != 0) return;
       Candidate cd;
       const Eigen::Vector3d loc = frame.ToLocal(X);
       for (int k = 0; k < 3; ++k) cd.xyz[k] = static_cast<float>(loc[k]);
@@ -327,38 +392,110 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       cd.rgb[2] = bgr[0];
       cands.push_back(cd);
     };
-    for (int y = 0; y < disp16.rows; ++y) {
-      const short* drow = disp16.ptr<short>(y);
-      for (int x = 0; x < disp16.cols; ++x) {
-        const short d16 = drow[x];
-        if (d16 < min_disp * 16 || d16 <= 0) continue;
-        add_match(x, y, d16 / 16.0, x % o.sample_step_px == 0 && y % o.sample_step_px == 0);
+    dp.plane_prior = use_plane;
+    if (use_plane) {
+      // Warp the right image by the plane: W(x, y) = right(x - dp(x, y), y). SGBM then finds the residual e'
+      // with left(x) ~ W(x - e'), and the disparity is d = dp(x, y) + e' (1 - a).
+      const double k = 1 - pa;
+      cv::Mat mapx(right.size(), CV_32F), mapy(right.size(), CV_32F);
+      for (int y = 0; y < right.rows; ++y)
+        for (int x = 0; x < right.cols; ++x) {
+          mapx.at<float>(y, x) = static_cast<float>(x - (pa * x + pb * y + pc));
+          mapy.at<float>(y, x) = static_cast<float>(y);
+        }
+      cv::Mat warped;
+      cv::remap(right, warped, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+      const int min_disp = static_cast<int>(std::floor(e_lo / k));
+      const int num_disp = std::max(16, static_cast<int>(std::ceil((e_hi - e_lo) / k / 16.0)) * 16);
+      // SGBM leaves the first min_disp + num_disp columns without disparity: pad them on the left.
+      const int pad = std::max(0, min_disp + num_disp);
+      if (num_disp > 16 * 40 || num_disp >= match_width + pad - o.block_size) {
+        LogWarning("dense: pair {}-{} skipped: residual disparity range {:.0f}..{:.0f} px does not fit the {} px image",
+                   A.image->name, B.image->name, e_lo, e_hi, match_width);
+        progress.Increment();
+        continue;
       }
-    }
-    // SGBM leaves the first min_disp + num_disp columns of the left image without disparity; their matches
-    // lie in the first num_disp columns of the right image. Matching the mirrored pair (right image as the
-    // left one) recovers that band, which otherwise is a hole along the edge of every pair's overlap.
-    {
-      cv::Mat fl, fr, disp_mirror;
-      cv::flip(right, fl, 1);
-      cv::flip(left, fr, 1);
-      bool ok = true;
+      cv::Mat lp, wp, disp16;
+      cv::copyMakeBorder(left, lp, 0, 0, pad, 0, cv::BORDER_CONSTANT, 0);
+      cv::copyMakeBorder(warped, wp, 0, 0, pad, 0, cv::BORDER_CONSTANT, 0);
+      auto sgbm = cv::StereoSGBM::create(min_disp, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
+                                         o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
       try {
-        sgbm->compute(fl, fr, disp_mirror);
+        sgbm->compute(lp, wp, disp16);
       } catch (const cv::Exception& e) {
-        LogWarning("dense: pair {}-{}: mirrored matching failed: {}", A.image->name, B.image->name, e.what());
-        ok = false;
+        LogWarning("dense: pair {}-{} skipped: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
+        progress.Increment();
+        continue;
       }
-      const int band = min_disp + num_disp;
-      for (int y = 0; ok && y < disp_mirror.rows; ++y) {
-        const short* drow = disp_mirror.ptr<short>(y);
-        for (int xm = 0; xm < disp_mirror.cols; ++xm) {
-          const short d16 = drow[xm];
-          if (d16 < min_disp * 16 || d16 <= 0) continue;
-          const int xr = disp_mirror.cols - 1 - xm;
-          const double d = d16 / 16.0, xl = xr + d;
-          if (xl >= band) continue;  // the direct pass has this pixel
-          add_match(xl, y, d, xr % o.sample_step_px == 0 && y % o.sample_step_px == 0);
+      for (int y = 0; y < disp16.rows; ++y) {
+        const short* drow = disp16.ptr<short>(y);
+        for (int xs = pad; xs < disp16.cols; ++xs) {
+          const short d16 = drow[xs];
+          if (d16 < min_disp * 16) continue;  // invalid
+          const int x = xs - pad;
+          add_match(x, y, pa * x + pb * y + pc + d16 / 16.0 * k,
+                    x);
+        }
+      }
+    } else {
+      // The right image is matched shifted by `shift` columns (the smallest expected disparity): SGBM then
+      // searches 0..num_disp and leaves only num_disp columns without disparity (filled by the mirrored pass
+      // below), so wide-baseline pairs whose overlap is a narrow band of each image can be matched too.
+      const int shift = std::clamp(static_cast<int>(std::floor(dmin)), 0, match_width - 1);
+      const int num_disp = std::max(16, static_cast<int>(std::ceil((dmax - shift) / 16.0)) * 16);
+      const int shifted_width = match_width - shift;
+      // OpenCV 4.6 SGBM aborts (an exception thrown during cleanup -> std::terminate) when the disparity range
+      // does not fit the image: check the range against the matched dimension first.
+      if (num_disp > 16 * 40 || num_disp >= shifted_width - o.block_size) {
+        LogWarning("dense: pair {}-{} skipped: disparity range {:.0f}..{:.0f} px does not fit the {} px image",
+                   A.image->name, B.image->name, dmin, dmax, match_width);
+        progress.Increment();
+        continue;
+      }
+      const cv::Mat left_s = left.colRange(shift, match_width).clone(), right_s = right.colRange(0, shifted_width).clone();
+      auto sgbm = cv::StereoSGBM::create(0, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
+                                         o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
+      cv::Mat disp16;  // of left_s: left column x + shift, disparity d + shift
+      try {
+        sgbm->compute(left_s, right_s, disp16);
+      } catch (const cv::Exception& e) {
+        LogWarning("dense: pair {}-{} skipped: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
+        progress.Increment();
+        continue;
+      }
+      for (int y = 0; y < disp16.rows; ++y) {
+        const short* drow = disp16.ptr<short>(y);
+        for (int xs = 0; xs < disp16.cols; ++xs) {
+          const short d16 = drow[xs];
+          if (d16 < 0) continue;  // invalid (SGBM marks them below the minimum disparity)
+          const int x = xs + shift;
+          add_match(x, y, d16 / 16.0 + shift, x);
+        }
+      }
+      // SGBM leaves the first num_disp columns of the (shifted) left image without disparity; their matches
+      // lie in the first columns of the right image. Matching the mirrored pair (right image as the left one)
+      // recovers that band, which otherwise is a hole along the edge of every pair's overlap.
+      {
+        cv::Mat fl, fr, disp_mirror;
+        cv::flip(right_s, fl, 1);
+        cv::flip(left_s, fr, 1);
+        bool ok = true;
+        try {
+          sgbm->compute(fl, fr, disp_mirror);
+        } catch (const cv::Exception& e) {
+          LogWarning("dense: pair {}-{}: mirrored matching failed: {}", A.image->name, B.image->name, e.what());
+          ok = false;
+        }
+        for (int y = 0; ok && y < disp_mirror.rows; ++y) {
+          const short* drow = disp_mirror.ptr<short>(y);
+          for (int xm = 0; xm < disp_mirror.cols; ++xm) {
+            const short d16 = drow[xm];
+            if (d16 < 0) continue;
+            const int xr = disp_mirror.cols - 1 - xm;  // right_s column = right column
+            const double d = d16 / 16.0 + shift, xl = xr + d;
+            if (xl - shift >= num_disp) continue;  // the direct pass has this pixel
+            add_match(xl, y, d, xr);
+          }
         }
       }
     }

@@ -4,10 +4,17 @@
 //
 //  1. Pairs: for every image, the partners with the most shared sparse points whose baseline / median depth
 //     lies in [min_baseline_ratio, max_baseline_ratio] (at most `pairs_per_image` each).
+//     An image whose partners all look another way (an oblique photo among nadir ones) also gets its best
+//     partner looking the same way (same_direction_*).
 //  2. Each pair (images scaled by `downscale`) is stereo-rectified (cv::stereoRectify with the calibrated
-//     cameras; vertical baselines are matched transposed), matched by StereoSGBM within the disparity range
-//     given by the sparse depths, and every valid disparity is turned into two ORIGINAL, distorted pixels
-//     (rivermetry convention, full resolution) whose camera rays are triangulated.
+//     cameras; vertical baselines are matched transposed) and matched by StereoSGBM. The search range comes
+//     from the sparse points both images see: when a plane fitted to their disparities (d = a x + b y + c)
+//     narrows it to less than half, the right image is warped by that plane and only the residual is
+//     searched (oblique and wide-baseline pairs, whose disparity changes strongly across the image);
+//     otherwise the right image is shifted by the smallest disparity. Every valid disparity is turned into
+//     two ORIGINAL, distorted pixels (rivermetry convention, full resolution) whose camera rays are
+//     triangulated. Matched pixels become candidates on a grid of sample_step_px at the network's median
+//     depth, finer where the ground is farther, so that candidates are spread evenly over the ground.
 //  3. Per image a depth map is splatted from all its pairs; a point from pair (i, j) is checked against the
 //     depth maps of every third image k that sees it: agreement (|dz| / z < consistency_rel) adds the
 //     observation in k, disagreement counts against it. A point is kept when it has at least
@@ -34,13 +41,19 @@ struct DenseOptions {
   int pairs_per_image = 2;           // stereo partners per image
   double min_baseline_ratio = 0.04;  // baseline / median depth, lower bound of a usable pair
   double max_baseline_ratio = 0.8;   // upper bound
+  // An image none of whose partners looks the same way (optical axes within same_direction_max_angle_deg)
+  // also gets its best same-direction partner with a baseline ratio up to this (0 = off): oblique photos
+  // then pair with each other, and the ground only they see is matched.
+  double same_direction_max_baseline_ratio = 1.5;
+  double same_direction_max_angle_deg = 20.0;
   int min_shared_points = 30;        // sparse points two images must share to form a pair
+  bool plane_prior = true;           // match residuals to the plane of the shared sparse points (see above)
   int block_size = 5;                // SGBM block size (odd)
   int uniqueness_ratio = 10;         // SGBM uniqueness (%)
   int disp12_max_diff = 1;           // SGBM left-right consistency (px)
   int speckle_window = 100;          // SGBM speckle filter window (0 = off)
   double depth_margin = 0.25;        // relative margin around the sparse depth range
-  int sample_step_px = 2;            // every n-th matched pixel (matching resolution) becomes a point
+  int sample_step_px = 2;            // every n-th matched pixel (matching resolution, at the median depth) becomes a point
   double min_ray_angle_deg = 1.5;    // triangulation angle lower bound
   double max_ray_distance_px = 1.0;  // closest-approach distance of the two rays, in matching pixels
   double consistency_rel = 0.01;     // depth agreement in a third view: |dz| / z
@@ -56,6 +69,7 @@ struct DensePair {
   int shared_points = 0;
   double baseline_ratio = 0;
   size_t matched_pixels = 0;
+  bool plane_prior = false;      // matched against the plane fitted to the shared sparse points (see .cc)
   double seconds = 0;
 };
 

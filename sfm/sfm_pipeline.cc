@@ -43,7 +43,8 @@ Json SfmReport::ToJson() const {
   Json pairs = Json::array();
   for (const DensePair& p : dense.pairs)
     pairs.push_back({{"a", p.name_a}, {"b", p.name_b}, {"shared_points", p.shared_points},
-                     {"baseline_ratio", p.baseline_ratio}, {"matched_pixels", p.matched_pixels}});
+                     {"baseline_ratio", p.baseline_ratio}, {"matched_pixels", p.matched_pixels},
+                     {"plane_prior", p.plane_prior}});
   j["dense_pair_list"] = pairs;
   j["dense_voxel_m"] = dense.voxel_m;
   j["median_gsd_m"] = dense.median_gsd_m;
@@ -195,13 +196,18 @@ void ApplySfmYaml(const YamlReader& y, SfmOptions* o) {
   go.water_level_m = g.Optional<double>("water_level_m", go.water_level_m);
   go.underwater_margin_m = g.Optional<double>("underwater_margin_m", go.underwater_margin_m);
   const YamlReader d = y.Child("dense");
-  d.RejectUnknownKeys({"downscale", "pairs_per_image", "min_baseline_ratio", "max_baseline_ratio", "block_size",
+  d.RejectUnknownKeys({"downscale", "pairs_per_image", "min_baseline_ratio", "max_baseline_ratio",
+                       "same_direction_max_baseline_ratio", "same_direction_max_angle_deg", "plane_prior", "block_size",
                        "uniqueness_ratio", "sample_step_px", "consistency_rel", "min_agreeing_views", "voxel_m"});
   DenseOptions& dn = o->dense_options;
   dn.downscale = d.Optional<double>("downscale", dn.downscale);
   dn.pairs_per_image = d.Optional<int>("pairs_per_image", dn.pairs_per_image);
   dn.min_baseline_ratio = d.Optional<double>("min_baseline_ratio", dn.min_baseline_ratio);
   dn.max_baseline_ratio = d.Optional<double>("max_baseline_ratio", dn.max_baseline_ratio);
+  dn.same_direction_max_baseline_ratio =
+      d.Optional<double>("same_direction_max_baseline_ratio", dn.same_direction_max_baseline_ratio);
+  dn.same_direction_max_angle_deg = d.Optional<double>("same_direction_max_angle_deg", dn.same_direction_max_angle_deg);
+  dn.plane_prior = d.Optional<bool>("plane_prior", dn.plane_prior);
   dn.block_size = d.Optional<int>("block_size", dn.block_size);
   dn.uniqueness_ratio = d.Optional<int>("uniqueness_ratio", dn.uniqueness_ratio);
   dn.sample_step_px = d.Optional<int>("sample_step_px", dn.sample_step_px);
@@ -237,6 +243,8 @@ Json SfmOptionsToJson(const SfmOptions& o) {
           {"dense",
            {{"downscale", d.downscale}, {"pairs_per_image", d.pairs_per_image},
             {"min_baseline_ratio", d.min_baseline_ratio}, {"max_baseline_ratio", d.max_baseline_ratio},
+            {"same_direction_max_baseline_ratio", d.same_direction_max_baseline_ratio},
+            {"same_direction_max_angle_deg", d.same_direction_max_angle_deg}, {"plane_prior", d.plane_prior},
             {"block_size", d.block_size}, {"uniqueness_ratio", d.uniqueness_ratio},
             {"sample_step_px", d.sample_step_px}, {"consistency_rel", d.consistency_rel},
             {"min_agreeing_views", d.min_agreeing_views}, {"voxel_m", d.voxel_m}}}};

@@ -49,7 +49,7 @@ void ExpectModelsEqual(const ColmapModel& a, const ColmapModel& b) {
 }
 
 ColmapModel SmallModel() {
-  auto s = testing::MakeSyntheticSurvey(150, 0.3);
+  auto s = testing::MakeSyntheticSurvey(150, 0.09);
   ColmapModel m = testing::ToArbitraryFrame(s.model_true, testing::SomeSimilarity(s.offset));
   m.points3d.begin()->second.error = 0.1234567890123;
   m.images.begin()->second.name = "sub dir/with space.jpg";

@@ -1,9 +1,15 @@
 #include "sfm/dense.h"
 
+#include <cmath>
+#include <iostream>
+#include <random>
+#include <set>
+
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "tests/sfm/synthetic_scene.h"
 #include "tests/test_util.h"
 
@@ -103,6 +109,85 @@ TEST(Dense, RecoversRenderedSurfaceWithObservations) {
       hit += occupied.count({i, j});
     }
   EXPECT_GT(double(hit) / cells, 0.9);
+}
+
+// Two oblique photos side by side (12 m apart, looking the same way, 40 degrees down, 22-70 m from the
+// ground): the disparity falls from ~280 px at the bottom of the image to ~90 px at the top, while the ground
+// stays near a plane. Matched against the plane of their shared sparse points, the pair covers the ground
+// they both see, at the accuracy of a nadir pair; without the plane prior (the whole range searched) it
+// covers much less.
+TEST(Dense, ObliquePairMatchedAgainstThePlaneOfItsSparsePoints) {
+  auto s = testing::MakeSyntheticSurvey(600, 0.0, 4, 0.6);
+  s.cam_from_world.clear();
+  s.names.clear();
+  for (double x : {9.0, 21.0}) {
+    const Eigen::Vector3d c = s.offset + Eigen::Vector3d(x, -25.0, 20.0);
+    const Eigen::Vector3d z = Eigen::Vector3d(0.0, 1.0, -std::tan(40.0 * M_PI / 180.0)).normalized();
+    const Eigen::Vector3d xa = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+    Eigen::Matrix3d R;
+    R.row(0) = xa;
+    R.row(1) = z.cross(xa);
+    R.row(2) = z;
+    s.cam_from_world.push_back(Rigid3d::FromMatrix(R, -R * c));
+    s.names.push_back("oblique_" + std::to_string(s.names.size()) + ".png");
+  }
+  std::mt19937 rng(4);
+  testing::BuildTrueModel(&s, 0.0, &rng);
+  ASSERT_GT(s.model_true.points3d.size(), 100u);
+  const std::string dir = testing::TempDir("sfm_dense_oblique");
+  RenderSurvey(s, dir);
+  const CameraNetwork net = CameraNetworkFromModel(s.model_true, "EPSG:32633", s.offset);
+  // Ground cells (0.5 m) both photos see, and the cloud's coverage and accuracy over them.
+  auto evaluate = [&](const PointCloud& cloud, double* coverage, double* median_dz) {
+    std::set<std::pair<int, int>> occupied;
+    std::vector<double> dz;
+    for (const auto& p : cloud.xyz) {
+      const Eigen::Vector3d q = p - s.offset;
+      occupied.insert({static_cast<int>(std::floor(q.x() / 0.5)), static_cast<int>(std::floor(q.y() / 0.5))});
+      dz.push_back(std::fabs(q.z() - testing::GroundZ(q.x(), q.y())));
+    }
+    int seen = 0, hit = 0;
+    for (int i = -40; i < 120; ++i)
+      for (int j = -60; j < 160; ++j) {
+        const double x = (i + 0.5) * 0.5, y = (j + 0.5) * 0.5;
+        const Eigen::Vector3d w = s.offset + Eigen::Vector3d(x, y, testing::GroundZ(x, y));
+        bool both = true;
+        for (const auto& pose : s.cam_from_world) {
+          const Eigen::Vector3d pc = pose.Apply(w);
+          const Eigen::Vector2d px = s.camera.Project(pc);
+          both = both && pc.z() > 0 && px.allFinite() && s.camera.IsInImage(px, 10.0);
+        }
+        if (!both) continue;
+        ++seen;
+        hit += occupied.count({i, j});
+      }
+    *coverage = seen ? double(hit) / seen : 0.0;
+    *median_dz = dz.empty() ? 1e9 : Median(dz);
+  };
+  DenseOptions o;
+  o.downscale = 1.0;
+  DenseReport rep;
+  const PointCloud cloud = DenseReconstruct(net, s.model_true, dir, o, &rep);
+  ASSERT_EQ(rep.pairs.size(), 1u);
+  EXPECT_TRUE(rep.pairs[0].plane_prior);
+  double coverage = 0, median_dz = 0;
+  evaluate(cloud, &coverage, &median_dz);
+  DenseOptions flat = o;
+  flat.plane_prior = false;
+  DenseReport rep_flat;
+  const PointCloud cloud_flat = DenseReconstruct(net, s.model_true, dir, flat, &rep_flat);
+  ASSERT_EQ(rep_flat.pairs.size(), 1u);
+  EXPECT_FALSE(rep_flat.pairs[0].plane_prior);
+  double coverage_flat = 0, median_dz_flat = 0;
+  evaluate(cloud_flat, &coverage_flat, &median_dz_flat);
+  std::cout << fmt::format("oblique pair: plane prior {} points, coverage {:.1f} %, median |dz| {:.3f} m; whole range "
+                           "{} points, coverage {:.1f} %, median |dz| {:.3f} m (GSD {:.3f} m)\n",
+                           cloud.size(), 100 * coverage, median_dz, cloud_flat.size(), 100 * coverage_flat,
+                           median_dz_flat, rep.median_gsd_m);
+  // Measured: 86.3 % at median |dz| 0.025 m (GSD 0.087 m); without the plane prior 68.5 % at 0.034 m.
+  EXPECT_GT(coverage, 0.8);
+  EXPECT_LT(median_dz, 0.5 * rep.median_gsd_m);
+  EXPECT_LT(coverage_flat, coverage - 0.1);
 }
 
 TEST(Dense, BadOptionsAndMissingImagesAreErrors) {

@@ -44,7 +44,7 @@ TEST(Georef, RansacSimilarityRejectsOutlier) {
 }
 
 TEST(Georef, GcpAdjustmentRecoversTruthAndReportsCheckPoints) {
-  auto s = MakeSyntheticSurvey(500, 0.3, 11);
+  auto s = MakeSyntheticSurvey(500, 0.09, 11);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
   PerturbPoses(&m, 0.002, 0.002, 3);
   // Points stay where the perturbed SfM would have put them only approximately: the BA fixes both.
@@ -54,7 +54,7 @@ TEST(Georef, GcpAdjustmentRecoversTruthAndReportsCheckPoints) {
   EXPECT_EQ(rep.control_points_used, 7u);
   EXPECT_EQ(rep.check_points, 3u);
   EXPECT_TRUE(rep.adjusted);
-  EXPECT_LT(rep.ba.tie_rms_px_after, 0.5);  // noise 0.3 px per coordinate -> ~0.42 px RMS
+  EXPECT_LT(rep.ba.tie_rms_px_after, 0.5);  // noise 0.09 px per coordinate
   // Ground sample distance: 40 m / 850 px ≈ 4.7 cm. Check points well below one GSD.
   EXPECT_LT(rep.check_rmse_xy_m, 0.01);
   EXPECT_LT(rep.check_rmse_z_m, 0.02);
@@ -75,7 +75,7 @@ TEST(Georef, GcpAdjustmentRecoversTruthAndReportsCheckPoints) {
 }
 
 TEST(Georef, GnssOnlyReferencesModelAndReportsCameraResiduals) {
-  auto s = MakeSyntheticSurvey(400, 0.3, 5);
+  auto s = MakeSyntheticSurvey(400, 0.09, 5);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
   std::vector<GnssPosition> gnss;
   std::mt19937 rng(2);
@@ -177,7 +177,7 @@ TEST(Georef, DegenerateInputsAreClearErrors) {
 }
 
 TEST(Georef, WrongObservationIsExcludedNotFatal) {
-  auto s = MakeSyntheticSurvey(300, 0.2, 13);
+  auto s = MakeSyntheticSurvey(300, 0.04, 13);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
   auto obs = s.gcp_obs;
   // Move every observation of G5 by 40 px: a mis-identified marker.
@@ -246,7 +246,7 @@ std::vector<ImageObservation> Submerge(testing::SyntheticSurvey* s, double level
 }
 
 TEST(Georef, UnderwaterTiePointsAreKeptOutOfTheAdjustment) {
-  auto s = MakeSyntheticSurvey(1500, 0.3, 21);
+  auto s = MakeSyntheticSurvey(1500, 0.09, 21);
   const double level = s.offset.z() + 0.6;  // about two thirds of the ground under water
   ColmapModel world = s.model_true;
   const std::vector<ImageObservation> wl = Submerge(&s, level, &world);

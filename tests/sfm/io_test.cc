@@ -161,7 +161,9 @@ TEST(CameraNetwork, JsonRoundTripAndErrors) {
     // the true camera projects a true point identically
     const Eigen::Vector2d a = r.images[i].camera.Project(r.images[i].cam_from_world.Apply(s.points[0]));
     const Eigen::Vector2d b = s.camera.Project(s.cam_from_world[i].Apply(s.points[0]));
-    if (a.allFinite()) EXPECT_LT((a - b).norm(), 1e-6);
+    if (a.allFinite()) {
+      EXPECT_LT((a - b).norm(), 1e-6);
+    }
   }
   Json j = CameraNetworkToJson(n);
   j["images"][1]["camera"]["fx"] = -5;

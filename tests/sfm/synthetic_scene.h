@@ -35,6 +35,58 @@ inline Rigid3d NadirPose(const Eigen::Vector3d& center, double tilt_rad = 0.0) {
   return Rigid3d::FromMatrix(Rc, -Rc * center);
 }
 
+// (Re)builds `model_true` and `gcp_obs` from the survey's camera, poses, names, points and GCPs: every point
+// seen in two or more images becomes a track (observations with `pixel_noise` px Gaussian noise).
+inline void BuildTrueModel(SyntheticSurvey* survey, double pixel_noise, std::mt19937* rng_ptr) {
+  SyntheticSurvey& s = *survey;
+  std::mt19937& rng = *rng_ptr;
+  std::normal_distribution<double> noise(0.0, pixel_noise > 0 ? pixel_noise : 1.0);
+  s.model_true = ColmapModel();
+  s.gcp_obs.clear();
+  ColmapModel& m = s.model_true;
+  m.cameras[1] = ColmapCamera::FromCamera(s.camera, 1);
+  for (size_t i = 0; i < s.cam_from_world.size(); ++i) {
+    ColmapImage im;
+    im.image_id = static_cast<uint32_t>(i + 1);
+    im.camera_id = 1;
+    im.name = s.names[i];
+    im.SetCamFromWorld(s.cam_from_world[i]);
+    m.images[im.image_id] = im;
+  }
+  for (size_t p = 0; p < s.points.size(); ++p) {
+    ColmapPoint3D pt;
+    pt.point3d_id = p + 1;
+    pt.xyz = s.points[p];
+    pt.r = 100;
+    pt.g = 120;
+    pt.b = 90;
+    for (auto& [id, im] : m.images) {
+      const Eigen::Vector2d px = s.camera.Project(im.CamFromWorld().Apply(s.points[p]));
+      if (!px.allFinite() || !s.camera.IsInImage(px, 2.0)) continue;
+      Eigen::Vector2d obs = px;
+      if (pixel_noise > 0) obs += Eigen::Vector2d(noise(rng), noise(rng));
+      ColmapPoint2D p2;
+      p2.xy = PixelToKeypoint(obs);
+      p2.point3d_id = static_cast<int64_t>(pt.point3d_id);
+      pt.track.push_back({id, static_cast<uint32_t>(im.points2d.size())});
+      im.points2d.push_back(p2);
+    }
+    if (pt.track.size() >= 2) {
+      m.points3d[pt.point3d_id] = pt;
+    } else {
+      for (const auto& t : pt.track) m.images[t.image_id].points2d[t.point2d_idx].point3d_id = -1;
+    }
+  }
+  for (const auto& g : s.gcps)
+    for (const auto& [id, im] : m.images) {
+      const Eigen::Vector2d px = s.camera.Project(im.CamFromWorld().Apply(g.point_in_world));
+      if (!px.allFinite() || !s.camera.IsInImage(px, 2.0)) continue;
+      Eigen::Vector2d obs = px;
+      if (pixel_noise > 0) obs += Eigen::Vector2d(noise(rng), noise(rng)) * 0.5;
+      s.gcp_obs.push_back({im.name, g.id, obs});
+    }
+}
+
 // `image_scale` scales the 1000x750 camera (f = 850 px) for cheaper rendering.
 inline SyntheticSurvey MakeSyntheticSurvey(int n_points = 600, double pixel_noise = 0.0, unsigned seed = 7,
                                            double image_scale = 1.0) {
@@ -47,7 +99,6 @@ inline SyntheticSurvey MakeSyntheticSurvey(int n_points = 600, double pixel_nois
   s.camera.k1 = -0.05;
   s.camera.k2 = 0.01;
   std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0.0, pixel_noise > 0 ? pixel_noise : 1.0);
   int k = 0;
   for (int iy = 0; iy < 3; ++iy)
     for (int ix = 0; ix < 4; ++ix) {
@@ -70,49 +121,7 @@ inline SyntheticSurvey MakeSyntheticSurvey(int n_points = 600, double pixel_nois
     g.is_check = i >= 7;
     s.gcps.push_back(g);
   }
-  // Model with tracks.
-  ColmapModel& m = s.model_true;
-  m.cameras[1] = ColmapCamera::FromCamera(s.camera, 1);
-  for (size_t i = 0; i < s.cam_from_world.size(); ++i) {
-    ColmapImage im;
-    im.image_id = static_cast<uint32_t>(i + 1);
-    im.camera_id = 1;
-    im.name = s.names[i];
-    im.SetCamFromWorld(s.cam_from_world[i]);
-    m.images[im.image_id] = im;
-  }
-  for (size_t p = 0; p < s.points.size(); ++p) {
-    ColmapPoint3D pt;
-    pt.point3d_id = p + 1;
-    pt.xyz = s.points[p];
-    pt.r = 100;
-    pt.g = 120;
-    pt.b = 90;
-    for (auto& [id, im] : m.images) {
-      const Eigen::Vector2d px = s.camera.Project(im.CamFromWorld().Apply(s.points[p]));
-      if (!px.allFinite() || !s.camera.IsInImage(px, 2.0)) continue;
-      Eigen::Vector2d obs = px;
-      if (pixel_noise > 0) obs += Eigen::Vector2d(noise(rng), noise(rng)) * pixel_noise / (pixel_noise > 0 ? 1.0 : 1.0);
-      ColmapPoint2D p2;
-      p2.xy = PixelToKeypoint(obs);
-      p2.point3d_id = static_cast<int64_t>(pt.point3d_id);
-      pt.track.push_back({id, static_cast<uint32_t>(im.points2d.size())});
-      im.points2d.push_back(p2);
-    }
-    if (pt.track.size() >= 2) {
-      m.points3d[pt.point3d_id] = pt;
-    } else {
-      for (const auto& t : pt.track) m.images[t.image_id].points2d[t.point2d_idx].point3d_id = -1;
-    }
-  }
-  for (const auto& g : s.gcps)
-    for (const auto& [id, im] : m.images) {
-      const Eigen::Vector2d px = s.camera.Project(im.CamFromWorld().Apply(g.point_in_world));
-      if (!px.allFinite() || !s.camera.IsInImage(px, 2.0)) continue;
-      Eigen::Vector2d obs = px;
-      if (pixel_noise > 0) obs += Eigen::Vector2d(noise(rng), noise(rng)) * 0.5;
-      s.gcp_obs.push_back({im.name, g.id, obs});
-    }
+  BuildTrueModel(&s, pixel_noise, &rng);
   return s;
 }
 

@@ -66,6 +66,9 @@ void SetupRefraction(CLI::App* sub) {
        [](RefractionOptions* r, const std::string& v) { r->near_surface = ParseNearSurfaceTreatment(v); });
   num("--max-incidence-deg", &o.multimedia.max_incidence_deg, "reject air rays steeper off-vertical than this",
       [](RefractionOptions* r, double v) { r->multimedia.max_incidence_deg = v; });
+  num("--preferred-max-incidence-deg", &o.multimedia.preferred_max_incidence_deg,
+      "use only rays within this incidence when at least --min-rays are (0: off)",
+      [](RefractionOptions* r, double v) { r->multimedia.preferred_max_incidence_deg = v; });
   integer("--min-rays", &o.multimedia.min_rays, "minimum usable rays per point",
           [](RefractionOptions* r, int v) { r->multimedia.min_rays = v; });
   num("--min-triangulation-angle-deg", &o.multimedia.min_triangulation_angle_deg, "minimum ray intersection angle",

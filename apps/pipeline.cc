@@ -102,7 +102,8 @@ std::vector<StageOutcome> Pipeline::Run(const PipelineRunOptions& opt) {
   int index = 0;
   for (const auto& s : stages_) {
     ++index;
-    uint64_t h = Fnv(kFnvOffset, s.name.data(), s.name.size());
+    uint64_t h = Fnv(kFnvOffset, &kResultsRevision, sizeof(kResultsRevision));
+    h = Fnv(h, s.name.data(), s.name.size());
     const std::string opts = s.options.dump();
     h = Fnv(h, opts.data(), opts.size());
     for (const auto& p : s.input_paths) {

@@ -1,8 +1,10 @@
 // The stage runner behind `rivermetry run`: each stage writes into its own folder of the project and is
 // skipped when neither its options, its input files nor any upstream stage changed.
 //
-// A stage's key is a hash of: its name, its options (canonical JSON), the content of each declared input
-// file (or every file of a declared input folder), and the keys of the stages it depends on. When a
+// A stage's key is a hash of: the results revision (kResultsRevision: bumped whenever a change of the code
+// or of a default alters what a stage computes, so that results of an older build are not reused), its
+// name, its options (canonical JSON), the content of each declared input file (or every file of a declared
+// input folder), and the keys of the stages it depends on. When a
 // stage finishes, `<stage dir>/stage.json` is written last (atomically) with the key, the time taken and
 // the stage's summary; a stage whose stage.json is missing (interrupted run) or has another key runs
 // again, and so does everything downstream of it.
@@ -15,6 +17,10 @@
 #include "core/config.h"
 
 namespace rivermetry {
+
+// Part of every stage key (see above). History: 1 = up to session 2; 2 = dense matching with a plane prior
+// and same-direction partners, refraction preferring near-vertical rays.
+constexpr int kResultsRevision = 2;
 
 struct StageContext {
   std::string name;

@@ -1,5 +1,6 @@
 #include "refraction/multimedia.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <ceres/ceres.h>
@@ -62,6 +63,8 @@ bool Refine(const CameraSet& cameras, const MultimediaScratch& s, const Plane& p
 
 void MultimediaOptions::Check() const {
   RM_CHECK_OPTION(max_incidence_deg > 0 && max_incidence_deg < 90, "max_incidence_deg", max_incidence_deg);
+  RM_CHECK_OPTION(preferred_max_incidence_deg >= 0 && preferred_max_incidence_deg < 90, "preferred_max_incidence_deg",
+                  preferred_max_incidence_deg);
   RM_CHECK_OPTION(min_rays >= 2, "min_rays", min_rays);
   RM_CHECK_OPTION(min_triangulation_angle_deg >= 0 && min_triangulation_angle_deg < 90, "min_triangulation_angle_deg",
                   min_triangulation_angle_deg);
@@ -118,6 +121,7 @@ MultimediaPoint TriangulateMultimediaPoint(const Observation* obs, size_t count,
   MultimediaPoint out;
   if (count == 0) return out;
   s->rays.clear();
+  s->incidence_rad.clear();
   s->image_indices.clear();
   s->pixels.clear();
   const double max_incidence_rad = options.max_incidence_deg * kDegToRad;
@@ -139,8 +143,30 @@ MultimediaPoint TriangulateMultimediaPoint(const Observation* obs, size_t count,
       continue;
     }
     s->rays.push_back(uw.ray_in_world);
+    s->incidence_rad.push_back(uw.incidence_angle_rad);
     s->image_indices.push_back(index);
     s->pixels.push_back(pixel);
+  }
+  if (options.preferred_max_incidence_deg > 0) {
+    const double preferred_rad = options.preferred_max_incidence_deg * kDegToRad;
+    const int near_vertical = static_cast<int>(std::count_if(s->incidence_rad.begin(), s->incidence_rad.end(),
+                                                             [&](double a) { return a <= preferred_rad; }));
+    if (near_vertical >= options.min_rays && near_vertical < static_cast<int>(s->rays.size())) {
+      size_t w = 0;
+      for (size_t k = 0; k < s->rays.size(); ++k) {
+        if (s->incidence_rad[k] > preferred_rad) continue;
+        s->rays[w] = s->rays[k];
+        s->incidence_rad[w] = s->incidence_rad[k];
+        s->image_indices[w] = s->image_indices[k];
+        s->pixels[w] = s->pixels[k];
+        ++w;
+      }
+      out.dropped_oblique = static_cast<int>(s->rays.size() - w);
+      s->rays.resize(w);
+      s->incidence_rad.resize(w);
+      s->image_indices.resize(w);
+      s->pixels.resize(w);
+    }
   }
   out.ray_count = static_cast<int>(s->rays.size());
   if (out.ray_count < options.min_rays) {

@@ -33,6 +33,11 @@ struct MultimediaOptions {
   // Air rays whose incidence angle at the water surface (from the vertical) exceeds this are rejected as
   // grazing (refraction and surface waves make them unreliable).
   double max_incidence_deg = 70.0;
+  // When at least min_rays rays have an incidence at or below this, only those are used (degrees; 0 = off).
+  // Oblique rays refract most and, in a fused dense cloud, their observations are projections of an apparent
+  // (view-dependent) point rather than matches: on the virtual river, letting the oblique photos' rays in
+  // put the bed 4 cm too deep where they saw it (docs/refraction.md). Points seen only obliquely keep them.
+  double preferred_max_incidence_deg = 40.0;
   // A point needs at least this many usable rays.
   int min_rays = 2;
   // Largest angle between the first usable underwater ray and any other must reach this (degrees).
@@ -62,6 +67,7 @@ struct MultimediaPoint {
   int ray_count = 0;                 // usable (refracted) rays
   int rejected_unknown_image = 0;    // observations whose image_id is not in the camera set
   int rejected_grazing = 0;          // observations rejected past max_incidence_deg
+  int dropped_oblique = 0;           // usable rays left out in favour of rays within preferred_max_incidence_deg
   int rejected_other = 0;            // camera below the surface, ray not reaching the surface, bad pixel
   double rms_ray_distance_m = 0.0;   // RMS perpendicular distance of the point to its underwater rays
   double reprojection_rms_px = std::numeric_limits<double>::quiet_NaN();  // when computed
@@ -71,6 +77,7 @@ struct MultimediaPoint {
 // Reusable per-thread buffers (avoids allocations in the hot loop).
 struct MultimediaScratch {
   std::vector<Ray> rays;
+  std::vector<double> incidence_rad;
   std::vector<int> image_indices;
   std::vector<Eigen::Vector2d> pixels;
 };

@@ -116,6 +116,7 @@ Json RefractionOptionsToJson(const RefractionOptions& o) {
       {"near_surface_band_m", o.near_surface_band_m},
       {"near_surface", ToString(o.near_surface)},
       {"max_incidence_deg", o.multimedia.max_incidence_deg},
+      {"preferred_max_incidence_deg", o.multimedia.preferred_max_incidence_deg},
       {"min_rays", o.multimedia.min_rays},
       {"min_triangulation_angle_deg", o.multimedia.min_triangulation_angle_deg},
       {"max_ray_distance_m", o.multimedia.max_ray_distance_m},
@@ -145,7 +146,7 @@ RefractionOptions RefractionOptionsFromYaml(const YamlReader& r, bool require_wa
   const RefractionOptions d;
   RefractionOptions o;
   r.RejectUnknownKeys({"method", "water_level_m", "refractive_index_air", "refractive_index_water",
-                       "near_surface_band_m", "near_surface", "max_incidence_deg", "min_rays",
+                       "near_surface_band_m", "near_surface", "max_incidence_deg", "preferred_max_incidence_deg", "min_rays",
                        "min_triangulation_angle_deg", "max_ray_distance_m", "refine_reprojection",
                        "compute_reprojection_error", "max_view_angle_deg", "max_distance_m", "angle_aggregation",
                        "image_margin_px", "min_cameras", "fallback_to_angle", "filter", "dedup_cell_m", "sor",
@@ -159,6 +160,8 @@ RefractionOptions RefractionOptionsFromYaml(const YamlReader& r, bool require_wa
   o.near_surface_band_m = r.Optional<double>("near_surface_band_m", d.near_surface_band_m);
   o.near_surface = ParseNearSurfaceTreatment(r.Optional<std::string>("near_surface", ToString(d.near_surface)));
   o.multimedia.max_incidence_deg = r.Optional<double>("max_incidence_deg", d.multimedia.max_incidence_deg);
+  o.multimedia.preferred_max_incidence_deg =
+      r.Optional<double>("preferred_max_incidence_deg", d.multimedia.preferred_max_incidence_deg);
   o.multimedia.min_rays = r.Optional<int>("min_rays", d.multimedia.min_rays);
   o.multimedia.min_triangulation_angle_deg =
       r.Optional<double>("min_triangulation_angle_deg", d.multimedia.min_triangulation_angle_deg);
@@ -235,6 +238,7 @@ Json RefractionReport::ToJson() const {
           {{"used", observations_used},
            {"unknown_image", observations_unknown_image},
            {"grazing", observations_grazing},
+           {"oblique_left_out", observations_oblique_dropped},
            {"other", observations_other}}},
          {"residual_m", residual_m.ToJson()},
          {"reprojection_px", reprojection_px.ToJson()},
@@ -262,10 +266,10 @@ std::string RefractionReport::Summary() const {
                    corrected, corrected_by_fallback, uncorrected, no_observations, too_few_rays, degenerate,
                    above_surface, large_residual, no_camera);
   if (method == RefractionMethod::kMultimedia)
-    s += fmt::format("  observations used {}, rejected: unknown image {}, grazing {}, other {}; ray distance "
-                     "median {:.4f} m, p95 {:.4f} m\n",
+    s += fmt::format("  observations used {}, rejected: unknown image {}, grazing {}, other {}; left out in favour "
+                     "of near-vertical rays {}; ray distance median {:.4f} m, p95 {:.4f} m\n",
                      observations_used, observations_unknown_image, observations_grazing, observations_other,
-                     residual_m.median_m, residual_m.p95_m);
+                     observations_oblique_dropped, residual_m.median_m, residual_m.p95_m);
   s += fmt::format("  depth before: median {:.3f} m, max {:.3f} m; after: median {:.3f} m, max {:.3f} m; median "
                    "ratio {:.4f}\n",
                    apparent_depth.median_m, apparent_depth.max_m, corrected_depth.median_m, corrected_depth.max_m,
@@ -356,7 +360,7 @@ RefractionResult CorrectRefraction(const PointCloud& input, const CameraSet& cam
   std::vector<double> residual(n, 0.0), reproj(n, std::numeric_limits<double>::quiet_NaN());
   const int threads = ThreadCount(opt.num_threads);
   struct Counters {
-    size_t used = 0, unknown = 0, grazing = 0, other = 0;
+    size_t used = 0, unknown = 0, grazing = 0, oblique = 0, other = 0;
   };
   std::vector<Counters> counters(threads);
   enum Reason : uint8_t { kOk = 0, kNoObs, kFew, kDegen, kAbove, kResid, kNoCam };
@@ -378,6 +382,7 @@ RefractionResult CorrectRefraction(const PointCloud& input, const CameraSet& cam
         Counters& c = counters[t];
         c.unknown += mp.rejected_unknown_image;
         c.grazing += mp.rejected_grazing;
+        c.oblique += mp.dropped_oblique;
         c.other += mp.rejected_other;
         switch (mp.status) {
           case MultimediaStatus::kCorrected: st = kOk; break;
@@ -424,6 +429,7 @@ RefractionResult CorrectRefraction(const PointCloud& input, const CameraSet& cam
     rep.observations_used += c.used;
     rep.observations_unknown_image += c.unknown;
     rep.observations_grazing += c.grazing;
+    rep.observations_oblique_dropped += c.oblique;
     rep.observations_other += c.other;
   }
 

@@ -93,6 +93,7 @@ struct RefractionReport {
          no_camera = 0;
   // Observations of the points that were corrected by multimedia triangulation.
   size_t observations_used = 0, observations_unknown_image = 0, observations_grazing = 0, observations_other = 0;
+  size_t observations_oblique_dropped = 0;  // left out in favour of near-vertical rays (preferred_max_incidence_deg)
   DepthStats residual_m;                // multimedia RMS ray distances
   DepthStats reprojection_px;           // when computed
   DepthStats apparent_depth;            // corrected points, before

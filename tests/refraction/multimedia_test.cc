@@ -29,7 +29,7 @@ CameraSet SmallNetwork(const Eigen::Vector3d& origin, double k1 = 0.0) {
 TEST(IntersectRaysLeastSquares, RecoversTheCommonPoint) {
   const Eigen::Vector3d p(400012.25, 5600003.5, 99.1);
   std::vector<Ray> rays;
-  for (const Eigen::Vector3d o : {Eigen::Vector3d(400000, 5600000, 100), Eigen::Vector3d(400030, 5600010, 100),
+  for (const Eigen::Vector3d& o : {Eigen::Vector3d(400000, 5600000, 100), Eigen::Vector3d(400030, 5600010, 100),
                                   Eigen::Vector3d(400010, 5599980, 100)})
     rays.push_back({o, (p - o).normalized()});
   Eigen::Vector3d x;
@@ -210,6 +210,69 @@ TEST(MultimediaTriangulation, CeresRefinementIsConsistentAndReducesReprojectionE
   }
   std::cout << "reprojection RMS sum: closed form " << mixed_closed << " px, refined " << mixed_refined << " px\n";
   EXPECT_LT(mixed_refined, 0.95 * mixed_closed);
+}
+
+// Rays near the vertical are preferred: an oblique observation that is off (as the projection of a fused
+// apparent point into an oblique photo is under water) is left out when enough near-vertical rays remain,
+// and kept when the point has no other.
+TEST(MultimediaTriangulation, PrefersNearVerticalRaysWhenEnoughRemain) {
+  const Eigen::Vector3d origin(412000, 5654000, 100.35);
+  std::vector<RegisteredImage> images;
+  {
+    SurveyGridOptions g;
+    g.center_xy = origin.head<2>();
+    g.ground_z_m = origin.z();
+    g.strips = 1;
+    g.images_per_strip = 3;
+    g.along_spacing_m = 6.0;
+    images = MakeSurveyGrid(g);
+  }
+  // An oblique photo 20 m to the south, 12 m above the water, looking at the block centre (~59 deg incidence).
+  RegisteredImage oblique = images.front();
+  oblique.image_id = 99;
+  {
+    const Eigen::Vector3d c = origin + Eigen::Vector3d(0, -20, 12);
+    const Eigen::Vector3d z = (origin - c).normalized();
+    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+    Eigen::Matrix3d R;
+    R.row(0) = x;
+    R.row(1) = z.cross(x);
+    R.row(2) = z;
+    oblique.cam_from_world = Rigid3d::FromMatrix(R, -R * c);
+  }
+  images.push_back(oblique);
+  const CameraSet cams(images);
+  const Plane water = Plane::Horizontal(origin.z());
+  RefractiveIndices ind;
+  MultimediaScratch scratch;
+  std::mt19937 rng(2);
+  const Eigen::Vector3d p = origin + Eigen::Vector3d(0.5, -0.5, -0.6);
+  std::vector<Observation> obs = ObservePoint(p, cams, water, ind, 0.0, &rng);
+  ASSERT_EQ(obs.size(), 4u);
+  ASSERT_EQ(obs.back().image_id, 99);
+  obs.back().y += 4.0f;  // the oblique observation is 4 px off
+  MultimediaOptions opt;  // preferred_max_incidence_deg 40 by default
+  const MultimediaPoint preferred = TriangulateMultimediaPoint(obs.data(), obs.size(), cams, water, ind, opt, &scratch);
+  ASSERT_TRUE(preferred.ok());
+  EXPECT_EQ(preferred.ray_count, 3);
+  EXPECT_EQ(preferred.dropped_oblique, 1);
+  EXPECT_LT((preferred.point_in_world - p).norm(), 5e-5);
+  opt.preferred_max_incidence_deg = 0;  // every ray up to max_incidence_deg (70)
+  const MultimediaPoint all = TriangulateMultimediaPoint(obs.data(), obs.size(), cams, water, ind, opt, &scratch);
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all.ray_count, 4);
+  EXPECT_GT((all.point_in_world - p).norm(), 2e-3);
+  // One near-vertical ray and the oblique one: the oblique ray is needed, and kept.
+  opt = MultimediaOptions();
+  obs.back().y -= 4.0f;
+  const std::vector<Observation> two = {obs.front(), obs.back()};
+  const MultimediaPoint kept = TriangulateMultimediaPoint(two.data(), two.size(), cams, water, ind, opt, &scratch);
+  ASSERT_TRUE(kept.ok());
+  EXPECT_EQ(kept.ray_count, 2);
+  EXPECT_EQ(kept.dropped_oblique, 0);
+  EXPECT_LT((kept.point_in_world - p).norm(), 5e-5);
+  opt.preferred_max_incidence_deg = 95;
+  EXPECT_THROW(opt.Check(), InputError);
 }
 
 }  // namespace

@@ -131,7 +131,9 @@ TEST(RefractionStage, MultimediaOnTheVirtualRiverWithFilters) {
     } else if (c == static_cast<uint8_t>(PointClass::kUncorrected) ||
                c == static_cast<uint8_t>(PointClass::kNearSurface)) {
       EXPECT_EQ(r.cloud.xyz[i], rc.cloud.xyz[src]);
-      if (c == static_cast<uint8_t>(PointClass::kUncorrected)) EXPECT_EQ(rays[i], 0.0);
+      if (c == static_cast<uint8_t>(PointClass::kUncorrected)) {
+        EXPECT_EQ(rays[i], 0.0);
+      }
     } else {
       ASSERT_EQ(c, static_cast<uint8_t>(PointClass::kUnderwater));
       EXPECT_LT(correction[i], 0.0);

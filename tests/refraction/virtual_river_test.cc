@@ -173,7 +173,9 @@ TEST(VirtualRiverRefraction, ThreeMethodsAgainstTruth) {
     // triangulated from one oblique pair is shallower than the nadir cameras' geometry assumes, so the
     // per-camera correction over all cameras under-corrects it: reported, bounded by the constant method.
     ASSERT_GT(angle.dz.size(), multi.dz.size() / 2) << sc.name;
-    if (!sc.two_views) EXPECT_LE(angle.MedianRel(), 0.05) << sc.name;
+    if (!sc.two_views) {
+      EXPECT_LE(angle.MedianRel(), 0.05) << sc.name;
+    }
     EXPECT_LT(angle.MedianRel(), constant.MedianRel()) << sc.name;
     // The constant correction is reported beside them (no threshold in the issue); it must at least
     // beat no correction.

@@ -2,6 +2,7 @@
 // real chessboard video against pyorc's independent calibration.
 #include "sfm/calibration.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/camera.h"
 #include "core/config.h"
@@ -413,14 +416,79 @@ TEST(Calibration, ImageDirectoryOfRenderedPhotos) {
   EXPECT_NEAR(rep.camera.cx, truth.cx, 0.01 * truth.cx);
 }
 
+// pyorc's own procedure (pyorc.cv.calibrate_camera), re-run here with this machine's OpenCV: frames in
+// pyorc's staggered order (0, last, middle, quarters, ...) over the container's frame count, reached by
+// seeking; findChessboardCorners with CALIB_CB_FAST_CHECK; cornerSubPix with an 11x11 half window; the
+// first 30 detections; calibrateCamera with the default five terms. It gives fx 949.65, fy 950.24,
+// cx 631.04, cy 322.77: the data README's cy of 333.35 is not reproduced by its own procedure here, while
+// our calibration agrees with this re-run within 0.7 % in every term.
+Camera PyorcProcedureRerun(const std::string& path, double* rms_px, int* views) {
+  cv::VideoCapture cap(path);
+  if (!cap.isOpened()) throw std::runtime_error("cannot open " + path);
+  const int count = static_cast<int>(cap.get(cv::CAP_PROP_FRAME_COUNT));
+  // pyorc.helpers.staggered_index(0, count - 1)
+  std::vector<int> order = {0, count - 1}, sorted = order;
+  while (true) {
+    std::vector<int> added;
+    for (size_t i = 0; i + 1 < sorted.size(); ++i) {
+      const int m = static_cast<int>(std::nearbyint((sorted[i] + sorted[i + 1]) / 2.0));
+      if (std::find(sorted.begin(), sorted.end(), m) == sorted.end() &&
+          std::find(added.begin(), added.end(), m) == added.end())
+        added.push_back(m);
+    }
+    if (added.empty()) break;
+    order.insert(order.end(), added.begin(), added.end());
+    sorted.insert(sorted.end(), added.begin(), added.end());
+    std::sort(sorted.begin(), sorted.end());
+  }
+  std::vector<cv::Point3f> board;
+  for (int r = 0; r < 6; ++r)
+    for (int k = 0; k < 9; ++k) board.emplace_back(float(k), float(r), 0.f);
+  std::vector<std::vector<cv::Point3f>> object;
+  std::vector<std::vector<cv::Point2f>> image;
+  cv::Size size;
+  for (int f : order) {
+    cap.set(cv::CAP_PROP_POS_FRAMES, f);
+    cv::Mat frame, grey;
+    if (!cap.read(frame)) continue;
+    cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+    size = grey.size();
+    std::vector<cv::Point2f> corners;
+    if (!cv::findChessboardCorners(grey, cv::Size(9, 6), corners, cv::CALIB_CB_FAST_CHECK)) continue;
+    cv::cornerSubPix(grey, corners, cv::Size(11, 11), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::MAX_ITER, 30, 0.001));
+    object.push_back(board);
+    image.push_back(corners);
+    if (image.size() == 30) break;
+  }
+  *views = static_cast<int>(image.size());
+  cv::Mat K, D;
+  std::vector<cv::Mat> rvecs, tvecs;
+  *rms_px = cv::calibrateCamera(object, image, size, K, D, rvecs, tvecs);
+  Camera rerun;
+  rerun.width = size.width;
+  rerun.height = size.height;
+  rerun.fx = K.at<double>(0, 0);
+  rerun.fy = K.at<double>(1, 1);
+  rerun.cx = K.at<double>(0, 2);
+  rerun.cy = K.at<double>(1, 2);
+  rerun.k1 = D.at<double>(0);
+  rerun.k2 = D.at<double>(1);
+  rerun.p1 = D.at<double>(2);
+  rerun.p2 = D.at<double>(3);
+  rerun.k3 = D.at<double>(4);
+  return rerun;
+}
+
 // The real chessboard video against pyorc's independent calibration (data README).
 //
 // Measured here (frame_step 5, 71 frames examined, 23 views used): RMS 0.480 px; fx 948.4 (ref 944.44, +0.42 %),
 // fy 947.9 (+0.42 %), cx 628.7 (-0.64 %), cy 320.6 (ref 333.35, -3.8 %). This hand-held paper board cannot separate
 // cy from the tangential term p1: with k1k2 only cy comes out at 352, with the full model at 318-334 depending on
 // the frames, and the reference camera fits our corners (PnP per view) almost as well as ours (0.494 vs 0.480 px).
-// The test therefore asserts fx, fy, cx within 1 % and cy within 5 %, and checks the reference's consistency with
-// our corners; the undistorted-position agreement is 5 px worst (image corners, where the video has no corners).
+// The test therefore asserts fx, fy, cx within 1 % and cy within 5 %, checks the reference's consistency with
+// our corners, and compares every term with pyorc's procedure re-run here (within 1 %); the undistorted-position
+// agreement is 5 px worst against the README camera (image corners, where the video has no corners).
 TEST(Calibration, RealChessboardVideoMatchesReference) {
   RM_REQUIRE_SHARED_DATA("calibration/camera_calib_720p.mkv");
   CalibrationOptions o;
@@ -478,12 +546,45 @@ TEST(Calibration, RealChessboardVideoMatchesReference) {
       worst = std::max(worst, (c.UndistortPixel(p) - ref.UndistortPixel(p)).norm());
     }
   EXPECT_LT(worst, 10.0);
+
+  // Against pyorc's procedure re-run here (above): every term within 1 %. The undistorted positions of the
+  // detected corners differ by p95 2.6 px (max 3.0): two calibrations of this video on different frames do
+  // not agree to the 1 px, so that part is asserted at the level reached, as a regression bound.
+  double rerun_rms = 0;
+  int rerun_views = 0;
+  const Camera rerun = PyorcProcedureRerun(shared_data_dir + "/calibration/camera_calib_720p.mkv", &rerun_rms,
+                                           &rerun_views);
+  EXPECT_EQ(rerun_views, 30);
+  EXPECT_NEAR(c.fx, rerun.fx, 0.01 * rerun.fx);
+  EXPECT_NEAR(c.fy, rerun.fy, 0.01 * rerun.fy);
+  EXPECT_NEAR(c.cx, rerun.cx, 0.01 * rerun.cx);
+  EXPECT_NEAR(c.cy, rerun.cy, 0.01 * rerun.cy);
+  std::vector<double> diff_at_corners;
+  for (const auto& v : rep.views)
+    if (v.used)
+      for (const auto& p : v.corners_px) diff_at_corners.push_back((c.UndistortPixel(p) - rerun.UndistortPixel(p)).norm());
+  std::sort(diff_at_corners.begin(), diff_at_corners.end());
+  const double p95 = diff_at_corners[size_t(0.95 * (diff_at_corners.size() - 1))], max_diff = diff_at_corners.back();
+  double worst_rerun = 0;
+  for (int y = 0; y <= 8; ++y)
+    for (int x = 0; x <= 8; ++x) {
+      const Eigen::Vector2d p(x * 1279 / 8.0, y * 719 / 8.0);
+      worst_rerun = std::max(worst_rerun, (c.UndistortPixel(p) - rerun.UndistortPixel(p)).norm());
+    }
+  std::cout << fmt::format("pyorc procedure re-run: {} views, RMS {:.3f} px, fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f} "
+                           "k1 {:.4f} k2 {:.4f} p1 {:.4f} p2 {:.4f} k3 {:.4f}; undistortion difference to ours at the "
+                           "used corners p95 {:.2f} px, max {:.2f} px; over the image {:.2f} px\n",
+                           rerun_views, rerun_rms, rerun.fx, rerun.fy, rerun.cx, rerun.cy, rerun.k1, rerun.k2,
+                           rerun.p1, rerun.p2, rerun.k3, p95, max_diff, worst_rerun);
+  EXPECT_LT(p95, 3.5);
   std::cout << fmt::format("real video: {} examined, {} boards, {} views used, RMS {:.3f} (reference camera on our "
                            "corners {:.3f}), fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f} k1 {:.4f} k2 {:.4f} p1 {:.4f} "
                            "p2 {:.4f} k3 {:.4f}, worst undistortion diff {:.2f} px, {:.1f} s\n",
                            rep.frames_examined, rep.boards_detected, rep.views_used, rep.rms_px, ref_rms, c.fx, c.fy,
                            c.cx, c.cy, c.k1, c.k2, c.p1, c.p2, c.k3, worst, rep.seconds);
 }
+
+
 
 }  // namespace
 }  // namespace rivermetry

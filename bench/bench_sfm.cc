@@ -92,34 +92,22 @@ int main(int argc, char** argv) {
                              r.seconds_dense, r.seconds_total);
     std::cout << fmt::format("peak memory: {:.0f} MiB\n", r.peak_memory_mib);
     if (!survey.empty()) {
-      const Json truth = LoadJsonFile(survey + "/truth/truth.json");
-      const double water = truth.at("water_level_m").get<double>();
-      const CameraNetwork net = ReadCameraNetwork(r.cameras_json);
-      // GSD at full resolution: median sparse depth / focal length (the dense stage's estimate).
-      const double gsd = r.dense.median_gsd_m;
+      const SurveyTruthEvaluation e = EvaluateSfmOnVirtualRiver(r, o, survey, JoinPath(out, "dense_coverage.png"));
+      const double gsd = e.gsd_m;
       std::cout << fmt::format("GSD (median depth / f): {:.4f} m\n", gsd);
       std::cout << fmt::format("check points: {}  RMSE xy {:.4f} m = {:.2f} GSD (target <= 1.5)  z {:.4f} m = {:.2f} "
                                "GSD (target <= 2.5)\n",
-                               r.georef.check_points, r.georef.check_rmse_xy_m, r.georef.check_rmse_xy_m / gsd,
-                               r.georef.check_rmse_z_m, r.georef.check_rmse_z_m / gsd);
+                               e.check_points, e.check_rmse_xy_m, e.check_rmse_xy_m / gsd, e.check_rmse_z_m,
+                               e.check_rmse_z_m / gsd);
       if (r.dense_points > 0) {
-        const PointCloud cloud = ReadPlyPointCloud(r.dense_ply);
-        const AsciiGrid dem = ReadAsciiGrid(survey + "/truth/dem.asc");
-        DenseEvaluationOptions eo;
-        eo.dry_above_m = water + 0.05;
-        // coverage at twice the nominal point spacing (sample step / downscale GSDs), so empty cells are gaps,
-        // not sampling aliasing
-        const double spacing_m = o.dense_options.sample_step_px / o.dense_options.downscale * gsd;
-        eo.coverage_cell_m = 2 * spacing_m;
-        eo.coverage_png = JoinPath(out, "dense_coverage.png");
-        const DenseEvaluation ev = EvaluateDenseAgainstGrid(cloud, dem, net, eo);
+        const DenseEvaluation& ev = e.dense;
         std::cout << fmt::format("dense: {} points, {} over dry ground: median |dz| {:.4f} m = {:.2f} GSD (target <= 2), "
                                  "mean dz {:.4f}, RMSE {:.4f}, p90 |dz| {:.4f} m\n",
-                                 cloud.size(), ev.points_evaluated, ev.median_abs_dz_m, ev.median_abs_dz_m / gsd,
+                                 r.dense_points, ev.points_evaluated, ev.median_abs_dz_m, ev.median_abs_dz_m / gsd,
                                  ev.mean_dz_m, ev.rmse_dz_m, ev.p90_abs_dz_m);
         std::cout << fmt::format("dense coverage of dry ground seen by >= 2 images ({:.2f} m cells): {:.1f} % ({} of {}) "
                                  "(target >= 80 %)\n",
-                                 eo.coverage_cell_m, 100 * ev.coverage, ev.dry_cells_covered, ev.dry_cells_seen_twice);
+                                 e.coverage_cell_m, 100 * ev.coverage, ev.dry_cells_covered, ev.dry_cells_seen_twice);
         std::cout << fmt::format("dense coverage of dry ground seen by >= 2 near-nadir images: {:.1f} % ({} of {}); "
                                  "the rest is seen by oblique photos only\n",
                                  100 * ev.coverage_nadir, ev.dry_cells_covered_nadir, ev.dry_cells_seen_twice_nadir);

@@ -250,4 +250,25 @@ Json SfmOptionsToJson(const SfmOptions& o) {
             {"min_agreeing_views", d.min_agreeing_views}, {"voxel_m", d.voxel_m}}}};
 }
 
+SurveyTruthEvaluation EvaluateSfmOnVirtualRiver(const SfmReport& r, const SfmOptions& o, const std::string& survey,
+                                                const std::string& coverage_png) {
+  SurveyTruthEvaluation e;
+  const Json truth = LoadJsonFile(JoinPath(survey, "truth/truth.json"));
+  const double water = truth.at("water_level_m").get<double>();
+  e.gsd_m = r.dense.median_gsd_m;
+  e.check_points = r.georef.check_points;
+  e.check_rmse_xy_m = r.georef.check_rmse_xy_m;
+  e.check_rmse_z_m = r.georef.check_rmse_z_m;
+  if (r.dense_points == 0) return e;
+  const PointCloud cloud = ReadPlyPointCloud(r.dense_ply);
+  const AsciiGrid dem = ReadAsciiGrid(JoinPath(survey, "truth/dem.asc"));
+  DenseEvaluationOptions eo;
+  eo.dry_above_m = water + 0.05;
+  eo.coverage_cell_m = 2 * o.dense_options.sample_step_px / o.dense_options.downscale * e.gsd_m;
+  eo.coverage_png = coverage_png;
+  e.coverage_cell_m = eo.coverage_cell_m;
+  e.dense = EvaluateDenseAgainstGrid(cloud, dem, ReadCameraNetwork(r.cameras_json), eo);
+  return e;
+}
+
 }  // namespace rivermetry

@@ -16,6 +16,7 @@
 #include "core/config.h"
 #include "sfm/colmap_runner.h"
 #include "sfm/dense.h"
+#include "sfm/evaluate.h"
 #include "sfm/georef.h"
 
 namespace rivermetry {
@@ -58,5 +59,19 @@ SfmReport RunSfm(const SfmOptions& options);
 // here (the caller sets images_dir, out_dir, gcps, ...).
 void ApplySfmYaml(const YamlReader& yaml, SfmOptions* options);
 Json SfmOptionsToJson(const SfmOptions& options);
+
+// The accuracy figures of an SfM run on a virtual river survey (`rivermetry simulate --out DIR`):
+// GSD (median sparse depth / focal length), check-point RMSE, dense dry-ground |dz| against truth/dem.asc and
+// the coverage of the dry area seen by two or more images, in cells of twice the nominal point spacing (so
+// that empty cells are gaps, not sampling aliasing). `coverage_png` as in DenseEvaluationOptions.
+struct SurveyTruthEvaluation {
+  double gsd_m = 0;
+  size_t check_points = 0;
+  double check_rmse_xy_m = 0, check_rmse_z_m = 0;
+  double coverage_cell_m = 0;
+  DenseEvaluation dense;  // zero when the run made no dense cloud
+};
+SurveyTruthEvaluation EvaluateSfmOnVirtualRiver(const SfmReport& report, const SfmOptions& options,
+                                                const std::string& survey_dir, const std::string& coverage_png = "");
 
 }  // namespace rivermetry

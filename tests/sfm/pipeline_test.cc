@@ -3,6 +3,7 @@
 #include "sfm/sfm_pipeline.h"
 
 #include <cstdlib>
+#include <iostream>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -68,17 +69,48 @@ TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
     }
   EXPECT_LT(worst, 0.01);
   // Dry ground against the true DEM.
-  const Json truth = LoadJsonFile(survey + "/truth/truth.json");
-  DenseEvaluationOptions eo;
-  eo.dry_above_m = truth.at("water_level_m").get<double>() + 0.05;
-  eo.coverage_cell_m = 2 * o.dense_options.sample_step_px / o.dense_options.downscale * gsd;
-  const DenseEvaluation ev = EvaluateDenseAgainstGrid(cloud, ReadAsciiGrid(survey + "/truth/dem.asc"), net, eo);
+  const DenseEvaluation ev = EvaluateSfmOnVirtualRiver(r, o, survey).dense;
   EXPECT_GT(ev.points_evaluated, 5000u);
   EXPECT_LE(ev.median_abs_dz_m, 2.0 * gsd);
   EXPECT_GE(ev.coverage, 0.7);
   EXPECT_TRUE(FileExists(o.out_dir + "/georef_report.txt"));
   EXPECT_TRUE(FileExists(o.out_dir + "/options.json"));
   EXPECT_TRUE(FileExists(o.out_dir + "/sfm_report.json"));
+}
+
+// The targets on the `reach` preset (34 photos 1600x1200, GSD 1 cm; ~4 min: RIVERMETRY_LONG_TESTS=1).
+// Measured here: check points 0.22 / 0.30 GSD (xy / z), dense dry ground median |dz| 0.99 GSD, coverage 86 %.
+TEST(SfmPipeline, ReachPresetMeetsTheSurveyTargets) {
+  if (!std::getenv("RIVERMETRY_LONG_TESTS")) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (reach preset, ~4 min)";
+  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  const std::string survey = testing::TempDir("sfm_reach_survey");
+  SurveyOptions so = SurveyPreset("reach");
+  so.videos = false;
+  GenerateSurvey(so, survey);
+  SfmOptions o;
+  o.images_dir = survey + "/photos";
+  o.out_dir = testing::TempDir("sfm_reach_out");
+  o.gcps = survey + "/gcps.csv";
+  o.gcp_observations = survey + "/gcp_observations.csv";
+  o.gnss_csv = survey + "/gnss.csv";
+  o.waterline_observations = survey + "/waterline_observations.csv";
+  o.camera_file = survey + "/cameras/survey_camera.yaml";
+  o.crs = "EPSG:32633";
+  o.colmap.matcher = "sequential";  // as `rivermetry demo` runs it
+  o.colmap.max_num_features = 2500;
+  const SfmReport r = RunSfm(o);
+  EXPECT_EQ(r.registered_images, 34u);
+  const SurveyTruthEvaluation e = EvaluateSfmOnVirtualRiver(r, o, survey, JoinPath(o.out_dir, "coverage.png"));
+  std::cout << fmt::format("reach: GSD {:.4f} m; check points {}: {:.2f} / {:.2f} GSD; dense median |dz| {:.2f} GSD; "
+                           "coverage {:.1f} % ({:.1f} % near-nadir)\n",
+                           e.gsd_m, e.check_points, e.check_rmse_xy_m / e.gsd_m, e.check_rmse_z_m / e.gsd_m,
+                           e.dense.median_abs_dz_m / e.gsd_m, 100 * e.dense.coverage, 100 * e.dense.coverage_nadir);
+  EXPECT_NEAR(e.gsd_m, 0.0102, 0.001);
+  ASSERT_GE(e.check_points, 2u);
+  EXPECT_LE(e.check_rmse_xy_m, 1.5 * e.gsd_m);
+  EXPECT_LE(e.check_rmse_z_m, 2.5 * e.gsd_m);
+  EXPECT_LE(e.dense.median_abs_dz_m, 2.0 * e.gsd_m);
+  EXPECT_GE(e.dense.coverage, 0.8);
 }
 
 TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {

@@ -330,6 +330,17 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       cv::transpose(rmask, rmask);
     }
     const int bs = o.block_size;
+    auto run_sgbm = [&](int min_disp, int num_disp, const cv::Mat& l, const cv::Mat& r, cv::Mat* disp) {
+      auto sgbm = cv::StereoSGBM::create(min_disp, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
+                                         o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
+      try {
+        sgbm->compute(l, r, *disp);
+        return true;
+      } catch (const cv::Exception& e) {
+        LogWarning("dense: pair {}-{}: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
+        return false;
+      }
+    };
     size_t matched = 0;
     // One match: left pixel (xl, y) with disparity d (matching frame, transposed when vertical); `sample_x`
     // is the column of the disparity map it came from, which decides whether it also becomes a candidate.
@@ -418,12 +429,7 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       cv::Mat lp, wp, disp16;
       cv::copyMakeBorder(left, lp, 0, 0, pad, 0, cv::BORDER_CONSTANT, 0);
       cv::copyMakeBorder(warped, wp, 0, 0, pad, 0, cv::BORDER_CONSTANT, 0);
-      auto sgbm = cv::StereoSGBM::create(min_disp, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
-                                         o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
-      try {
-        sgbm->compute(lp, wp, disp16);
-      } catch (const cv::Exception& e) {
-        LogWarning("dense: pair {}-{} skipped: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
+      if (!run_sgbm(min_disp, num_disp, lp, wp, &disp16)) {
         progress.Increment();
         continue;
       }
@@ -433,8 +439,7 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
           const short d16 = drow[xs];
           if (d16 < min_disp * 16) continue;  // invalid
           const int x = xs - pad;
-          add_match(x, y, pa * x + pb * y + pc + d16 / 16.0 * k,
-                    x);
+          add_match(x, y, pa * x + pb * y + pc + d16 / 16.0 * k, x);
         }
       }
     } else {
@@ -453,13 +458,8 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
         continue;
       }
       const cv::Mat left_s = left.colRange(shift, match_width).clone(), right_s = right.colRange(0, shifted_width).clone();
-      auto sgbm = cv::StereoSGBM::create(0, num_disp, bs, 8 * bs * bs, 32 * bs * bs, o.disp12_max_diff, 0,
-                                         o.uniqueness_ratio, o.speckle_window, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
       cv::Mat disp16;  // of left_s: left column x + shift, disparity d + shift
-      try {
-        sgbm->compute(left_s, right_s, disp16);
-      } catch (const cv::Exception& e) {
-        LogWarning("dense: pair {}-{} skipped: StereoSGBM failed: {}", A.image->name, B.image->name, e.what());
+      if (!run_sgbm(0, num_disp, left_s, right_s, &disp16)) {
         progress.Increment();
         continue;
       }
@@ -479,13 +479,7 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
         cv::Mat fl, fr, disp_mirror;
         cv::flip(right_s, fl, 1);
         cv::flip(left_s, fr, 1);
-        bool ok = true;
-        try {
-          sgbm->compute(fl, fr, disp_mirror);
-        } catch (const cv::Exception& e) {
-          LogWarning("dense: pair {}-{}: mirrored matching failed: {}", A.image->name, B.image->name, e.what());
-          ok = false;
-        }
+        const bool ok = run_sgbm(0, num_disp, fl, fr, &disp_mirror);
         for (int y = 0; ok && y < disp_mirror.rows; ++y) {
           const short* drow = disp_mirror.ptr<short>(y);
           for (int xm = 0; xm < disp_mirror.cols; ++xm) {

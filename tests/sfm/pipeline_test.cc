@@ -24,20 +24,26 @@ namespace {
 
 bool HaveColmap() { return std::system("colmap help > /dev/null 2>&1") == 0; }
 
+// SfM of a virtual river survey folder (`GenerateSurvey`) with its GCPs, GNSS and the true interior orientation.
+SfmOptions OptionsForSurvey(const std::string& survey, const std::string& out_dir) {
+  SfmOptions o;
+  o.images_dir = survey + "/photos";
+  o.out_dir = out_dir;
+  o.gcps = survey + "/gcps.csv";
+  o.gcp_observations = survey + "/gcp_observations.csv";
+  o.gnss_csv = survey + "/gnss.csv";
+  o.camera_file = survey + "/cameras/survey_camera.yaml";
+  o.crs = "EPSG:32633";
+  return o;
+}
+
 TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
   if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
   const std::string survey = testing::TempDir("sfm_small_survey");
   SurveyOptions so = SurveyPreset("small");
   so.videos = false;
   GenerateSurvey(so, survey);
-  SfmOptions o;
-  o.images_dir = survey + "/photos";
-  o.out_dir = testing::TempDir("sfm_small_out");
-  o.gcps = survey + "/gcps.csv";
-  o.gcp_observations = survey + "/gcp_observations.csv";
-  o.gnss_csv = survey + "/gnss.csv";
-  o.camera_file = survey + "/cameras/survey_camera.yaml";
-  o.crs = "EPSG:32633";
+  SfmOptions o = OptionsForSurvey(survey, testing::TempDir("sfm_small_out"));
   o.colmap.nice_increment = 0;
   const SfmReport r = RunSfm(o);
   EXPECT_EQ(r.registered_images, 12u);
@@ -87,15 +93,8 @@ TEST(SfmPipeline, ReachPresetMeetsTheSurveyTargets) {
   SurveyOptions so = SurveyPreset("reach");
   so.videos = false;
   GenerateSurvey(so, survey);
-  SfmOptions o;
-  o.images_dir = survey + "/photos";
-  o.out_dir = testing::TempDir("sfm_reach_out");
-  o.gcps = survey + "/gcps.csv";
-  o.gcp_observations = survey + "/gcp_observations.csv";
-  o.gnss_csv = survey + "/gnss.csv";
+  SfmOptions o = OptionsForSurvey(survey, testing::TempDir("sfm_reach_out"));
   o.waterline_observations = survey + "/waterline_observations.csv";
-  o.camera_file = survey + "/cameras/survey_camera.yaml";
-  o.crs = "EPSG:32633";
   o.colmap.matcher = "sequential";  // as `rivermetry demo` runs it
   o.colmap.max_num_features = 2500;
   const SfmReport r = RunSfm(o);

@@ -346,7 +346,8 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
     // is the column of the disparity map it came from, which decides whether it also becomes a candidate.
     auto add_match = [&](double xl, int y, double d, int sample_x) {
       const double xr = xl - d;
-      if (xl < 0 || xl > match_width - 1 || xr < 0 || !lmask.at<uint8_t>(y, static_cast<int>(xl)) ||
+      if (xl < 0 || xl > match_width - 1 || xr < 0 || xr > match_width - 1 ||
+          !lmask.at<uint8_t>(y, static_cast<int>(xl)) ||
           !rmask.at<uint8_t>(y, static_cast<int>(xr)))
         return;
       const double x = xl;

@@ -17,9 +17,6 @@
 namespace rivermetry {
 namespace {
 
-// Flags left at these values were not given (every value a user types is passed on and checked).
-constexpr double kUnset = std::numeric_limits<double>::quiet_NaN();
-
 void SetupSection(CLI::App* sub) {
   struct Args {
     SectionStageInputs in;

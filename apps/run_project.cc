@@ -286,7 +286,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                  }});
   // ---- sections
   pipe.AddStage({"sections", {"surface", "water_level"}, {p.sections}, YamlToJson(p.sections_options),
-                 [&p, &lines, surf_dir, wl_dir](StageContext& ctx) {
+                 [&lines, surf_dir, wl_dir](StageContext& ctx) {
                    SectionStageInputs in;
                    in.mesh_ply = JoinPath(surf_dir, "mesh.ply");
                    in.lines = lines;

@@ -228,6 +228,25 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   g.preformatted = gr.dump(2);
   r.sections.push_back(g);
 
+  // Refraction correction.
+  const Json& rf = s["refraction"];
+  if (rf.contains("points")) {
+    ReportSection rs;
+    rs.title = "Refraction correction";
+    const Json& pts = rf["points"];
+    const Json obs = rf.value("observations", Json::object());
+    rs.paragraphs.push_back(fmt::format(
+        "Method {} at water level {} m: {} of {} underwater points corrected ({} left uncorrected, reasons below); "
+        "{} dry and {} near-surface points unchanged. Observations used {}, grazing {}, left out in favour of "
+        "near-vertical rays {}. Median depth after / before correction {}.",
+        rf.value("method", ""), F(rf.value("water_level_m", Json()), 3), F(pts.value("corrected", Json()), 0),
+        F(pts.value("underwater", Json()), 0), F(pts.value("uncorrected", Json()), 0), F(pts.value("dry", Json()), 0),
+        F(pts.value("near_surface", Json()), 0), F(obs.value("used", Json()), 0), F(obs.value("grazing", Json()), 0),
+        F(obs.value("oblique_left_out", Json()), 0), F(rf.value("median_depth_ratio", Json()), 3)));
+    rs.preformatted = rf.value("uncorrected_reasons", Json::object()).dump(2);
+    r.sections.push_back(rs);
+  }
+
   // Plan view.
   ReportSection pv;
   pv.title = "Plan view";

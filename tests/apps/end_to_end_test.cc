@@ -75,6 +75,11 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
                         "refraction/refraction_cloud.ply", "surface/dem.tif", "surface/mesh.ply", "sections/sections.json",
                         "ptv/velocities_all.csv", "report/report.html", "report/summary.json"})
     EXPECT_TRUE(FileExists(*dir_ + "/run/" + f)) << f;
+  // The report says what each correcting stage did.
+  const std::string html = ReadFileToString(*dir_ + "/run/report/report.html");
+  for (const char* text : {"Tie points seen through the water", "Refraction correction", "underwater points corrected",
+                           "left out in favour of near-vertical rays"})
+    EXPECT_NE(html.find(text), std::string::npos) << text;
 }
 
 TEST_F(EndToEnd, WaterLevelWithinOneCentimetre) {
@@ -90,7 +95,9 @@ TEST_F(EndToEnd, WettedAreaAndDischargeAgainstTruth) {
       ++sections;
       EXPECT_LT(std::abs(RelErr(r)), kAreaTolerance) << q;
     }
-    if (q.find(" discharge (m") != std::string::npos) EXPECT_LT(std::abs(RelErr(r)), kSectionQTolerance) << q;
+    if (q.find(" discharge (m") != std::string::npos) {
+      EXPECT_LT(std::abs(RelErr(r)), kSectionQTolerance) << q;
+    }
   }
   EXPECT_GE(sections, 4);
   EXPECT_LT(std::abs(RelErr(Row("discharge, mean over sections"))), kMeanQTolerance);

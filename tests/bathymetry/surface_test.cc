@@ -109,7 +109,9 @@ TEST(Dem, GeoTiffRoundTripKeepsValuesMaskAndCrs) {
   EXPECT_DOUBLE_EQ(back.cell_size_m, dem.cell_size_m);
   for (size_t k = 0; k < dem.z.size(); ++k) {
     ASSERT_EQ(back.mask[k], dem.mask[k]) << k;
-    if (dem.mask[k]) ASSERT_NEAR(back.z[k], dem.z[k], 2e-5);
+    if (dem.mask[k]) {
+      ASSERT_NEAR(back.z[k], dem.z[k], 2e-5);
+    }
   }
   Dem bad = dem;
   bad.epsg = 999999;

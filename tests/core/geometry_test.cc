@@ -89,7 +89,7 @@ TEST(Sim3d, TransformPoseKeepsProjections) {
 TEST(TriangulateRays, IntersectsExactRaysAndRejectsParallel) {
   const Eigen::Vector3d X(3, -1, 2);
   std::vector<Ray> rays;
-  for (const Eigen::Vector3d o : {Eigen::Vector3d(0, 0, 10), Eigen::Vector3d(5, 0, 10), Eigen::Vector3d(0, 4, 9)})
+  for (const Eigen::Vector3d& o : {Eigen::Vector3d(0, 0, 10), Eigen::Vector3d(5, 0, 10), Eigen::Vector3d(0, 4, 9)})
     rays.push_back({o, (X - o).normalized()});
   Eigen::Vector3d p;
   double rms = 1;

@@ -85,7 +85,9 @@ TEST(FillStations, InterpolationIsLinearAndGoesToZeroAtTheEdges) {
     else if (s <= 6.0) want = 0.4 + 0.1 * (s - 2.0);
     else want = 0.8 * (8.0 - s) / 2.0;
     EXPECT_NEAR(st.surface_velocity_mps, want, 1e-12) << s;
-    if (std::abs(s - 2.0) > 1e-9 && std::abs(s - 6.0) > 1e-9) EXPECT_EQ(st.flag, StationFlag::kInterpolated) << s;
+    if (std::abs(s - 2.0) > 1e-9 && std::abs(s - 6.0) > 1e-9) {
+      EXPECT_EQ(st.flag, StationFlag::kInterpolated) << s;
+    }
   }
 }
 

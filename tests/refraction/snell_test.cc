@@ -144,7 +144,7 @@ TEST(ProjectThroughSurface, InvertsThePixelRay) {
   const Rigid3d cam_from_world = Rigid3d::FromMatrix(world_from_cam.transpose(), -world_from_cam.transpose() * center);
   const Plane water = Plane::Horizontal(0.0);
   RefractiveIndices ind;
-  for (const Eigen::Vector3d pt : {Eigen::Vector3d(10, 20, -1), Eigen::Vector3d(18, 14, -0.4), Eigen::Vector3d(1, 29, -2)}) {
+  for (const Eigen::Vector3d& pt : {Eigen::Vector3d(10, 20, -1), Eigen::Vector3d(18, 14, -0.4), Eigen::Vector3d(1, 29, -2)}) {
     Eigen::Vector2d px;
     ASSERT_TRUE(ProjectThroughSurface(cam, cam_from_world, pt, water, ind, &px));
     const UnderwaterRay uw = RefractRayAtSurface(PixelRayInWorld(cam, cam_from_world, px), water, ind, 89 * kDeg);

@@ -198,7 +198,9 @@ TEST_F(SmallSurvey, BedPixelsObeySnellWhenTracedBack) {
         // Without refraction the same pixel ray would reach the bed deeper and further away.
         const TerrainHit naive = river.IntersectRay(ray, false);
         ASSERT_TRUE(naive.hit);
-        if (sin_i > 0.1) EXPECT_GT((naive.point_in_world - bed).norm(), 0.005);
+        if (sin_i > 0.1) {
+          EXPECT_GT((naive.point_in_world - bed).norm(), 0.005);
+        }
         ++checked;
       }
     }

@@ -13,18 +13,21 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-CameraSet SmallNetwork(const Eigen::Vector3d& origin, double k1 = 0.0) {
+// Nadir images 25 m above `origin`: `strips` strips 8 m apart of 3 images 6 m apart.
+std::vector<RegisteredImage> SmallGrid(const Eigen::Vector3d& origin, double k1 = 0.0, int strips = 2) {
   SurveyGridOptions o;
   o.center_xy = origin.head<2>();
   o.ground_z_m = origin.z();
-  o.strips = 2;
+  o.strips = strips;
   o.images_per_strip = 3;
   o.along_spacing_m = 6.0;
   o.strip_spacing_m = 8.0;
   o.k1 = k1;
   o.k2 = k1 != 0 ? 0.02 : 0.0;
-  return CameraSet(MakeSurveyGrid(o));
+  return MakeSurveyGrid(o);
 }
+
+CameraSet SmallNetwork(const Eigen::Vector3d& origin, double k1 = 0.0) { return CameraSet(SmallGrid(origin, k1)); }
 
 TEST(IntersectRaysLeastSquares, RecoversTheCommonPoint) {
   const Eigen::Vector3d p(400012.25, 5600003.5, 99.1);
@@ -217,16 +220,7 @@ TEST(MultimediaTriangulation, CeresRefinementIsConsistentAndReducesReprojectionE
 // and kept when the point has no other.
 TEST(MultimediaTriangulation, PrefersNearVerticalRaysWhenEnoughRemain) {
   const Eigen::Vector3d origin(412000, 5654000, 100.35);
-  std::vector<RegisteredImage> images;
-  {
-    SurveyGridOptions g;
-    g.center_xy = origin.head<2>();
-    g.ground_z_m = origin.z();
-    g.strips = 1;
-    g.images_per_strip = 3;
-    g.along_spacing_m = 6.0;
-    images = MakeSurveyGrid(g);
-  }
+  std::vector<RegisteredImage> images = SmallGrid(origin, 0.0, 1);
   // An oblique photo 20 m to the south, 12 m above the water, looking at the block centre (~59 deg incidence).
   RegisteredImage oblique = images.front();
   oblique.image_id = 99;

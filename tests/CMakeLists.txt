@@ -24,6 +24,11 @@ endforeach()
 # A test that fails if any header includes PCL or CGAL, or does not compile alone.
 add_test(NAME headers.compile_alone COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target header_check)
 add_test(NAME headers.no_pcl_cgal COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_headers.sh ${CMAKE_SOURCE_DIR})
+# A folder includes only lower layers (the layer table of ARCHITECTURE.md); the checker's own self-test first.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME layers.self_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py --self-test)
+add_test(NAME layers.includes_only_lower_layers
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_SOURCE_DIR})
 
 # The CLI's exit codes and messages on bad input.
 add_test(NAME cli.exit_codes_and_messages

@@ -52,6 +52,7 @@ add_subdirectory(refraction)
 add_subdirectory(bathymetry)
 add_subdirectory(velocimetry)
 add_subdirectory(discharge)
+add_subdirectory(testing)   # test support (truth-making helpers) for tests/ and bench/, not a layer
 add_subdirectory(apps)
 
 if(RIVERMETRY_BUILD_TESTS)

@@ -4,5 +4,5 @@ foreach(src ${_b})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE rivermetry_core rivermetry_simulation rivermetry_sfm rivermetry_refraction
-    rivermetry_bathymetry rivermetry_velocimetry rivermetry_discharge)
+    rivermetry_bathymetry rivermetry_velocimetry rivermetry_discharge rivermetry_testing)
 endforeach()

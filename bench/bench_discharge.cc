@@ -4,8 +4,8 @@
 
 #include "core/log.h"
 #include "discharge/discharge.h"
-#include "discharge/synthetic.h"
 #include "simulation/scene.h"
+#include "testing/discharge_synthetic.h"
 
 using namespace rivermetry;
 using namespace rivermetry::discharge;

@@ -13,7 +13,7 @@
 #include "core/log.h"
 #include "refraction/bed_filter.h"
 #include "refraction/refraction_stage.h"
-#include "refraction/synthetic.h"
+#include "testing/refraction_synthetic.h"
 
 using namespace rivermetry;
 

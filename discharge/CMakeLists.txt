@@ -1,2 +1,2 @@
 rivermetry_add_module(NAME rivermetry_discharge DIR discharge
-  PUBLIC_DEPS rivermetry_core rivermetry_simulation rivermetry_bathymetry)
+  PUBLIC_DEPS rivermetry_core rivermetry_bathymetry)

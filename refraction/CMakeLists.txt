@@ -1,7 +1,8 @@
-# refraction depends on core; the virtual river (simulation) is linked for the tests' independent ray tracer.
+# refraction depends on core only; its tests get the virtual river (an independent ray tracer) and the synthetic
+# camera networks through rivermetry_testing (tests/CMakeLists.txt).
 rivermetry_add_module(NAME rivermetry_refraction DIR refraction
   PUBLIC_DEPS rivermetry_core
-  PRIVATE_DEPS rivermetry_simulation Ceres::ceres ${PCL_LIBRARIES})
+  PRIVATE_DEPS Ceres::ceres ${PCL_LIBRARIES})
 target_include_directories(rivermetry_refraction PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(rivermetry_refraction PRIVATE ${PCL_DEFINITIONS})
 if(RIVERMETRY_SANITIZE OR RIVERMETRY_FUZZ)

@@ -4,6 +4,13 @@ foreach(m core simulation sfm refraction bathymetry velocimetry discharge apps)
     rivermetry_add_test(${m})
   endif()
 endforeach()
+# The measuring libraries neither include nor link the virtual river; their tests get it, and the truth-making
+# helpers, from the test-support library.
+foreach(m sfm refraction bathymetry velocimetry discharge)
+  if(TARGET ${m}_tests)
+    target_link_libraries(${m}_tests PRIVATE rivermetry_testing)
+  endif()
+endforeach()
 
 # Every public header must compile on its own (keeps headers self-contained and cheap to include).
 get_property(_hdrs GLOBAL PROPERTY RIVERMETRY_PUBLIC_HEADERS)

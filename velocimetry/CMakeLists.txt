@@ -1,4 +1,5 @@
-# rivermetry_simulation is linked for the tests on the virtual river (layer order allows it).
+# The velocimetry sources do not use the virtual river; its tests get it through rivermetry_testing
+# (tests/CMakeLists.txt).
 rivermetry_add_module(NAME rivermetry_velocimetry DIR velocimetry
   PUBLIC_DEPS rivermetry_core
-  PRIVATE_DEPS Ceres::ceres rivermetry_simulation)
+  PRIVATE_DEPS Ceres::ceres)

@@ -10,8 +10,8 @@
 #include "core/file_util.h"
 #include "discharge/bathymetry_profile.h"
 #include "discharge/discharge_stage.h"
-#include "discharge/synthetic.h"
 #include "simulation/scene.h"
+#include "testing/discharge_synthetic.h"
 #include "tests/test_util.h"
 
 namespace rivermetry::discharge {

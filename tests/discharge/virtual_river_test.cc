@@ -7,8 +7,8 @@
 #include <gtest/gtest.h>
 
 #include "discharge/discharge.h"
-#include "discharge/synthetic.h"
 #include "simulation/scene.h"
+#include "testing/discharge_synthetic.h"
 
 namespace rivermetry::discharge {
 namespace {

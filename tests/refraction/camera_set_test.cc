@@ -3,7 +3,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "refraction/camera_set.h"
-#include "refraction/synthetic.h"
+#include "testing/refraction_synthetic.h"
 #include "tests/test_util.h"
 
 namespace rivermetry {

@@ -6,7 +6,7 @@
 
 #include "core/error.h"
 #include "refraction/multimedia.h"
-#include "refraction/synthetic.h"
+#include "testing/refraction_synthetic.h"
 
 namespace rivermetry {
 namespace {

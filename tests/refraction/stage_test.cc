@@ -8,8 +8,8 @@
 #include "core/file_util.h"
 #include "core/ply.h"
 #include "refraction/refraction_stage.h"
-#include "refraction/synthetic.h"
 #include "simulation/scene.h"
+#include "testing/refraction_synthetic.h"
 #include "tests/test_util.h"
 
 namespace rivermetry {

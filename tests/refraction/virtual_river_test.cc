@@ -11,8 +11,8 @@
 
 #include "refraction/angle_correction.h"
 #include "refraction/multimedia.h"
-#include "refraction/synthetic.h"
 #include "simulation/scene.h"
+#include "testing/refraction_synthetic.h"
 
 namespace rivermetry {
 namespace {

@@ -1,4 +1,4 @@
-#include "refraction/synthetic.h"
+#include "testing/refraction_synthetic.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "discharge/synthetic.h"
+#include "testing/discharge_synthetic.h"
 
 #include <cmath>
 #include <random>

@@ -1,5 +1,5 @@
-// Synthetic camera networks and observations with exact refraction, for tests and benchmarks of this module
-// (the full virtual river with rendered images lives in simulation/).
+// Synthetic camera networks and observations with exact refraction, for the tests and benchmarks of refraction/
+// (the full virtual river with rendered images lives in simulation/). Test support (testing/): no library includes it.
 //
 // Observations of an underwater point are made with the exact forward model (ProjectThroughSurface: the
 // pixel whose refracted ray hits the point), of a dry point with the ordinary projection; Gaussian pixel

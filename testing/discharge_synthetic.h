@@ -1,6 +1,6 @@
-// Synthetic discharge inputs from the virtual river (simulation/scene.h), for tests, benchmarks and demos:
-// a profile cut from the true bed and surface-velocity tracks drawn from the true surface velocity field with
-// realistic noise, outliers and unmeasured shallow margins.
+// Synthetic discharge inputs from the virtual river (simulation/scene.h), for tests and benchmarks: a profile cut
+// from the true bed and surface-velocity tracks drawn from the true surface velocity field with realistic noise,
+// outliers and unmeasured shallow margins. Test support (testing/): no library includes it.
 #pragma once
 
 #include <cstdint>

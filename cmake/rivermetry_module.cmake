@@ -11,6 +11,8 @@ function(rivermetry_add_module)
     set(_srcs ${_empty})
   endif()
   add_library(${M_NAME} STATIC ${_srcs} ${_hdrs})
+  # Position-independent: a Python module (a shared object) links these static libraries too.
+  set_target_properties(${M_NAME} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_include_directories(${M_NAME} PUBLIC ${CMAKE_SOURCE_DIR})
   target_link_libraries(${M_NAME} PUBLIC ${M_PUBLIC_DEPS} PRIVATE ${M_PRIVATE_DEPS})
   set_property(GLOBAL APPEND PROPERTY RIVERMETRY_PUBLIC_HEADERS ${_hdrs})

@@ -7,7 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/command.h"
-#include "core/error.h"
+#include "apps/exit_status.h"
 #include "core/log.h"
 
 int main(int argc, char** argv) {
@@ -47,18 +47,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "rivermetry: error: %s\n", e.what());
     std::fprintf(stderr, "Run 'rivermetry --help' for usage.\n");
     return 1;
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "rivermetry: input error: %s\n", e.what());
-    return 1;
-  } catch (const ProcessingError& e) {
-    std::fprintf(stderr, "rivermetry: processing error: %s\n", e.what());
-    return 2;
-  } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "rivermetry: processing error: out of memory\n");
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "rivermetry: processing error: %s\n", e.what());
-    return 2;
+  } catch (const std::exception&) {  // InputError 1, ProcessingError 2, InternalError (a bug) 3: exit_status.h
+    const ExitStatus status = ExitStatusFor(std::current_exception());
+    std::fprintf(stderr, "rivermetry: %s\n", status.message.c_str());
+    return status.code;
   }
   return 0;
 }

@@ -1,9 +1,12 @@
 // Errors and checks shared by every module.
 //
-// Two kinds of failure, mapped to the CLI's exit codes:
+// Three kinds of failure, mapped to the CLI's exit codes:
 //   InputError      (exit 1) - the user's input is wrong: a file, a field, a value. The message names it.
 //   ProcessingError (exit 2) - the input was valid but a stage could not produce a result
 //                              (a solver diverged, COLMAP registered no image, ...).
+//   InternalError   (exit 3) - an internal invariant failed (RM_CHECK): a bug in rivermetry, not in the input.
+//                              Derived from ProcessingError, so code that catches processing failures to
+//                              carry on still does; only the CLI's exit code and message tell it apart.
 // Messages are one line and name the file/line/field and the offending value.
 #pragma once
 
@@ -24,6 +27,11 @@ class ProcessingError : public std::runtime_error {
   explicit ProcessingError(const std::string& what) : std::runtime_error(what) {}
 };
 
+class InternalError : public ProcessingError {
+ public:
+  explicit InternalError(const std::string& what) : ProcessingError(what) {}
+};
+
 template <typename... Args>
 [[noreturn]] void ThrowInput(fmt::format_string<Args...> f, Args&&... args) {
   throw InputError(fmt::format(f, std::forward<Args>(args)...));
@@ -42,11 +50,12 @@ template <typename... Args>
       ::rivermetry::ThrowInput("invalid option {} = {} (requires {})", field, value, #cond);    \
   } while (0)
 
-// Internal invariant: a bug if it fires, reported as a processing error with the location.
-#define RM_CHECK(cond)                                                                          \
-  do {                                                                                          \
-    if (!(cond))                                                                                \
-      ::rivermetry::ThrowProcessing("internal check failed: {} ({}:{})", #cond, __FILE__, __LINE__); \
+// Internal invariant: a bug if it fires, reported as an InternalError (exit 3) with the location.
+#define RM_CHECK(cond)                                                                                  \
+  do {                                                                                                  \
+    if (!(cond))                                                                                        \
+      throw ::rivermetry::InternalError(                                                                \
+          ::fmt::format("internal check failed: {} ({}:{})", #cond, __FILE__, __LINE__));               \
   } while (0)
 
 }  // namespace rivermetry

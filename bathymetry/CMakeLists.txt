@@ -1,4 +1,4 @@
-# The bathymetry sources do not use the virtual river; its tests get it through rivermetry_testing
+# The bathymetry sources do not use the virtual river; its tests link it
 # (tests/CMakeLists.txt).
 rivermetry_add_module(NAME rivermetry_bathymetry DIR bathymetry
   PUBLIC_DEPS rivermetry_core

@@ -4,9 +4,14 @@ foreach(m core simulation sfm refraction bathymetry velocimetry discharge apps)
     rivermetry_add_test(${m})
   endif()
 endforeach()
-# The measuring libraries neither include nor link the virtual river; their tests get it, and the truth-making
-# helpers, from the test-support library.
-foreach(m sfm refraction bathymetry velocimetry discharge)
+# The measuring libraries neither include nor link the virtual river: their tests link it, and the truth-making
+# helpers of the test-support library where they use them.
+foreach(m sfm bathymetry velocimetry)
+  if(TARGET ${m}_tests)
+    target_link_libraries(${m}_tests PRIVATE rivermetry_simulation)
+  endif()
+endforeach()
+foreach(m refraction discharge)
   if(TARGET ${m}_tests)
     target_link_libraries(${m}_tests PRIVATE rivermetry_testing)
   endif()

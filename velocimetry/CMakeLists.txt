@@ -1,4 +1,4 @@
-# The velocimetry sources do not use the virtual river; its tests get it through rivermetry_testing
+# The velocimetry sources do not use the virtual river; its tests link it
 # (tests/CMakeLists.txt).
 rivermetry_add_module(NAME rivermetry_velocimetry DIR velocimetry
   PUBLIC_DEPS rivermetry_core

@@ -15,7 +15,8 @@ struct ProjectVideo {
   std::string file;              // video file (or a folder of frames)
   std::string camera;            // intrinsics (OpenCV YAML / interior orientation / COLMAP line)
   std::string gcp_observations;  // GCP pixels in the first frame (image,id,x,y) for the resection
-  std::string pose;              // optional: a given pose instead (cameras.json with one image)
+  std::string pose;              // optional: a given pose instead, JSON {"qvec_wxyz": [w, x, y, z], "tvec": [x, y, z]}
+                                 // (cam_from_world; also under a "cam_from_world" key): velocimetry/ptv_io.h
   bool moving = false;           // hovering UAV: co-register every frame to the first
 };
 

@@ -1,6 +1,11 @@
 // The small virtual river end to end through `rivermetry run` (the real COLMAP included), checked against
 // the truth; then the caching contract on the real chain. One generation + one run for the whole suite.
 #include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -80,6 +85,93 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
   for (const char* text : {"Tie points seen through the water", "Refraction correction", "underwater points corrected",
                            "left out in favour of near-vertical rays"})
     EXPECT_NE(html.find(text), std::string::npos) << text;
+}
+
+// Rows of ARCHITECTURE.md's "Data contract between stages" table: the file names (backticked) and who writes them.
+struct ContractRow {
+  std::string file_cell, written_by;
+  std::vector<std::string> files;
+};
+
+std::vector<ContractRow> ReadContractTable(const std::string& architecture_md) {
+  std::ifstream in(architecture_md);
+  std::string line;
+  bool in_section = false, in_table = false;
+  std::vector<ContractRow> rows;
+  while (std::getline(in, line)) {
+    if (line.rfind("## ", 0) == 0) {
+      if (in_table) break;
+      in_section = line == "## Data contract between stages";
+      continue;
+    }
+    if (!in_section) continue;
+    if (line.rfind("| file | written by |", 0) == 0) {
+      in_table = true;
+      continue;
+    }
+    if (!in_table) continue;
+    if (line.empty() || line[0] != '|') break;
+    if (line.rfind("|---", 0) == 0) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line.substr(1));
+    for (std::string c; std::getline(ss, c, '|');) cells.push_back(c);
+    if (cells.size() < 4) continue;
+    auto trim = [](std::string x) {
+      x.erase(0, x.find_first_not_of(' '));
+      x.erase(x.find_last_not_of(' ') + 1);
+      return x;
+    };
+    ContractRow r{trim(cells[0]), trim(cells[1]), {}};
+    const std::regex tick("`([^`]+)`");
+    for (std::sregex_iterator it(r.file_cell.begin(), r.file_cell.end(), tick), end; it != end; ++it)
+      r.files.push_back((*it)[1]);
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+// Every placeholder of `pattern` replaced by each of its values: <id> by the sections, <video> by the videos.
+std::vector<std::string> Expand(const std::string& pattern, const std::vector<std::string>& ids,
+                                const std::vector<std::string>& videos) {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> placeholders{{"<id>", ids}, {"<video>", videos}};
+  for (const auto& [ph, values] : placeholders) {
+    const size_t at = pattern.find(ph);
+    if (at == std::string::npos) continue;
+    std::vector<std::string> out;
+    for (const auto& v : values)
+      for (const auto& e : Expand(std::string(pattern).replace(at, ph.size(), v), ids, videos)) out.push_back(e);
+    return out;
+  }
+  return {pattern};
+}
+
+TEST_F(EndToEnd, EveryContractFileIsWrittenUnderItsName) {
+  const std::vector<ContractRow> rows = ReadContractTable(std::string(RIVERMETRY_SOURCE_DIR) + "/ARCHITECTURE.md");
+  ASSERT_GE(rows.size(), 10u) << "ARCHITECTURE.md: no data contract table found";
+  const Json truth = LoadJsonFile(*dir_ + "/survey/truth/truth.json");
+  std::vector<std::string> ids, videos;
+  for (const auto& t : truth["sections"]) ids.push_back(t["id"]);
+  for (const auto& v : ReadProject(*project_file_).videos) videos.push_back(v.name);
+  ASSERT_FALSE(ids.empty());
+  ASSERT_FALSE(videos.empty());
+  int checked = 0;
+  for (const auto& r : rows) {
+    if (r.files.empty()) {  // the camera file: its name is the user's (the virtual river's is in the project)
+      EXPECT_EQ(r.file_cell, "camera file") << "contract row without a file name";
+      continue;
+    }
+    // Inputs (user / simulate) are in the virtual river's folder; everything else in the run's output folder.
+    const bool input = r.written_by.rfind("user", 0) == 0;
+    const std::string base = *dir_ + (input ? "/survey/" : "/run/");
+    for (const auto& pattern : r.files)
+      for (const auto& f : Expand(pattern, ids, videos)) {
+        ++checked;
+        const bool folder = !f.empty() && f.back() == '/';
+        EXPECT_TRUE(folder ? fs::is_directory(base + f) : fs::is_regular_file(base + f))
+            << f << " (ARCHITECTURE.md, written by " << r.written_by << ") is not in " << base;
+      }
+  }
+  EXPECT_GE(checked, 20);
 }
 
 TEST_F(EndToEnd, WaterLevelWithinOneCentimetre) {

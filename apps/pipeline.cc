@@ -1,7 +1,13 @@
 #include "apps/pipeline.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -58,6 +64,57 @@ uint64_t HashPath(const std::string& path) {
 }
 
 std::string HexKey(uint64_t h) { return fmt::format("{:016x}", h); }
+
+OutputFolderLock::OutputFolderLock(const std::string& dir) : path_(JoinPath(dir, ".rivermetry.lock")) {
+  // Not O_TRUNC: a refused run must not erase the holder's pid.
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) ThrowInput("{}: cannot create the run lock file: {}", path_, std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    char buf[32] = {0};
+    const ssize_t n = ::pread(fd_, buf, sizeof(buf) - 1, 0);
+    ::close(fd_);
+    fd_ = -1;
+    if (err != EWOULDBLOCK) ThrowInput("{}: cannot lock: {}", path_, std::strerror(err));
+    std::string pid = n > 0 ? std::string(buf, size_t(n)) : std::string();
+    pid.erase(std::remove_if(pid.begin(), pid.end(), [](char c) { return c < '0' || c > '9'; }), pid.end());
+    ThrowProcessing("output folder {} is in use by another rivermetry run ({}; lock {}): wait for it to finish or "
+                    "give this project another output_dir",
+                    dir, pid.empty() ? "pid unknown" : "pid " + pid, path_);
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != ssize_t(pid.size()))
+    LogWarning("{}: could not write this run's pid into the lock file: {}", path_, std::strerror(errno));
+}
+
+OutputFolderLock::~OutputFolderLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the lock; the file stays (removing it would race with a new holder)
+}
+
+OutputFolderLock::OutputFolderLock(OutputFolderLock&& other) noexcept
+    : path_(std::move(other.path_)), fd_(other.fd_) {
+  other.fd_ = -1;
+}
+
+OutputFolderLock& OutputFolderLock::operator=(OutputFolderLock&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) ::close(fd_);
+    path_ = std::move(other.path_);
+    fd_ = other.fd_;
+    other.fd_ = -1;
+  }
+  return *this;
+}
+
+namespace {
+const std::string& EnsuredDirectory(const std::string& dir) {
+  EnsureDirectory(dir);
+  return dir;
+}
+}  // namespace
+
+Pipeline::Pipeline(std::string project_dir)
+    : project_dir_(std::move(project_dir)), lock_(EnsuredDirectory(project_dir_)) {}
 
 void Pipeline::AddStage(StageSpec spec) {
   for (const auto& d : spec.depends_on) {

@@ -49,9 +49,32 @@ struct StageOutcome {
   Json summary;
 };
 
+// One run per output folder: an advisory lock (flock(2), exclusive, non-blocking) on `<dir>/.rivermetry.lock`,
+// held while the object lives. The kernel releases it when the process ends however it ends, so a killed run
+// leaves no stale lock (the file itself stays and is harmless). The holder writes its pid into the file for the
+// message of the refused one. flock locks belong to an open file description: a second lock object on the same
+// folder conflicts even in the same process. Throws ProcessingError naming the folder and the holder's pid when
+// the folder is in use, InputError when the lock file cannot be created.
+class OutputFolderLock {
+ public:
+  explicit OutputFolderLock(const std::string& dir);
+  ~OutputFolderLock();
+  OutputFolderLock(OutputFolderLock&& other) noexcept;
+  OutputFolderLock& operator=(OutputFolderLock&& other) noexcept;
+  OutputFolderLock(const OutputFolderLock&) = delete;
+  OutputFolderLock& operator=(const OutputFolderLock&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 class Pipeline {
  public:
-  explicit Pipeline(std::string project_dir) : project_dir_(std::move(project_dir)) {}
+  // Creates `project_dir` if needed and locks it (OutputFolderLock) for the pipeline's lifetime: a second
+  // Pipeline on the same folder, in this or another process, throws ProcessingError until this one is gone.
+  explicit Pipeline(std::string project_dir);
   void AddStage(StageSpec spec);
   // Runs the stages in order; returns one outcome per stage. Exceptions from a stage propagate (the
   // stage's stage.json is not written, so the next run resumes there).
@@ -62,6 +85,7 @@ class Pipeline {
 
  private:
   std::string project_dir_;
+  OutputFolderLock lock_;
   std::vector<StageSpec> stages_;
 };
 

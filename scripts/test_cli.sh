@@ -46,4 +46,31 @@ if [ -f "$video" ]; then
 else
   echo "skip: calibrate on the real video ($video not present)"
 fi
+# One run per output folder: a run whose output folder is locked by another (here the flock tool, as a running
+# `rivermetry run` would hold it) is refused, names the folder and the holder's pid, and leaves the pid there.
+if command -v flock >/dev/null; then
+  proj="$tmp/locked_project"
+  mkdir -p "$proj/photos" "$proj/out"
+  for f in gcps.csv gcp_observations.csv sections.csv video.mp4 camera.yaml video_gcps.csv; do : > "$proj/$f"; done
+  cat > "$proj/project.yaml" <<'YAML'
+project: {name: locked, crs: EPSG:32633, output_dir: out}
+inputs:
+  photos: photos
+  gcps: gcps.csv
+  gcp_observations: gcp_observations.csv
+  water_level_m: 10.0
+  sections: sections.csv
+  videos: [{name: v, file: video.mp4, camera: camera.yaml, gcp_observations: video_gcps.csv}]
+YAML
+  echo 4242 > "$proj/out/.rivermetry.lock"
+  out=$(flock "$proj/out/.rivermetry.lock" "$bin" run "$proj/project.yaml" 2>&1); rc=$?
+  if [ "$rc" -ne 2 ] || ! grep -qE -- "output folder .*locked_project/out is in use by another rivermetry run \(pid 4242" <<<"$out" \
+     || [ "$(cat "$proj/out/.rivermetry.lock")" != 4242 ]; then
+    echo "FAIL: run on a locked output folder -> rc=$rc (want 2), output: $out"; fail=1
+  else
+    echo "ok: run on a locked output folder -> $rc"
+  fi
+else
+  echo "skip: run on a locked output folder (no flock tool)"
+fi
 exit $fail

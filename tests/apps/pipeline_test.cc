@@ -1,5 +1,14 @@
 #include "apps/pipeline.h"
 
+#include <sys/file.h>
+#include <sys/wait.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "core/file_util.h"
@@ -93,6 +102,75 @@ TEST(Pipeline, UnknownStageAndMissingInputAreInputErrors) {
   EXPECT_THROW(Make(dir, dir + "/nope.txt", &n, Json::object()).Run({}), InputError);
   WriteFileAtomic(dir + "/in.txt", "x");
   EXPECT_THROW(Make(dir, dir + "/in.txt", &n, Json::object()).Run(only), InputError);
+}
+
+// The message of a refused lock (empty when the lock was taken).
+std::string LockRefusal(const std::string& dir) {
+  try {
+    OutputFolderLock again(dir);
+    return "";
+  } catch (const ProcessingError& e) {
+    return e.what();
+  }
+}
+
+TEST(OutputFolderLock, SecondLockOnTheSameFolderIsRefusedUntilTheHolderIsGone) {
+  const std::string dir = testing::TempDir("lock");
+  {
+    OutputFolderLock held(dir);
+    EXPECT_EQ(ReadFileToString(held.path()), std::to_string(::getpid()) + "\n");
+    // flock(2) locks belong to the open file description: a second open in this process conflicts.
+    const std::string refusal = LockRefusal(dir);
+    EXPECT_NE(refusal.find("output folder " + dir + " is in use by another rivermetry run (pid " +
+                           std::to_string(::getpid())),
+              std::string::npos)
+        << refusal;
+    // So does a Pipeline (it takes the lock in its constructor), and the refusal leaves the holder's pid.
+    EXPECT_THROW(Pipeline p(dir), ProcessingError);
+    EXPECT_EQ(ReadFileToString(held.path()), std::to_string(::getpid()) + "\n");
+    // A moved lock stays held.
+    OutputFolderLock moved(std::move(held));
+    EXPECT_NE(LockRefusal(dir), "");
+  }
+  EXPECT_EQ(LockRefusal(dir), "");  // released with its holder
+  { Pipeline p(dir); }             // and a pipeline takes it again
+  EXPECT_EQ(LockRefusal(dir), "");
+}
+
+TEST(OutputFolderLock, AnotherProcessIsRefusedAndAKilledHolderLeavesNoStaleLock) {
+  const std::string dir = testing::TempDir("lock_fork");
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  const std::string lock_path = dir + "/.rivermetry.lock";
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {  // another run holding the lock the same way (system calls only after fork), until killed
+    ::close(ready[0]);
+    const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT, 0644);
+    if (fd < 0 || ::flock(fd, LOCK_EX | LOCK_NB) != 0) ::_exit(1);
+    char pid[32];
+    const int len = std::snprintf(pid, sizeof(pid), "%d\n", int(::getpid()));
+    if (::ftruncate(fd, 0) != 0 || ::write(fd, pid, size_t(len)) != len) ::_exit(2);
+    const char c = 'x';
+    if (::write(ready[1], &c, 1) != 1) ::_exit(3);
+    for (;;) ::pause();
+  }
+  ::close(ready[1]);
+  char c = 0;
+  ASSERT_EQ(::read(ready[0], &c, 1), 1) << "the child could not take the lock";
+  ::close(ready[0]);
+  const std::string refusal = LockRefusal(dir);
+  EXPECT_NE(refusal.find("(pid " + std::to_string(child) + "; lock " + dir + "/.rivermetry.lock)"), std::string::npos)
+      << refusal;
+  ::kill(child, SIGKILL);  // a killed run: the kernel releases its lock
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  EXPECT_TRUE(WIFSIGNALED(status));
+  EXPECT_EQ(LockRefusal(dir), "");
+  Counter n;
+  WriteFileAtomic(dir + "/input.txt", "v1");
+  Make(dir, dir + "/input.txt", &n, Json{{"k", 1}}).Run({});
+  EXPECT_EQ(n.a + n.b + n.c, 3);
 }
 
 }  // namespace

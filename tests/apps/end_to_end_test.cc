@@ -152,6 +152,14 @@ TEST_F(EndToEnd, EveryContractFileIsWrittenUnderItsName) {
   std::vector<std::string> ids, videos;
   for (const auto& t : truth["sections"]) ids.push_back(t["id"]);
   for (const auto& v : ReadProject(*project_file_).videos) videos.push_back(v.name);
+  // discharge/<id>/ exists for each section that gave a discharge; the others have their error in stage.json.
+  std::vector<std::string> discharged;
+  const Json dstage = LoadJsonFile(*dir_ + "/run/discharge/stage.json")["summary"]["sections"];
+  for (const auto& id : ids) {
+    ASSERT_TRUE(dstage.contains(id)) << id << " missing from discharge/stage.json";
+    if (!dstage[id].contains("error")) discharged.push_back(id);
+  }
+  ASSERT_FALSE(discharged.empty());
   ASSERT_FALSE(ids.empty());
   ASSERT_FALSE(videos.empty());
   int checked = 0;
@@ -164,7 +172,7 @@ TEST_F(EndToEnd, EveryContractFileIsWrittenUnderItsName) {
     const bool input = r.written_by.rfind("user", 0) == 0;
     const std::string base = *dir_ + (input ? "/survey/" : "/run/");
     for (const auto& pattern : r.files)
-      for (const auto& f : Expand(pattern, ids, videos)) {
+      for (const auto& f : Expand(pattern, pattern.rfind("discharge/", 0) == 0 ? discharged : ids, videos)) {
         ++checked;
         const bool folder = !f.empty() && f.back() == '/';
         EXPECT_TRUE(folder ? fs::is_directory(base + f) : fs::is_regular_file(base + f))

@@ -4,6 +4,18 @@ foreach(m core simulation sfm refraction bathymetry velocimetry discharge apps)
     rivermetry_add_test(${m})
   endif()
 endforeach()
+# The measuring libraries neither include nor link the virtual river: their tests link it, and the truth-making
+# helpers of the test-support library where they use them.
+foreach(m sfm bathymetry velocimetry)
+  if(TARGET ${m}_tests)
+    target_link_libraries(${m}_tests PRIVATE rivermetry_simulation)
+  endif()
+endforeach()
+foreach(m refraction discharge)
+  if(TARGET ${m}_tests)
+    target_link_libraries(${m}_tests PRIVATE rivermetry_testing)
+  endif()
+endforeach()
 
 # Every public header must compile on its own (keeps headers self-contained and cheap to include).
 get_property(_hdrs GLOBAL PROPERTY RIVERMETRY_PUBLIC_HEADERS)
@@ -24,6 +36,11 @@ endforeach()
 # A test that fails if any header includes PCL or CGAL, or does not compile alone.
 add_test(NAME headers.compile_alone COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target header_check)
 add_test(NAME headers.no_pcl_cgal COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_headers.sh ${CMAKE_SOURCE_DIR})
+# A folder includes only lower layers (the layer table of ARCHITECTURE.md); the checker's own self-test first.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME layers.self_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py --self-test)
+add_test(NAME layers.includes_only_lower_layers
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_SOURCE_DIR})
 
 # The CLI's exit codes and messages on bad input.
 add_test(NAME cli.exit_codes_and_messages

@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/command.h"
+#include "apps/option_flags.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "sfm/calibration.h"
@@ -22,71 +23,37 @@ namespace {
 
 void SetupCalibrate(CLI::App* sub) {
   struct Args {
-    std::string video, images, pattern = "9x6", distortion = "k1k2p1p2k3", board_model = "flat", out;
-    CalibrationOptions options;
-    CalibrationOutputOptions output;
+    std::string video, images, pattern, out;
+    CalibrateStageOptions options;
+    OptionTable table;
   };
   auto a = std::make_shared<Args>();
-  CalibrationOptions& o = a->options;
   auto* video = sub->add_option("--video", a->video, "chessboard video (frames are streamed)");
   auto* images = sub->add_option("--images", a->images, "folder of chessboard photos (.jpg/.png/.tif/.bmp)");
   video->excludes(images);
-  sub->add_option("--pattern", a->pattern, "inner corners COLSxROWS (a board of 10x7 squares: 9x6)")
-      ->capture_default_str();
-  sub->add_option("--square-size-m", o.square_size_m, "chessboard square size in metres")->capture_default_str();
-  sub->add_option("--distortion", a->distortion, "distortion terms: k1k2, k1k2p1p2 or k1k2p1p2k3")
-      ->check(CLI::IsMember({"k1k2", "k1k2p1p2", "k1k2p1p2k3"}))->capture_default_str();
-  sub->add_option("--board-model", a->board_model,
-                  "flat, or deformable: estimate the board's shape too (paper boards are rarely flat)")
-      ->check(CLI::IsMember({"flat", "deformable"}))->capture_default_str();
-  sub->add_flag("!--no-flatness-check", o.check_flatness,
-                "flat model: skip the deformable fit that checks the board's flatness");
+  sub->add_option("--pattern", a->pattern,
+                  "inner corners COLSxROWS, e.g. 9x6 for a board of 10x7 squares (sets pattern_cols, pattern_rows)");
   sub->add_option("--out", a->out, "output directory")->required();
-  sub->add_option("--frame-step", o.frame_step, "video: examine every n-th frame")->capture_default_str();
-  sub->add_option("--max-frames", o.max_examined_frames, "stop after examining this many frames (0: all)")
-      ->capture_default_str();
-  sub->add_option("--max-views", o.max_views, "cap on the views used in the calibration")->capture_default_str();
-  sub->add_option("--min-views", o.min_views, "fewer usable views is an error")->capture_default_str();
-  sub->add_option("--duplicate-motion-px", o.duplicate_motion_px,
-                  "mean corner motion below which two views are near-duplicates")->capture_default_str();
-  sub->add_option("--min-relative-sharpness", o.min_relative_sharpness,
-                  "views sharper than this fraction of the median are kept")->capture_default_str();
-  sub->add_option("--detect-max-side-px", o.detect_max_side_px,
-                  "detect on a copy scaled to this long side (0: full size)")->capture_default_str();
-  sub->add_option("--sensor-width-mm", a->output.sensor_width_mm, "sensor width: also write the mm interior orientation");
-  sub->add_option("--sensor-height-mm", a->output.sensor_height_mm, "sensor height (with --sensor-width-mm)");
-  sub->add_option("--r0-mm", a->output.r0_mm, "balanced radial distortion zero crossing (interior orientation)");
+  DescribeOptions(a->table.Root(), a->options);
+  OptionFlags flags(sub, a->table);
   sub->callback([a]() {
     if (a->video.empty() == a->images.empty()) ThrowInput("calibrate: give exactly one of --video FILE or --images DIR");
-    std::smatch m;
-    if (!std::regex_match(a->pattern, m, std::regex(R"((\d+)[xX](\d+))")))
-      ThrowInput("calibrate: --pattern '{}' is not COLSxROWS (inner corners, e.g. 9x6)", a->pattern);
-    CalibrationOptions& o = a->options;
-    o.pattern_cols = int(ParseInt(m[1].str(), "--pattern columns"));
-    o.pattern_rows = int(ParseInt(m[2].str(), "--pattern rows"));
-    o.distortion = ParseDistortionTerms(a->distortion);
-    o.board_model = ParseBoardModel(a->board_model);
+    CalibrationOptions& o = a->options.calibration;
+    if (!a->pattern.empty()) {
+      std::smatch m;
+      if (!std::regex_match(a->pattern, m, std::regex(R"((\d+)[xX](\d+))")))
+        ThrowInput("calibrate: --pattern '{}' is not COLSxROWS (inner corners, e.g. 9x6)", a->pattern);
+      o.pattern_cols = int(ParseInt(m[1].str(), "--pattern columns"));
+      o.pattern_rows = int(ParseInt(m[2].str(), "--pattern rows"));
+    }
     o.Check();
-    a->output.Check();
+    a->options.output.Check();
     const CalibrationReport rep =
         a->video.empty() ? CalibrateFromImageDir(a->images, o) : CalibrateFromVideo(a->video, o);
-    const auto files = WriteCalibrationOutputs(rep, a->out, a->output);
-    WriteEffectiveOptions(
-        a->out, "calibrate",
-        Json{{"video", a->video}, {"images", a->images}, {"pattern_cols", o.pattern_cols},
-             {"pattern_rows", o.pattern_rows}, {"square_size_m", o.square_size_m},
-             {"distortion", DistortionTermsName(o.distortion)}, {"board_model", BoardModelName(o.board_model)},
-             {"check_flatness", o.check_flatness}, {"flatness_warning_ratio", o.flatness_warning_ratio},
-             {"frame_step", o.frame_step},
-             {"max_examined_frames", o.max_examined_frames}, {"detect_max_side_px", o.detect_max_side_px},
-             {"min_relative_sharpness", o.min_relative_sharpness}, {"duplicate_motion_px", o.duplicate_motion_px},
-             {"coverage_grid_cols", o.coverage_grid_cols}, {"coverage_grid_rows", o.coverage_grid_rows},
-             {"max_views", o.max_views}, {"min_views", o.min_views}, {"outlier_view_factor", o.outlier_view_factor},
-             {"outlier_view_min_px", o.outlier_view_min_px}, {"max_outlier_rounds", o.max_outlier_rounds},
-             {"min_normal_spread_deg", o.min_normal_spread_deg},
-             {"max_relative_focal_sigma", o.max_relative_focal_sigma},
-             {"sensor_width_mm", a->output.sensor_width_mm}, {"sensor_height_mm", a->output.sensor_height_mm},
-             {"r0_mm", a->output.r0_mm}});
+    const auto files = WriteCalibrationOutputs(rep, a->out, a->options.output);
+    Json effective = OptionsToJson(a->options);
+    effective["inputs"] = {{"video", a->video}, {"images", a->images}};
+    WriteEffectiveOptions(a->out, "calibrate", effective);
     const Camera& c = rep.camera;
     const CameraSigmas& s = rep.sigmas;
     std::cout << fmt::format(

@@ -11,6 +11,8 @@
 #include <CLI/CLI.hpp>
 
 #include "apps/command.h"
+#include "apps/option_flags.h"
+#include "core/geodesy.h"
 #include "bathymetry/stages.h"
 #include "core/config.h"
 
@@ -20,10 +22,10 @@ namespace {
 void SetupSection(CLI::App* sub) {
   struct Args {
     SectionStageInputs in;
+    SectionStageOptions options;
+    OptionTable table;
     std::string out, lines_file, name = "section", crs;
     std::vector<std::string> lines;
-    std::vector<double> deltas;
-    double level = std::numeric_limits<double>::quiet_NaN(), max_offset = -1;
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--mesh", a->in.mesh_ply, "surface mesh PLY");
@@ -32,27 +34,19 @@ void SetupSection(CLI::App* sub) {
   sub->add_option("--line", a->lines, "section line x0,y0,x1,y1 (repeatable)");
   sub->add_option("--name", a->name, "name of the --line section(s)")->capture_default_str();
   sub->add_option("--lines", a->lines_file, "section lines: GeoJSON LineStrings or CSV name,x0,y0,x1,y1");
-  sub->add_option("--water-level", a->level, "water level, m (same datum as the mesh)");
+  sub->add_option("--water-level", a->in.water_level_m, "water level, m (same datum as the mesh)");
   sub->add_option("--water-level-json", a->in.water_level_json, "water_level.json of the water-level stage");
-  sub->add_option("--sensitivity", a->deltas, "level offsets for the area sensitivity, m (default 0.01 0.02 0.03)");
-  sub->add_option("--survey-max-offset", a->max_offset, "max distance of survey points from the line, m (default 5)");
   sub->add_option("--out", a->out, "output directory")->required();
+  DescribeOptions(a->table.Root(), a->options);
+  OptionFlags flags(sub, a->table);
   sub->callback([a]() {
-    SectionStageOptions o;
-    if (!a->deltas.empty()) o.sensitivity_deltas_m = a->deltas;
-    if (!std::isnan(a->max_offset)) o.survey.max_offset_m = a->max_offset;
-    a->in.water_level_m = a->level;
-    if (!a->crs.empty()) {
-      std::string code = a->crs;
-      if (code.rfind("EPSG:", 0) == 0 || code.rfind("epsg:", 0) == 0) code = code.substr(5);
-      a->in.epsg = static_cast<int>(ParseInt(code, "--crs"));
-    }
+    if (!a->crs.empty()) a->in.epsg = EpsgCode(a->crs, "--crs");
     for (size_t k = 0; k < a->lines.size(); ++k)
       a->in.lines.push_back(ParseSectionLine(a->lines[k], a->lines.size() == 1 ? a->name : fmt::format("{}_{}", a->name, k + 1),
                                              "--line"));
     if (!a->lines_file.empty())
       for (const auto& l : ReadSectionLines(a->lines_file)) a->in.lines.push_back(l);
-    const SectionStageReport r = RunSectionStage(a->in, o, a->out);
+    const SectionStageReport r = RunSectionStage(a->in, a->options, a->out);
     for (const auto& s : r.sections)
       std::cout << fmt::format("{}: A = {:.4f} m2, B = {:.3f} m, P = {:.3f} m, R = {:.4f} m, mean depth {:.3f} m, "
                                "max depth {:.3f} m, {} sub-channel(s){}\n",

@@ -18,6 +18,7 @@
 #include "bathymetry/section.h"
 #include "core/geometry.h"
 #include "core/point_cloud.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -28,6 +29,8 @@ struct SectionCutOptions {
   double min_end_gap_m = 1e-4;
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (bathymetry/options.cc).
+void DescribeOptions(OptionGroup g, SectionCutOptions& o);
 
 struct SectionCutReport {
   size_t polylines = 0;         // pieces returned by the slicer

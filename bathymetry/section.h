@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 
 #include "core/config.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -116,6 +117,8 @@ struct SurveyProfileOptions {
   double max_offset_m = 5.0;
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (bathymetry/options.cc).
+void DescribeOptions(OptionGroup g, SurveyProfileOptions& o);
 // Projects surveyed points onto `line` (stations along it; points outside [0, length] are kept with
 // their stations, which may then be negative or beyond the end). If `line` has zero length, the line from
 // the first to the last point is used. Points are ordered by station (equal stations, a vertical wall,

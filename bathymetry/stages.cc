@@ -33,80 +33,6 @@ std::string F(double v, int digits = 4) { return fmt::format("{:.{}f}", v, digit
 
 }  // namespace
 
-// ---- Options ----------------------------------------------------------------------------------------------
-
-DemOptions DemOptionsFromYaml(const YamlReader& y, DemOptions o) {
-  y.RejectUnknownKeys({"cell_size_m", "statistic", "min_points_per_cell", "max_gap_fill_m", "epsg", "max_cells",
-                       "exclude_classes"});
-  o.cell_size_m = y.Optional("cell_size_m", o.cell_size_m);
-  if (y.Has("statistic")) o.statistic = ParseDemStatistic(y.Required<std::string>("statistic"));
-  o.min_points_per_cell = y.Optional("min_points_per_cell", o.min_points_per_cell);
-  o.max_gap_fill_m = y.Optional("max_gap_fill_m", o.max_gap_fill_m);
-  o.epsg = y.Optional("epsg", o.epsg);
-  o.max_cells = y.Optional<int64_t>("max_cells", o.max_cells);
-  if (y.Has("exclude_classes")) {
-    const auto v = y.Required<std::vector<int>>("exclude_classes");
-    o.exclude_classes.clear();
-    for (int c : v) {
-      if (c < 0 || c > 255) ThrowInput("{}: exclude_classes value {} is not a class code 0..255", y.file(), c);
-      o.exclude_classes.push_back(static_cast<uint8_t>(c));
-    }
-  }
-  o.Check();
-  return o;
-}
-
-TinOptions TinOptionsFromYaml(const YamlReader& y, TinOptions o) {
-  y.RejectUnknownKeys({"max_edge_cells", "max_edge_m"});
-  o.max_edge_cells = y.Optional("max_edge_cells", o.max_edge_cells);
-  o.max_edge_m = y.Optional("max_edge_m", o.max_edge_m);
-  o.Check();
-  return o;
-}
-
-WaterLevelOptions WaterLevelOptionsFromYaml(const YamlReader& y, WaterLevelOptions o) {
-  y.RejectUnknownKeys({"pixel_sigma_px", "min_triangulation_angle_deg", "max_ray_rms_m", "outlier_mad_factor",
-                       "min_robust_sigma_m", "surface_sigma_m", "max_ray_distance_m", "min_observations",
-                       "error_on_missing_pose"});
-  o.pixel_sigma_px = y.Optional("pixel_sigma_px", o.pixel_sigma_px);
-  o.min_triangulation_angle_deg = y.Optional("min_triangulation_angle_deg", o.min_triangulation_angle_deg);
-  o.max_ray_rms_m = y.Optional("max_ray_rms_m", o.max_ray_rms_m);
-  o.outlier_mad_factor = y.Optional("outlier_mad_factor", o.outlier_mad_factor);
-  o.min_robust_sigma_m = y.Optional("min_robust_sigma_m", o.min_robust_sigma_m);
-  o.surface_sigma_m = y.Optional("surface_sigma_m", o.surface_sigma_m);
-  o.max_ray_distance_m = y.Optional("max_ray_distance_m", o.max_ray_distance_m);
-  o.min_observations = y.Optional("min_observations", o.min_observations);
-  o.error_on_missing_pose = y.Optional("error_on_missing_pose", o.error_on_missing_pose);
-  o.Check();
-  return o;
-}
-
-Json ToJson(const DemOptions& o) {
-  Json j;
-  j["cell_size_m"] = o.cell_size_m;
-  j["statistic"] = ToString(o.statistic);
-  j["min_points_per_cell"] = o.min_points_per_cell;
-  j["max_gap_fill_m"] = o.max_gap_fill_m;
-  j["epsg"] = o.epsg;
-  j["max_cells"] = o.max_cells;
-  Json cls = Json::array();
-  for (uint8_t c : o.exclude_classes) cls.push_back(static_cast<int>(c));
-  j["exclude_classes"] = cls;
-  return j;
-}
-Json ToJson(const TinOptions& o) { return Json{{"max_edge_cells", o.max_edge_cells}, {"max_edge_m", o.max_edge_m}}; }
-Json ToJson(const WaterLevelOptions& o) {
-  return Json{{"pixel_sigma_px", o.pixel_sigma_px},
-              {"min_triangulation_angle_deg", o.min_triangulation_angle_deg},
-              {"max_ray_rms_m", o.max_ray_rms_m},
-              {"outlier_mad_factor", o.outlier_mad_factor},
-              {"min_robust_sigma_m", o.min_robust_sigma_m},
-              {"surface_sigma_m", o.surface_sigma_m},
-              {"max_ray_distance_m", o.max_ray_distance_m},
-              {"min_observations", o.min_observations},
-              {"error_on_missing_pose", o.error_on_missing_pose}};
-}
-
 std::vector<ProfileLine> ReadSectionLines(const std::string& path) {
   if (EndsWith(path, ".geojson") || EndsWith(path, ".json")) return ReadSectionLinesGeoJson(path);
   if (!EndsWith(path, ".csv")) ThrowInput("{}: section lines must be GeoJSON (.geojson/.json) or CSV (.csv)", path);
@@ -128,9 +54,17 @@ std::vector<ProfileLine> ReadSectionLines(const std::string& path) {
 
 // ---- Water level -----------------------------------------------------------------------------------------
 
-WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const WaterLevelOptions& options,
-                                         const CloudLevelOptions& cloud_options, const std::string& out_dir) {
-  options.Check();
+void WaterLevelStageOptions::Check() const {
+  level.Check();
+  cloud.Check();
+  RM_CHECK_OPTION(surface_cell_size_m > 0, "surface_cell_size_m", surface_cell_size_m);
+}
+
+WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const WaterLevelStageOptions& stage_options,
+                                         const std::string& out_dir) {
+  stage_options.Check();
+  const WaterLevelOptions& options = stage_options.level;
+  const CloudLevelOptions& cloud_options = stage_options.cloud;
   if (in.observations_csv.empty()) ThrowInput("water level: the water-line observations CSV is required");
   if (in.cameras_json.empty()) ThrowInput("water level: the cameras JSON is required");
   const auto obs = ReadImageObservations(in.observations_csv);
@@ -145,8 +79,8 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
     dem = std::make_unique<Dem>(ReadDemGeoTiff(in.dem_tif));
   } else if (!in.surface_cloud_ply.empty()) {
     DemOptions d;
-    d.cell_size_m = in.surface_cell_size_m;
-    d.max_gap_fill_m = 2 * in.surface_cell_size_m;
+    d.cell_size_m = stage_options.surface_cell_size_m;
+    d.max_gap_fill_m = 2 * stage_options.surface_cell_size_m;
     DemReport dr;
     dem = std::make_unique<Dem>(BuildDem(ReadPlyPointCloud(in.surface_cloud_ply), d, &dr));
     LogInfo("water level: surface for single rays gridded from {} ({} cells of {} m)", in.surface_cloud_ply,
@@ -191,11 +125,9 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
   }
   WriteCsv(JoinPath(out_dir, "waterline_points.csv"),
            {"id", "images", "method", "x", "y", "z", "sigma_z_m", "used", "reject_reason"}, rows);
-  Json opts = ToJson(options);
-  opts["cloud_cell_size_m"] = cloud_options.cell_size_m;
+  Json opts = OptionsToJson(stage_options);
   opts["inputs"] = Json{{"observations", in.observations_csv}, {"cameras", in.cameras_json}, {"dem", in.dem_tif},
-                        {"mesh", in.mesh_ply}, {"surface_cloud", in.surface_cloud_ply},
-                        {"surface_cell_size_m", in.surface_cell_size_m}, {"cloud", in.cloud_ply}};
+                        {"mesh", in.mesh_ply}, {"surface_cloud", in.surface_cloud_ply}, {"cloud", in.cloud_ply}};
   WriteEffectiveOptions(out_dir, "water-level", opts);
   return rep;
 }
@@ -267,9 +199,9 @@ SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceSt
                    {"seconds", rep.tin.seconds}};
   s["seconds"] = timer.Seconds();
   WriteJsonFile(JoinPath(out_dir, "surface.json"), s);
-  WriteEffectiveOptions(out_dir, "surface",
-                        Json{{"dem", ToJson(options.dem)}, {"tin", ToJson(options.tin)}, {"mesh_from", options.mesh_from},
-                             {"cloud", cloud_ply}});
+  Json opts = OptionsToJson(options);
+  opts["inputs"] = Json{{"cloud", cloud_ply}};
+  WriteEffectiveOptions(out_dir, "surface", opts);
   return rep;
 }
 
@@ -381,15 +313,9 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   Json lj = Json::array();
   for (const auto& l : lines)
     lj.push_back({{"name", l.name}, {"start_xy", {l.start_xy.x(), l.start_xy.y()}}, {"end_xy", {l.end_xy.x(), l.end_xy.y()}}});
-  WriteEffectiveOptions(out_dir, "section",
-                        Json{{"water_level_m", h},
-                             {"sensitivity_deltas_m", options.sensitivity_deltas_m},
-                             {"max_join_distance_m", options.cut.max_join_distance_m},
-                             {"min_end_gap_m", options.cut.min_end_gap_m},
-                             {"survey_max_offset_m", options.survey.max_offset_m},
-                             {"mesh", in.mesh_ply},
-                             {"survey", in.survey_csv},
-                             {"lines", lj}});
+  Json opts = OptionsToJson(options);
+  opts["inputs"] = Json{{"water_level_m", h}, {"mesh", in.mesh_ply}, {"survey", in.survey_csv}, {"lines", lj}};
+  WriteEffectiveOptions(out_dir, "section", opts);
   return rep;
 }
 

@@ -22,16 +22,12 @@
 #include "bathymetry/surface.h"
 #include "bathymetry/water_level.h"
 #include "core/config.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
-// ---- Options from YAML / to JSON (keys = field names) ------------------------------------------------------
-DemOptions DemOptionsFromYaml(const YamlReader& y, DemOptions base = {});
-TinOptions TinOptionsFromYaml(const YamlReader& y, TinOptions base = {});
-WaterLevelOptions WaterLevelOptionsFromYaml(const YamlReader& y, WaterLevelOptions base = {});
-Json ToJson(const DemOptions& o);
-Json ToJson(const TinOptions& o);
-Json ToJson(const WaterLevelOptions& o);
+// The options of each stage are registered in bathymetry/options.cc (DescribeOptions, core/options.h): the CLI
+// flags, the project file's keys and options.json come from there.
 
 // Section lines from GeoJSON (.geojson/.json) or CSV (columns name|id, x0, y0, x1, y1).
 std::vector<ProfileLine> ReadSectionLines(const std::string& path);
@@ -43,7 +39,6 @@ struct WaterLevelStageInputs {
   std::string dem_tif;           // dry-bank surface for single rays (optional)
   std::string mesh_ply;          // dry-bank surface for single rays (optional, preferred over the DEM)
   std::string surface_cloud_ply; // or: a cloud (e.g. the SfM dense cloud) gridded into a median DEM for single rays
-  double surface_cell_size_m = 0.10;  // cell of that DEM
   std::string cloud_ply;         // classified cloud for the cross-check (optional)
 };
 struct WaterLevelStageReport {
@@ -52,8 +47,15 @@ struct WaterLevelStageReport {
   CloudLevelReport cloud;
   double cloud_difference_m = 0.0;  // cloud estimate - water-line estimate
 };
-WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const WaterLevelOptions& options,
-                                         const CloudLevelOptions& cloud_options, const std::string& out_dir);
+struct WaterLevelStageOptions {
+  WaterLevelOptions level;
+  double surface_cell_size_m = 0.10;  // cell of the DEM gridded from surface_cloud_ply
+  CloudLevelOptions cloud;           // the cross-check
+  void Check() const;
+};
+void DescribeOptions(OptionGroup g, WaterLevelStageOptions& o);
+WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const WaterLevelStageOptions& options,
+                                         const std::string& out_dir);
 
 // ---- Surface -----------------------------------------------------------------------------------------------
 struct SurfaceStageOptions {
@@ -62,6 +64,7 @@ struct SurfaceStageOptions {
   std::string mesh_from = "dem";  // "dem" (Delaunay of the DEM cells) or "points" (of the cloud itself)
   void Check() const;
 };
+void DescribeOptions(OptionGroup g, SurfaceStageOptions& o);
 struct SurfaceStageReport {
   DemReport dem;
   TinReport tin;
@@ -85,6 +88,7 @@ struct SectionStageOptions {
   SurveyProfileOptions survey;
   void Check() const;
 };
+void DescribeOptions(OptionGroup g, SectionStageOptions& o);
 struct SectionResult {
   Profile profile;                     // from the mesh if given, else the survey
   bool has_survey = false;

@@ -18,6 +18,7 @@
 
 #include "core/geometry.h"
 #include "core/point_cloud.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -67,6 +68,8 @@ struct DemOptions {
   int64_t max_cells = int64_t(1) << 28;   // guard against a tiny cell size over a large extent
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (bathymetry/options.cc).
+void DescribeOptions(OptionGroup g, DemOptions& o);
 
 struct DemReport {
   size_t points_in = 0;
@@ -104,6 +107,8 @@ struct TinOptions {
   double max_edge_m = 0.5;
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (bathymetry/options.cc).
+void DescribeOptions(OptionGroup g, TinOptions& o);
 
 struct TinReport {
   size_t vertices = 0;

@@ -31,6 +31,7 @@
 #include "core/csv.h"
 #include "core/geometry.h"
 #include "core/point_cloud.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -63,6 +64,8 @@ struct WaterLevelOptions {
   bool error_on_missing_pose = false;       // observations in images without a pose: error (else skipped + warned)
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (bathymetry/options.cc).
+void DescribeOptions(OptionGroup g, WaterLevelOptions& o);
 
 struct WaterLinePoint {
   std::string id;
@@ -112,6 +115,8 @@ struct CloudLevelOptions {
   int min_boundary_cells = 3;  // fewer boundary samples: ProcessingError
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (bathymetry/options.cc).
+void DescribeOptions(OptionGroup g, CloudLevelOptions& o);
 
 struct CloudLevelReport {
   double water_level_m = 0.0;   // median of the boundary samples

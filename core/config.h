@@ -51,6 +51,7 @@ class YamlReader {
   void RejectUnknownKeys(const std::vector<std::string>& known) const;
   const YAML::Node& node() const { return node_; }
   const std::string& file() const { return file_; }
+  const std::string& prefix() const { return prefix_; }
 
  private:
   std::string Full(const std::string& key) const { return prefix_.empty() ? key : prefix_ + "." + key; }

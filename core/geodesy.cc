@@ -39,12 +39,23 @@ Geographic UtmToGeographic(const UtmCoordinate& u) {
 
 int UtmEpsg(int zone, bool northern) { return (northern ? 32600 : 32700) + zone; }
 
-bool ParseUtmEpsg(const std::string& crs, int* zone, bool* northern) {
+int EpsgCodeOf(const std::string& crs) {
   std::string s = crs;
   if (s.rfind("EPSG:", 0) == 0 || s.rfind("epsg:", 0) == 0) s = s.substr(5);
   char* end = nullptr;
   const long code = std::strtol(s.c_str(), &end, 10);
-  if (end == s.c_str() || *end != '\0') return false;
+  if (s.empty() || end == s.c_str() || *end != '\0' || code <= 0 || code > 999999) return 0;
+  return static_cast<int>(code);
+}
+
+int EpsgCode(const std::string& crs, const std::string& what) {
+  const int code = EpsgCodeOf(crs);
+  if (code == 0) ThrowInput("{}: '{}' is not an EPSG code (write e.g. EPSG:32633)", what, crs);
+  return code;
+}
+
+bool ParseUtmEpsg(const std::string& crs, int* zone, bool* northern) {
+  const int code = EpsgCodeOf(crs);
   if (code > 32600 && code <= 32660) { *zone = code - 32600; *northern = true; return true; }
   if (code > 32700 && code <= 32760) { *zone = code - 32700; *northern = false; return true; }
   return false;

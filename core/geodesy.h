@@ -30,6 +30,10 @@ Geographic UtmToGeographic(const UtmCoordinate& u);
 int UtmEpsg(int zone, bool northern);
 // Parses "EPSG:32633" / "32633" into zone and hemisphere; returns false for other codes.
 bool ParseUtmEpsg(const std::string& crs, int* zone, bool* northern);
+// "EPSG:32633", "epsg:32633" or "32633" -> 32633; 0 when `crs` is empty or not of that form.
+int EpsgCodeOf(const std::string& crs);
+// The same, but an InputError naming `what` when `crs` is not of that form.
+int EpsgCode(const std::string& crs, const std::string& what);
 
 // Local tangent plane (east, north, up) at an origin.
 class LocalEnu {

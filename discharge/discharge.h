@@ -31,6 +31,7 @@
 #include "discharge/tracks.h"
 #include "discharge/velocity_area.h"
 #include "discharge/velocity_coefficient.h"
+#include "core/options.h"
 
 namespace rivermetry::discharge {
 
@@ -67,6 +68,8 @@ struct DischargeOptions {
   void Check() const;
   Json ToJson() const;
 };
+// Its fields for the CLI, the project file and options.json (discharge/options.cc).
+void DescribeOptions(OptionGroup g, DischargeOptions& o);
 
 // Water level and its standard uncertainty (from the water-level stage).
 struct WaterLevel {

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/options.h"
 
 namespace rivermetry::discharge {
 
@@ -31,94 +32,20 @@ WaterLevel ReadWaterLevelJson(const std::string& path) {
   return w;
 }
 
-namespace {
-
-template <typename Get>
-DischargeOptions FromGetter(Get&& get) {
-  DischargeOptions o;
-  get("station_count", o.station_count);
-  get("station_spacing_m", o.station_spacing_m);
-  get("max_distance_to_section_m", o.max_distance_to_section_m);
-  get("station_window_m", o.station_window_m);
-  get("min_tracks_per_station", o.min_tracks_per_station);
-  std::string fill = FillMethodName(o.fill), method = o.method == IntegrationMethod::kMidSection ? "mid" : "mean";
-  get("fill", fill);
-  o.fill = ParseFillMethod(fill);
-  get("depth_law_exponent", o.depth_law_exponent);
-  get("method", method);
-  o.method = ParseIntegrationMethod(method);
-  get("auto_orient", o.auto_orient);
-  get("monte_carlo_draws", o.monte_carlo_draws);
-  get("seed", o.seed);
-  get("uncertainty_budget", o.uncertainty_budget);
-  get("bed_std_m", o.bed_std_m);
-  get("velocity_std_floor_mps", o.velocity_std_floor_mps);
-  get("velocity_scale_std", o.velocity_scale_std);
-  get("fill_relative_std", o.fill_relative_std);
-  get("far_away_m", o.far_away_m);
-  get("max_subsection_share", o.max_subsection_share);
-  get("min_verticals", o.min_verticals);
-  get("max_filled_share", o.max_filled_share);
-  return o;
-}
-
-const std::vector<std::string> kKeys = {"station_count", "station_spacing_m", "max_distance_to_section_m",
-                                        "station_window_m", "min_tracks_per_station", "fill", "depth_law_exponent",
-                                        "coefficient", "method", "auto_orient", "monte_carlo_draws", "seed",
-                                        "uncertainty_budget", "bed_std_m", "velocity_std_floor_mps", "velocity_scale_std",
-                                        "fill_relative_std", "far_away_m", "max_subsection_share", "min_verticals",
-                                        "max_filled_share"};
-const std::vector<std::string> kCoefKeys = {"model", "constant", "power_law_exponent", "roughness_ks_m",
-                                            "roughness_z0_m", "standard_uncertainty"};
-
-}  // namespace
-
 DischargeOptions DischargeOptionsFromYaml(const YamlReader& y) {
-  y.RejectUnknownKeys(kKeys);
-  DischargeOptions o = FromGetter([&](const std::string& k, auto& v) { v = y.Optional(k, v); });
-  const YamlReader c = y.Child("coefficient");
-  c.RejectUnknownKeys(kCoefKeys);
-  o.coefficient.model = ParseCoefficientModel(c.Optional<std::string>("model", CoefficientModelName(o.coefficient.model)));
-  o.coefficient.constant = c.Optional("constant", o.coefficient.constant);
-  o.coefficient.power_law_exponent = c.Optional("power_law_exponent", o.coefficient.power_law_exponent);
-  o.coefficient.roughness_ks_m = c.Optional("roughness_ks_m", o.coefficient.roughness_ks_m);
-  o.coefficient.roughness_z0_m = c.Optional("roughness_z0_m", o.coefficient.roughness_z0_m);
-  o.coefficient.standard_uncertainty = c.Optional("standard_uncertainty", o.coefficient.standard_uncertainty);
+  DischargeOptions o;
+  OptionTable t;
+  DescribeOptions(t.Root(), o);
+  t.ReadYaml(y.node(), y.file(), y.prefix());
   o.Check();
   return o;
 }
 
 DischargeOptions DischargeOptionsFromJson(const Json& j, const std::string& what) {
-  if (!j.is_object()) ThrowInput("{}: discharge options must be an object", what);
-  for (const auto& [k, v] : j.items())
-    if (std::find(kKeys.begin(), kKeys.end(), k) == kKeys.end()) ThrowInput("{}: unknown discharge option '{}'", what, k);
-  auto get_from = [&](const Json& obj, const std::string& prefix) {
-    return [&obj, prefix, what](const std::string& k, auto& v) {
-      if (!obj.contains(k)) return;
-      try {
-        v = obj[k].get<std::decay_t<decltype(v)>>();
-      } catch (const std::exception&) {
-        ThrowInput("{}: option '{}{}' has the wrong type ({})", what, prefix, k, obj[k].dump());
-      }
-    };
-  };
-  DischargeOptions o = FromGetter(get_from(j, ""));
-  if (j.contains("coefficient")) {
-    const Json& c = j["coefficient"];
-    if (!c.is_object()) ThrowInput("{}: option 'coefficient' must be an object", what);
-    for (const auto& [k, v] : c.items())
-      if (std::find(kCoefKeys.begin(), kCoefKeys.end(), k) == kCoefKeys.end())
-        ThrowInput("{}: unknown discharge option 'coefficient.{}'", what, k);
-    auto g = get_from(c, "coefficient.");
-    std::string model = CoefficientModelName(o.coefficient.model);
-    g("model", model);
-    o.coefficient.model = ParseCoefficientModel(model);
-    g("constant", o.coefficient.constant);
-    g("power_law_exponent", o.coefficient.power_law_exponent);
-    g("roughness_ks_m", o.coefficient.roughness_ks_m);
-    g("roughness_z0_m", o.coefficient.roughness_z0_m);
-    g("standard_uncertainty", o.coefficient.standard_uncertainty);
-  }
+  DischargeOptions o;
+  OptionTable t;
+  DescribeOptions(t.Root(), o);
+  t.ReadJson(j, what);
   o.Check();
   return o;
 }
@@ -162,14 +89,17 @@ DischargeReport RunDischargeStage(const DischargeStageInputs& in, const Discharg
 Json SectionsSummary::ToJson() const {
   Json j;
   Json arr = Json::array();
-  for (const auto& r : sections)
+  for (size_t i = 0; i < sections.size(); ++i) {
+    const DischargeReport& r = sections[i];
     arr.push_back({{"section_id", r.section_id},
+                   {"folder", i < folders.size() ? folders[i] : r.section_id},
                    {"discharge_m3s", r.discharge_m3s},
                    {"standard_uncertainty_m3s", r.uncertainty.std_m3s},
                    {"interval_95_m3s", {r.uncertainty.p025_m3s, r.uncertainty.p975_m3s}},
                    {"wetted_area_m2", r.area_m2},
                    {"measured_share_of_discharge", r.measured_share},
                    {"warnings", r.warnings.size()}});
+  }
   j["sections"] = arr;
   j["mean_discharge_m3s"] = mean_discharge_m3s;
   j["median_discharge_m3s"] = median_discharge_m3s;
@@ -183,21 +113,28 @@ Json SectionsSummary::ToJson() const {
 
 SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profile_csvs,
                                           const DischargeStageInputs& common, const DischargeOptions& options,
-                                          const std::string& out_dir) {
+                                          const std::string& out_dir, const std::vector<std::string>& names) {
   if (profile_csvs.empty()) ThrowInput("discharge: no profile CSV given");
+  if (!names.empty() && names.size() != profile_csvs.size())
+    ThrowInput("discharge: {} section names for {} profile CSVs", names.size(), profile_csvs.size());
   SectionsSummary sum;
   std::vector<std::string> seen;
-  for (const auto& csv : profile_csvs) {
-    for (const auto& id : ProfileCsvSectionIds(csv)) {
+  for (size_t c = 0; c < profile_csvs.size(); ++c) {
+    const std::string& csv = profile_csvs[c];
+    const std::vector<std::string> ids = ProfileCsvSectionIds(csv);
+    for (const auto& id : ids) {
       DischargeStageInputs in = common;
       in.profile_csv = csv;
       in.section_id = id;
-      const std::string name = id.empty() ? std::filesystem::path(csv).stem().string() : id;
+      const std::string name = !names.empty() && ids.size() == 1 ? names[c]
+                               : id.empty()                      ? std::filesystem::path(csv).stem().string()
+                                                                 : id;
       if (std::find(seen.begin(), seen.end(), name) != seen.end())
         ThrowInput("discharge: section id '{}' appears twice ({}); ids must be unique", name, csv);
       seen.push_back(name);
       try {
         sum.sections.push_back(RunDischargeStage(in, options, JoinPath(out_dir, name)));
+        sum.folders.push_back(name);
       } catch (const InputError& e) {
         LogWarning("discharge: section '{}' skipped: {}", name, e.what());
         sum.failed.emplace_back(name, e.what());

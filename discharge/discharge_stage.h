@@ -46,6 +46,7 @@ DischargeReport RunDischargeStage(const DischargeStageInputs& inputs, const Disc
 // InputError is listed in `failed` (and the JSON); an InputError is thrown only when every section fails.
 struct SectionsSummary {
   std::vector<DischargeReport> sections;
+  std::vector<std::string> folders;  // per section: its folder under out_dir
   double mean_discharge_m3s = 0;
   double median_discharge_m3s = 0;
   double spread_std_m3s = 0;       // standard deviation of the section discharges
@@ -54,8 +55,10 @@ struct SectionsSummary {
                                                             // (e.g. no track near it) does not stop the others
   Json ToJson() const;
 };
+// `names` (empty, or one per profile CSV) names the folder of a CSV that holds one section (default: its
+// section id, or the file's stem); a CSV of several sections uses their ids.
 SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profile_csvs,
                                           const DischargeStageInputs& common, const DischargeOptions& options,
-                                          const std::string& out_dir);
+                                          const std::string& out_dir, const std::vector<std::string>& names = {});
 
 }  // namespace rivermetry::discharge

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <string>
+#include "core/options.h"
 
 namespace rivermetry::discharge {
 
@@ -27,6 +28,8 @@ struct CoefficientOptions {
   double standard_uncertainty = 0.03;  // standard uncertainty of alpha (absolute, common to all verticals), >= 0
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (discharge/options.cc).
+void DescribeOptions(OptionGroup g, CoefficientOptions& o);
 
 double PowerLawCoefficient(double exponent);               // m / (m + 1) with exponent = 1/m
 double LogLawCoefficient(double depth_m, double z0_m);     // see above; 0 when depth <= z0

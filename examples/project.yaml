@@ -80,6 +80,13 @@ ptv:                                     # particle tracking (defaults: Eltner e
   coregistration:                        # only for videos with moving: true
     detector: lk                         # lk (Lucas-Kanade from the first frame), orb, sift, akaze, harris
     max_keypoints: 500
+  background: auto                       # static background removal: auto (fixed camera), on, off
+  mask:                                  # search mask from the surface mesh clipped at the water level
+    buffer_m: 0.05
+    erode_px: 0
+  resection:                             # pose of each video from its GCP clicks
+    max_rms_px: 6.0
+    reject_outliers: true
 
 discharge:
   station_count: 25                      # verticals across the section (USGS: 25-30)

@@ -36,6 +36,7 @@
 #include "refraction/camera_set.h"
 #include "refraction/multimedia.h"
 #include "refraction/snell.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -65,6 +66,8 @@ struct RefractionOptions {
   int num_threads = 0;                     // worker threads (0: hardware concurrency)
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (refraction/options.cc).
+void DescribeOptions(OptionGroup g, RefractionOptions& o);
 Json RefractionOptionsToJson(const RefractionOptions& options);
 // Reads the keys of RefractionOptionsToJson from a YAML mapping (every key optional except water_level_m
 // when `require_water_level`); unknown keys are errors.

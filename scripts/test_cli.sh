@@ -37,6 +37,21 @@ expect 0 "1 GCPs" inspect "$tmp/ok.csv"
 expect 1 "board-model: bent not in" calibrate --video "$tmp/none.mkv" --board-model bent --out "$tmp/cal"
 expect 1 "8x6 is symmetric" calibrate --video "$tmp/none.mkv" --pattern 8x6 --board-model deformable --out "$tmp/cal"
 expect 1 "none.mkv" calibrate --video "$tmp/none.mkv" --out "$tmp/cal"
+# ptv checks every input before any work or output: a missing video is named and nothing is written.
+printf 'id,X,Y,Z\nA,0,0,0\nB,1,0,0\nC,0,1,0\nD,1,1,0\n' > "$tmp/ptv_gcps.csv"
+printf 'image,id,x,y\nf,A,10,10\nf,B,100,10\nf,C,10,100\nf,D,100,100\n' > "$tmp/ptv_px.csv"
+printf '%%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [500, 0, 319.5, 0, 500, 239.5, 0, 0, 1]\ndistortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n  dt: d\n  data: [0, 0, 0, 0, 0]\n' > "$tmp/ptv_cam.yaml"
+printf 'X,Y\n0,0\n1,0\n1,1\n' > "$tmp/ptv_water.csv"
+expect 1 "no_such_video.mp4" ptv --video "$tmp/no_such_video.mp4" --camera "$tmp/ptv_cam.yaml" --gcps "$tmp/ptv_gcps.csv" \
+  --gcp-pixels "$tmp/ptv_px.csv" --water-level 0 --water-polygon "$tmp/ptv_water.csv" --out "$tmp/ptv_out"
+[ -e "$tmp/ptv_out" ] && { echo "FAIL: ptv wrote $tmp/ptv_out before checking its inputs"; fail=1; }
+# A water level above the camera is said so (not "the search mask is empty").
+printf '{"qvec_wxyz": [1, 0, 0, 0], "tvec": [0, 0, 0]}\n' > "$tmp/ptv_pose.json"
+printf 'not a video' > "$tmp/ptv_video.mp4"
+expect 1 "water level 5.000 m is at or above the camera" ptv --video "$tmp/ptv_video.mp4" --camera "$tmp/ptv_cam.yaml" \
+  --pose "$tmp/ptv_pose.json" --water-level 5 --water-polygon "$tmp/ptv_water.csv" --out "$tmp/ptv_out2"
+expect 1 "template-px: 'abc'|could not be converted|abc" ptv --video "$tmp/ptv_video.mp4" --template-px abc --out "$tmp/x"
+expect 1 "subpixel: cubic not in" ptv --video "$tmp/ptv_video.mp4" --subpixel cubic --out "$tmp/x"
 video="$(cd "$(dirname "$0")/.." && pwd)/../shared/data/calibration/camera_calib_720p.mkv"
 if [ -f "$video" ]; then
   expect 0 "board \(deformable model\): RMS flat 0\.[0-9]+ px, deformable 0\.2" calibrate --video "$video" \

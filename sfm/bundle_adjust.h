@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "sfm/colmap_model.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -32,6 +33,8 @@ struct BundleAdjustOptions {
   double min_tie_point_z = -std::numeric_limits<double>::infinity();
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, BundleAdjustOptions& o);
 
 // A ground control point in the adjustment.
 struct BaGcp {

@@ -35,6 +35,7 @@
 #include <Eigen/Core>
 
 #include "core/camera.h"
+#include "core/options.h"
 
 namespace cv {
 class Mat;
@@ -83,6 +84,8 @@ struct CalibrationOptions {
   double max_relative_focal_sigma = 0.02; // sigma(fx)/fx above this: poorly conditioned (degenerate) set
   void Check() const;
 };
+// Its fields for the CLI and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, CalibrationOptions& o);
 
 // One chessboard view: detected corners and, after calibration, its pose and error.
 struct CalibrationView {
@@ -178,6 +181,15 @@ struct CalibrationOutputOptions {
   double r0_mm = 0;             // balanced-radial zero crossing for the interior orientation (0: unbalanced)
   void Check() const;
 };
+// Its fields for the CLI and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, CalibrationOutputOptions& o);
+
+// `rivermetry calibrate`'s options: the calibration's and the outputs' (`output.*`).
+struct CalibrateStageOptions {
+  CalibrationOptions calibration;
+  CalibrationOutputOptions output;
+};
+void DescribeOptions(OptionGroup g, CalibrateStageOptions& o);
 
 // Writes into `out_dir` (all atomically):
 //   camera.yaml                OpenCV camera YAML (core ReadOpenCvCameraYaml / ReadCameraFile)

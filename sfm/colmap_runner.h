@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -38,6 +39,8 @@ struct ColmapOptions {
   int min_num_matches = 10;               // --Mapper.min_num_matches
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, ColmapOptions& o);
 
 struct ColmapRunReport {
   std::vector<std::string> input_images;       // usable image file names (sorted)

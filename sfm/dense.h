@@ -33,6 +33,7 @@
 #include "core/point_cloud.h"
 #include "sfm/camera_network.h"
 #include "sfm/colmap_model.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -62,6 +63,8 @@ struct DenseOptions {
   int num_threads = 2;               // OpenCV threads
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, DenseOptions& o);
 
 struct DensePair {
   int32_t image_a = -1, image_b = -1;

@@ -23,6 +23,7 @@
 #include "core/geometry.h"
 #include "sfm/bundle_adjust.h"
 #include "sfm/colmap_model.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -54,6 +55,8 @@ struct GeorefOptions {
   int min_waterline_points = 3;           // multi-image water-line points needed for an estimated level
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, GeorefOptions& o);
 
 // What the underwater tie-point exclusion did.
 struct UnderwaterExclusion {

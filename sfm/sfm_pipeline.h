@@ -18,6 +18,7 @@
 #include "sfm/dense.h"
 #include "sfm/evaluate.h"
 #include "sfm/georef.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -39,6 +40,8 @@ struct SfmOptions {
   DenseOptions dense_options;
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (sfm/options.cc).
+void DescribeOptions(OptionGroup g, SfmOptions& o);
 
 struct SfmReport {
   ColmapRunReport colmap;

@@ -28,6 +28,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/camera.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -55,6 +56,8 @@ struct CoregistrationOptions {
   int check_every_n_frames = 5;     // measure the stable-template accuracy on every N-th registered frame
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, CoregistrationOptions& o);
 
 struct CoregistrationFrame {
   int64_t frame_index = 0;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -34,6 +35,8 @@ struct FrameSourceOptions {
   bool keep_first_color = true;        // keep the first delivered frame in colour (for the pictures)
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, FrameSourceOptions& o);
 
 struct Frame {
   int64_t index = 0;    // index of the frame in the source (0 = first frame of the file/folder)

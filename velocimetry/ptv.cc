@@ -63,81 +63,6 @@ void PtvOptions::Check() const {
   RM_CHECK_OPTION(velocity_method == "fit" || velocity_method == "endpoints", "velocity_method", velocity_method);
 }
 
-Json PtvOptions::ToJson() const {
-  Json j;
-  j["frames"] = {{"path", frames.path},
-                 {"frame_rate_override_hz", frames.frame_rate_override_hz},
-                 {"folder_frame_rate_hz", frames.folder_frame_rate_hz},
-                 {"first_frame", frames.first_frame},
-                 {"max_frames", frames.max_frames},
-                 {"max_read_retries", frames.max_read_retries},
-                 {"queue_frames", frames.queue_frames},
-                 {"skip_duplicates", frames.skip_duplicates},
-                 {"duplicate_max_mean_abs_diff", frames.duplicate_max_mean_abs_diff}};
-  j["detection"] = {{"detect_every_n_frames", detection.detect_every_n_frames},
-                    {"max_features", detection.max_features},
-                    {"quality_level", detection.quality_level},
-                    {"min_distance_px", detection.min_distance_px},
-                    {"block_size_px", detection.block_size_px},
-                    {"grid_cells", detection.grid_cells},
-                    {"grid_global_quality", detection.grid_global_quality},
-                    {"min_brightness", detection.min_brightness},
-                    {"cluster_radius_px", detection.cluster_radius_px},
-                    {"cluster_max_neighbours", detection.cluster_max_neighbours}};
-  j["tracker"] = {{"method", tracker.method},
-                  {"track_length_frames", tracker.track_length_frames},
-                  {"template_size_px", tracker.template_size_px},
-                  {"search_margin_px", tracker.search_margin_px},
-                  {"predicted_margin_px", tracker.predicted_margin_px},
-                  {"search_offset_px", {tracker.search_offset_px.x(), tracker.search_offset_px.y()}},
-                  {"predict", tracker.predict},
-                  {"template_update", tracker.template_update},
-                  {"subpixel", tracker.subpixel},
-                  {"min_score", tracker.min_score},
-                  {"min_template_std", tracker.min_template_std},
-                  {"forward_backward", tracker.forward_backward},
-                  {"forward_backward_max_px", tracker.forward_backward_max_px},
-                  {"lk_window_px", tracker.lk_window_px},
-                  {"lk_levels", tracker.lk_levels}};
-  j["filters"] = {{"min_tracked_fraction", filters.min_tracked_fraction},
-                  {"min_step_px", filters.min_step_px},
-                  {"max_step_px", filters.max_step_px},
-                  {"max_direction_std_deg", filters.max_direction_std_deg},
-                  {"max_direction_range_deg", filters.max_direction_range_deg},
-                  {"max_main_direction_deviation_deg", filters.max_main_direction_deviation_deg},
-                  {"statistical_k", filters.statistical_k},
-                  {"local_filter", filters.local_filter},
-                  {"local_radius_m", filters.local_radius_m},
-                  {"local_max_relative_deviation", filters.local_max_relative_deviation},
-                  {"local_min_neighbours", filters.local_min_neighbours}};
-  j["background"] = background;
-  j["background_frames"] = background_frames;
-  j["background_step"] = background_step;
-  j["background_gain"] = background_gain;
-  j["coregister"] = coregister;
-  j["coregistration"] = {{"detector", coregistration.detector},
-                         {"max_keypoints", coregistration.max_keypoints},
-                         {"ratio_test", coregistration.ratio_test},
-                         {"back_and_forth", coregistration.back_and_forth},
-                         {"frame_to_frame", coregistration.frame_to_frame},
-                         {"min_good_matches", coregistration.min_good_matches},
-                         {"min_inliers", coregistration.min_inliers},
-                         {"min_inlier_ratio", coregistration.min_inlier_ratio},
-                         {"ransac_threshold_px", coregistration.ransac_threshold_px},
-                         {"max_condition", coregistration.max_condition},
-                         {"max_area_change", coregistration.max_area_change},
-                         {"mask_dilate_px", coregistration.mask_dilate_px},
-                         {"num_check_templates", coregistration.num_check_templates},
-                         {"check_template_px", coregistration.check_template_px},
-                         {"check_search_px", coregistration.check_search_px},
-                         {"check_every_n_frames", coregistration.check_every_n_frames}};
-  j["min_registered_fraction"] = min_registered_fraction;
-  j["max_incidence_deg"] = max_incidence_deg;
-  j["velocity_method"] = velocity_method;
-  j["fail_when_no_track"] = fail_when_no_track;
-  return j;
-}
-
 Json PtvReport::ToJson() const {
   Json j;
   j["frames"] = {{"path", frames.path},
@@ -523,7 +448,6 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   rep.seconds_georeferencing = Seconds(t_geo);
   rep.seconds_total = Seconds(t_start);
   rep.frames_per_second = rep.seconds_total > 0 ? seq / rep.seconds_total : 0;
-  if (options.fail_when_no_track) RequireTracks(rep);
   LogInfo("ptv: {} frames, {} tracks, {} kept, median speed {:.3f} m/s, {:.1f} frames/s", seq, rep.tracks_total,
           rep.tracks_kept, rep.speed_median_m_s, rep.frames_per_second);
   return result;

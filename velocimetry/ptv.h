@@ -25,6 +25,7 @@
 #include "velocimetry/frame_source.h"
 #include "velocimetry/search_mask.h"
 #include "velocimetry/tracking.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -47,11 +48,11 @@ struct PtvOptions {
   double min_registered_fraction = 0.5;    // fewer registered frames: ProcessingError
   double max_incidence_deg = 85;           // rays flatter than this to the water plane's normal are dropped
   std::string velocity_method = "fit";     // fit (least squares over all points) or endpoints (paper)
-  bool fail_when_no_track = true;          // RunPtv throws ProcessingError when no track survives (the CLI
-                                           // sets false, writes the outputs for diagnosis, then RequireTracks)
   void Check() const;
   Json ToJson() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, PtvOptions& o);
 
 struct PtvInputs {
   Camera camera;
@@ -99,7 +100,8 @@ struct PtvResult {
 };
 
 // Runs the chain on a video. InputError for bad inputs (unreadable video, empty mask, water behind the
-// camera), ProcessingError when co-registration fails on most frames or no track survives.
+// camera), ProcessingError when co-registration fails on most frames. A result without any kept track is
+// returned as it is (its outputs help the diagnosis); RequireTracks turns it into a ProcessingError.
 PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options);
 
 // ProcessingError naming the per-filter counts when no track survived.

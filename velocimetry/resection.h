@@ -25,6 +25,7 @@
 #include "core/camera.h"
 #include "core/config.h"
 #include "core/geometry.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -46,6 +47,8 @@ struct ResectionOptions {
   bool reject_outliers = true;           // robust rejection of bad GCPs
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, ResectionOptions& o);
 
 struct ResectionReport {
   Rigid3d cam_from_world;

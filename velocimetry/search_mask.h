@@ -16,6 +16,7 @@
 #include "core/camera.h"
 #include "core/geometry.h"
 #include "core/point_cloud.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -28,6 +29,8 @@ struct SearchMaskOptions {
   int erode_px = 0;               // shrink the final mask (keeps templates off the banks)
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, SearchMaskOptions& o);
 
 struct SearchMaskReport {
   std::string source;             // "mesh", "cloud", "polygon", "image"

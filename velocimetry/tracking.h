@@ -25,6 +25,7 @@
 #include <opencv2/core.hpp>
 
 #include "velocimetry/ncc.h"
+#include "core/options.h"
 
 namespace rivermetry {
 
@@ -44,6 +45,8 @@ struct DetectionOptions {
   int cluster_max_neighbours = 12;  // more neighbours than this within the radius: glare, dropped (-1: off)
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, DetectionOptions& o);
 
 struct TrackerOptions {
   std::string method = "ncc";       // ncc (paper) or lk (pyramidal Lucas-Kanade)
@@ -69,6 +72,8 @@ struct TrackerOptions {
   int lk_levels = 2;                // LK pyramid levels
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, TrackerOptions& o);
 
 struct TrackPoint {
   int64_t frame_index = 0;  // index in the source
@@ -129,6 +134,8 @@ struct TrackFilterOptions {
   int local_min_neighbours = 3;
   void Check() const;
 };
+// Its fields for the CLI, the project file and options.json (velocimetry/options.cc).
+void DescribeOptions(OptionGroup g, TrackFilterOptions& o);
 
 struct ImageTrackStats {
   int steps = 0;

@@ -245,7 +245,7 @@ TEST_F(VirtualRiverTest, StagesChainThroughFiles) {
   wi.cameras_json = dir + "/cameras.json";
   wi.mesh_ply = sr.mesh_path;
   wi.cloud_ply = dir + "/cloud.ply";
-  const WaterLevelStageReport wr = RunWaterLevelStage(wi, {}, {}, dir + "/level");
+  const WaterLevelStageReport wr = RunWaterLevelStage(wi, {}, dir + "/level");
   EXPECT_NEAR(wr.level.water_level_m, r.WaterLevel(), 0.01);
   ASSERT_TRUE(wr.has_cloud_check);
   EXPECT_NEAR(wr.cloud.water_level_m, r.WaterLevel(), 0.01);
@@ -256,7 +256,7 @@ TEST_F(VirtualRiverTest, StagesChainThroughFiles) {
   wi.mesh_ply.clear();
   wi.cloud_ply.clear();
   wi.surface_cloud_ply = dir + "/cloud.ply";
-  const WaterLevelStageReport wr2 = RunWaterLevelStage(wi, {}, {}, dir + "/level2");
+  const WaterLevelStageReport wr2 = RunWaterLevelStage(wi, {}, dir + "/level2");
   EXPECT_NEAR(wr2.level.water_level_m, r.WaterLevel(), 0.01);
   EXPECT_GT(wr2.level.single_ray, 10);
 

@@ -1,0 +1,36 @@
+#include "apps/stage_options.h"
+
+#include "bathymetry/stages.h"
+#include "discharge/discharge.h"
+#include "refraction/refraction_stage.h"
+#include "sfm/calibration.h"
+#include "sfm/sfm_pipeline.h"
+#include "velocimetry/ptv_stage.h"
+
+namespace rivermetry {
+namespace {
+
+template <typename T>
+StageOptionsSpec Spec(std::string command, std::string block, std::string type) {
+  return {std::move(command), std::move(block), std::move(type), []() -> std::unique_ptr<BoundOptions> {
+            return std::make_unique<BoundOptionsOf<T>>();
+          }};
+}
+
+}  // namespace
+
+const std::vector<StageOptionsSpec>& StageOptionsSpecs() {
+  static const std::vector<StageOptionsSpec> specs = {
+      Spec<SfmOptions>("sfm", "sfm", "SfmOptions"),
+      Spec<WaterLevelStageOptions>("water-level", "water_level", "WaterLevelStageOptions"),
+      Spec<RefractionOptions>("refraction", "refraction", "RefractionOptions"),
+      Spec<SurfaceStageOptions>("surface", "surface", "SurfaceStageOptions"),
+      Spec<SectionStageOptions>("section", "sections", "SectionStageOptions"),
+      Spec<PtvStageOptions>("ptv", "ptv", "PtvStageOptions"),
+      Spec<discharge::DischargeOptions>("discharge", "discharge", "discharge::DischargeOptions"),
+      Spec<CalibrateStageOptions>("calibrate", "", "CalibrateStageOptions"),
+  };
+  return specs;
+}
+
+}  // namespace rivermetry

@@ -1,0 +1,206 @@
+#include "velocimetry/ptv_stage.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/camera.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/log.h"
+#include "core/ply.h"
+#include "velocimetry/ptv_io.h"
+#include "velocimetry/pyorc_config.h"
+
+namespace rivermetry {
+namespace {
+
+// Every given file is there and readable: checked before any work, so that a typo in the last argument
+// does not cost a resection and leave half an output folder.
+void RequireInputFiles(const PtvStageInputs& in) {
+  if (in.video.empty()) ThrowInput("ptv: no video given");
+  if (!std::filesystem::is_directory(in.video)) RequireReadableFile(in.video);
+  for (const std::string* f : {&in.camera_file, &in.pyorc_config, &in.pose_json, &in.gcps_csv, &in.gcp_pixels_csv,
+                               &in.poses_csv, &in.mask_image, &in.mesh_ply, &in.cloud_ply, &in.water_polygon_csv,
+                               &in.water_level_json})
+    if (!f->empty()) RequireReadableFile(*f);
+  if (in.gcps_csv.empty() != in.gcp_pixels_csv.empty())
+    ThrowInput("ptv: GCPs and their pixels go together (given: {})", in.gcps_csv.empty() ? "pixels only" : "GCPs only");
+}
+
+Json MaskJson(const SearchMaskReport& r) {
+  return {{"source", r.source},
+          {"pixels", r.mask_pixels},
+          {"fraction", r.mask_fraction},
+          {"elements_used", r.elements_used},
+          {"elements_behind", r.elements_behind}};
+}
+
+}  // namespace
+
+void PtvStageOptions::Check() const {
+  ptv.Check();
+  mask.Check();
+  resection.Check();
+}
+
+PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& options, const std::string& out_dir) {
+  const std::string label = in.label.empty() ? in.video : in.label;
+  // ---- inputs, all checked before any work or output
+  RequireInputFiles(in);
+  PtvOptions o = options.ptv;
+  o.frames.path = in.video;
+  o.coregister = o.coregister || in.moving_camera;
+  o.Check();
+  options.mask.Check();
+  options.resection.Check();
+
+  PyorcCameraConfig pyorc;
+  const bool has_pyorc = !in.pyorc_config.empty();
+  if (has_pyorc) pyorc = ReadPyorcCameraConfig(in.pyorc_config);
+  PtvInputs pin;
+  if (!in.camera_file.empty()) pin.camera = ReadCameraFile(in.camera_file);
+  else if (has_pyorc) pin.camera = pyorc.camera;
+  else ThrowInput("ptv[{}]: no camera: give a camera file or a pyorc configuration", label);
+
+  double level = in.water_level_m;
+  std::string level_source = "given";
+  if (!std::isfinite(level) && !in.water_level_json.empty()) {
+    const Json j = LoadJsonFile(in.water_level_json);
+    if (!j.contains("water_level_m") || !j["water_level_m"].is_number())
+      ThrowInput("{}: no number 'water_level_m'", in.water_level_json);
+    level = j["water_level_m"].get<double>();
+    level_source = in.water_level_json;
+  }
+  if (!std::isfinite(level) && has_pyorc && pyorc.has_water_level) {
+    level = pyorc.water_level_m;
+    level_source = in.pyorc_config + " (z_0)";
+  }
+  if (!std::isfinite(level))
+    ThrowInput("ptv[{}]: no water level (give a level, a water-level JSON or a pyorc config with z_0)", label);
+  pin.water_plane_in_world = Plane::Horizontal(level);
+
+  std::vector<GcpPixel> gcps;
+  std::string pose_source;
+  if (!in.pose_json.empty()) {
+    pin.cam_from_world = ReadPoseJson(in.pose_json);
+    pose_source = "given: " + in.pose_json;
+  } else if (!in.gcps_csv.empty()) {
+    gcps = JoinGcpObservations(in.gcps_csv, in.gcp_pixels_csv, in.gcp_image);
+    pose_source = "resection";
+  } else if (has_pyorc && !pyorc.gcps.empty()) {
+    gcps = pyorc.gcps;
+    pose_source = "resection (pyorc GCPs)";
+  } else if (in.poses_csv.empty()) {
+    ThrowInput("ptv[{}]: no pose: give a pose JSON, GCPs with their pixels, a pyorc config with GCPs, or per-frame "
+               "poses", label);
+  }
+  if (!in.poses_csv.empty()) pin.cam_from_world_per_frame = ReadPosesCsv(in.poses_csv);
+  if (pose_source.empty()) {
+    if (!pin.cam_from_world_per_frame.count(o.frames.first_frame))
+      ThrowInput("{}: no pose for the first used frame {} (and no other pose source given)", in.poses_csv,
+                 o.frames.first_frame);
+    pin.cam_from_world = pin.cam_from_world_per_frame.at(o.frames.first_frame);
+    pose_source = "per-frame poses: " + in.poses_csv;
+  }
+
+  enum class MaskFrom { kImage, kMesh, kCloud, kPolygon, kPyorcBox } mask_from;
+  if (!in.mask_image.empty()) mask_from = MaskFrom::kImage;
+  else if (!in.mesh_ply.empty()) mask_from = MaskFrom::kMesh;
+  else if (!in.cloud_ply.empty()) mask_from = MaskFrom::kCloud;
+  else if (!in.water_polygon_csv.empty()) mask_from = MaskFrom::kPolygon;
+  else if (has_pyorc && !pyorc.bbox_polygon.empty()) mask_from = MaskFrom::kPyorcBox;
+  else ThrowInput("ptv[{}]: no search mask: give a mask image, a surface mesh or cloud, or a water polygon", label);
+
+  // ---- pose (the first computed result, written only now that every input is known to be usable)
+  Json summary_extra;
+  summary_extra["water_level_m"] = level;
+  summary_extra["water_level_source"] = level_source;
+  summary_extra["pose"] = pose_source;
+  ResectionReport resection;
+  if (!gcps.empty()) {
+    resection = ResectCamera(pin.camera, gcps, options.resection);
+    pin.cam_from_world = resection.cam_from_world;
+    summary_extra["resection"] = ToJson(resection);
+    LogInfo("ptv[{}]: resection from {} GCPs ({} inliers): RMS {:.2f} px, centre ({:.3f}, {:.3f}, {:.3f}) +- ({:.3f}, "
+            "{:.3f}, {:.3f}) m",
+            label, resection.num_gcps, resection.num_inliers, resection.rms_px, resection.center_in_world.x(),
+            resection.center_in_world.y(), resection.center_in_world.z(), resection.center_std_m.x(),
+            resection.center_std_m.y(), resection.center_std_m.z());
+  }
+  const Eigen::Vector3d centre = CameraCenterInWorld(pin.cam_from_world);
+  if (centre.z() <= level)
+    ThrowInput("ptv[{}]: the water level {:.3f} m is at or above the camera (centre at Z = {:.3f} m): check the "
+               "level's datum against the pose's",
+               label, level, centre.z());
+
+  // ---- search mask
+  SearchMaskOptions mo = options.mask;
+  mo.water_level_m = level;
+  SearchMaskReport mr;
+  switch (mask_from) {
+    case MaskFrom::kImage:
+      pin.search_mask = ReadMaskImage(in.mask_image, pin.camera.width, pin.camera.height, &mr);
+      break;
+    case MaskFrom::kMesh:
+      pin.search_mask = MaskFromMesh(pin.camera, pin.cam_from_world, ReadPlyMesh(in.mesh_ply), mo, &mr);
+      break;
+    case MaskFrom::kCloud:
+      pin.search_mask = MaskFromCloud(pin.camera, pin.cam_from_world, ReadPlyPointCloud(in.cloud_ply), mo, &mr);
+      break;
+    case MaskFrom::kPolygon:
+      pin.search_mask =
+          MaskFromWaterPolygon(pin.camera, pin.cam_from_world, ReadPolygonCsv(in.water_polygon_csv), mo, &mr);
+      break;
+    case MaskFrom::kPyorcBox:
+      pin.search_mask = MaskFromWaterPolygon(pin.camera, pin.cam_from_world, pyorc.bbox_polygon, mo, &mr);
+      break;
+  }
+  RequireNonEmptyMask(pin.search_mask, "ptv[" + label + "]");
+  summary_extra["search_mask"] = MaskJson(mr);
+
+  // ---- tracking, outputs
+  const PtvResult result = RunPtv(pin, o);
+  EnsureDirectory(out_dir);
+  if (!gcps.empty()) WriteJsonFile(JoinPath(out_dir, "resection.json"), ToJson(resection));
+  WritePtvOutputs(out_dir, o, result, in.crs.empty() ? pyorc.crs : in.crs, summary_extra);
+  // options.json with every option of the stage (WritePtvOutputs writes PtvOptions' alone).
+  PtvStageOptions effective = options;
+  effective.ptv = o;
+  OptionTable table;
+  DescribeOptions(table.Root(), effective);
+  WriteEffectiveOptions(out_dir, "ptv", table.ToJson());
+  RequireTracks(result.report);
+
+  PtvStageResult r;
+  r.report = result.report;
+  r.summary = result.report.ToJson();
+  r.summary["extra"] = summary_extra;
+  return r;
+}
+
+void MergeVelocityFiles(const std::vector<std::string>& files, const std::string& out) {
+  std::string merged, header;
+  for (const auto& f : files) {
+    std::ifstream in(f);
+    if (!in) ThrowProcessing("{}: cannot be read", f);
+    std::string line;
+    bool first = true;
+    while (std::getline(in, line)) {
+      if (first) {
+        first = false;
+        if (header.empty()) {
+          header = line;
+          merged += line + "\n";
+        } else if (line != header) {
+          ThrowProcessing("{}: header differs from the other videos' velocities.csv", f);
+        }
+        continue;
+      }
+      if (!line.empty()) merged += line + "\n";
+    }
+  }
+  WriteFileAtomic(out, merged);
+}
+
+}  // namespace rivermetry

@@ -156,7 +156,8 @@ Json SfmOptionsToJson(const SfmOptions& o) {
             {"camera_file", o.camera_file},   {"gcps", o.gcps},
             {"gcp_observations", o.gcp_observations}, {"waterline_observations", o.waterline_observations},
             {"gnss_csv", o.gnss_csv}};
-  for (auto& [k, v] : t.ToJson().items()) j[k] = v;
+  const Json options = t.ToJson();
+  for (const auto& [k, v] : options.items()) j[k] = v;
   return j;
 }
 

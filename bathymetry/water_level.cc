@@ -9,6 +9,7 @@
 
 #include "bathymetry/mesh_section.h"
 #include "bathymetry/surface.h"
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/stats.h"
@@ -217,8 +218,8 @@ WaterLevelReport EstimateWaterLevel(const std::vector<ImageObservation>& observa
         for (size_t b = a + 1; b < rays.size(); ++b) max_angle = std::max(max_angle, RayAngle(rays[a].direction, rays[b].direction));
       Eigen::Vector3d x;
       double rms = 0;
-      if (max_angle < options.min_triangulation_angle_deg * M_PI / 180.0) {
-        why = fmt::format("rays meet at {:.2f} deg < {} deg", max_angle * 180 / M_PI, options.min_triangulation_angle_deg);
+      if (max_angle < options.min_triangulation_angle_deg * kPi / 180.0) {
+        why = fmt::format("rays meet at {:.2f} deg < {} deg", max_angle * 180 / kPi, options.min_triangulation_angle_deg);
       } else if (!TriangulateRays(rays, &x, &rms)) {
         why = "rays are parallel";
       } else if (rms > options.max_ray_rms_m) {

@@ -27,4 +27,32 @@ inline double MedianAbsoluteDeviation(const std::vector<double>& v) {
   return Median(d);
 }
 
+// Quantile q in [0, 1] by linear interpolation between order statistics (Hyndman & Fan type 7, the default
+// of R and NumPy): position q (n - 1) in the sorted values, so q = 0 is the minimum, q = 1 the maximum and
+// q = 0.5 the median. q outside [0, 1] is clamped. Empty input: NaN (callers with possibly empty input must
+// check, e.g. with std::isnan, or test for emptiness first). O(n) (selection, no full sort).
+inline double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  q = std::clamp(q, 0.0, 1.0);
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::floor(pos)));
+  const double f = pos - static_cast<double>(i);
+  std::nth_element(v.begin(), v.begin() + i, v.end());
+  const double lo = v[i];
+  if (i + 1 >= v.size() || f == 0.0) return lo;
+  const double hi = *std::min_element(v.begin() + i + 1, v.end());
+  return lo + f * (hi - lo);
+}
+
+// Same for values already sorted in increasing order (no copy); NaN for an empty vector.
+inline double QuantileOfSorted(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return std::numeric_limits<double>::quiet_NaN();
+  q = std::clamp(q, 0.0, 1.0);
+  const double pos = q * static_cast<double>(sorted.size() - 1);
+  const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(std::floor(pos)));
+  const double f = pos - static_cast<double>(i);
+  if (i + 1 >= sorted.size() || f == 0.0) return sorted[i];
+  return sorted[i] + f * (sorted[i + 1] - sorted[i]);
+}
+
 }  // namespace rivermetry

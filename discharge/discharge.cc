@@ -103,14 +103,6 @@ double SmallSampleFactor(int n) {
   return df <= 29 ? kT[df - 1] / 1.96 : 1.0;
 }
 
-double Quantile(const std::vector<double>& sorted, double p) {
-  if (sorted.empty()) return 0;
-  const double x = p * (sorted.size() - 1);
-  const size_t i = static_cast<size_t>(std::floor(x));
-  if (i + 1 >= sorted.size()) return sorted.back();
-  return sorted[i] + (x - i) * (sorted[i + 1] - sorted[i]);
-}
-
 // The fixed part of the computation: nominal stations and what was measured at them.
 struct SectionModel {
   const SectionProfile* profile = nullptr;
@@ -507,8 +499,8 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
     u.std_m3s = StdDev(qs);
     u.expanded_k2_m3s = 2 * u.std_m3s;
     std::sort(qs.begin(), qs.end());
-    u.p025_m3s = Quantile(qs, 0.025);
-    u.p975_m3s = Quantile(qs, 0.975);
+    u.p025_m3s = QuantileOfSorted(qs, 0.025);
+    u.p975_m3s = QuantileOfSorted(qs, 0.975);
     if (o.uncertainty_budget) {
       auto one = [&](Sources s) {
         int d = 0;

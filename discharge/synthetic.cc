@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry::discharge {
@@ -37,7 +38,7 @@ std::vector<SurfaceTrack> SampleSyntheticTracks(const VirtualRiver& river, const
     t.position_in_world = p;
     const Eigen::Vector2d v = river.SurfaceVelocity(p.x(), p.y());
     if (uni(rng) < o.outlier_fraction) {
-      const double ang = 2 * M_PI * uni(rng);
+      const double ang = 2 * kPi * uni(rng);
       t.velocity_mps = 3 * uni(rng) * v.norm() * Eigen::Vector2d(std::cos(ang), std::sin(ang));
     } else {
       t.velocity_mps = v + o.velocity_noise_mps * Eigen::Vector2d(n01(rng), n01(rng));

@@ -3,13 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry {
-
-namespace {
-constexpr double kDegToRad = M_PI / 180.0;
-}
 
 const char* ToString(DepthAggregation a) { return a == DepthAggregation::kMedian ? "median" : "mean"; }
 

@@ -5,12 +5,12 @@
 
 #include <ceres/ceres.h>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry {
 
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
 
 // Reprojection residual of an underwater point through the flat surface into one image (pixels). The
 // parameter is the offset from the closed-form point `reference`: numeric differentiation steps relative to

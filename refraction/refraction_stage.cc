@@ -10,6 +10,7 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/ply.h"
+#include "core/stats.h"
 
 namespace rivermetry {
 
@@ -48,14 +49,6 @@ bool IsSpecificDryClass(uint8_t c) {
   return c != 0 && c != static_cast<uint8_t>(PointClass::kUnclassified) &&
          c != static_cast<uint8_t>(PointClass::kUnderwater) && c != static_cast<uint8_t>(PointClass::kNearSurface) &&
          c != static_cast<uint8_t>(PointClass::kUncorrected);
-}
-
-double Percentile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return 0;
-  const double pos = q * (sorted.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(sorted.size() - 1, lo + 1);
-  return sorted[lo] + (pos - lo) * (sorted[hi] - sorted[lo]);
 }
 
 enum PointState : uint8_t { kDry, kNear, kUnder, kDropped };
@@ -201,9 +194,9 @@ DepthStats DepthStats::Of(std::vector<double> v) {
   s.min_m = v.front();
   s.max_m = v.back();
   s.mean_m = sum / v.size();
-  s.median_m = Percentile(v, 0.5);
-  s.p05_m = Percentile(v, 0.05);
-  s.p95_m = Percentile(v, 0.95);
+  s.median_m = QuantileOfSorted(v, 0.5);
+  s.p05_m = QuantileOfSorted(v, 0.05);
+  s.p95_m = QuantileOfSorted(v, 0.95);
   return s;
 }
 

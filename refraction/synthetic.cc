@@ -1,4 +1,5 @@
 #include "refraction/synthetic.h"
+#include "core/constants.h"
 
 #include <cmath>
 
@@ -6,7 +7,7 @@ namespace rivermetry {
 
 std::vector<RegisteredImage> MakeSurveyGrid(const SurveyGridOptions& o) {
   std::mt19937 rng(o.seed);
-  std::uniform_real_distribution<double> tilt(-o.max_tilt_deg * M_PI / 180.0, o.max_tilt_deg * M_PI / 180.0);
+  std::uniform_real_distribution<double> tilt(-o.max_tilt_deg * kPi / 180.0, o.max_tilt_deg * kPi / 180.0);
   Camera cam;
   cam.width = o.width;
   cam.height = o.height;

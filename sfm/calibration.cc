@@ -15,6 +15,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/config.h"
+#include "core/constants.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -22,11 +23,6 @@
 #include "core/stats.h"
 
 namespace rivermetry {
-
-namespace {
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kRadToDeg = 180.0 / kPi;
-}  // namespace
 
 std::string DistortionTermsName(DistortionTerms terms) {
   switch (terms) {

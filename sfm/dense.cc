@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
@@ -43,7 +44,6 @@ void DenseOptions::Check() const {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 Camera Scaled(const Camera& c, double s) {
   Camera o = c;
@@ -76,13 +76,6 @@ struct Candidate {
   float pa[2], pb[2];
   uint8_t rgb[3];
 };
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
 
 cv::Mat CvK(const Camera& c) {
   return (cv::Mat_<double>(3, 3) << c.fx, c.skew, c.cx, 0, c.fy, c.cy, 0, 0, 1);
@@ -281,7 +274,7 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       continue;
     }
     // Global disparity range, widened by depth_margin in depth.
-    const double dmin = Percentile(ds, 0.02) / (1 + o.depth_margin), dmax = Percentile(ds, 0.98) / (1 - o.depth_margin);
+    const double dmin = Quantile(ds, 0.02) / (1 + o.depth_margin), dmax = Quantile(ds, 0.98) / (1 - o.depth_margin);
     // Plane prior: disparity of a plane is affine in the rectified pixel, d = a x + b y + c. In an oblique pair
     // the depth, and so the disparity, changes strongly from the top to the bottom of the image while the
     // ground stays close to a plane: matching the residual to the plane needs a much smaller search range.
@@ -316,8 +309,8 @@ PointCloud DenseReconstruct(const CameraNetwork& network, const ColmapModel& spa
       if (used_seeds.size() >= 10 && !res.empty()) {
         // Residual range of the seeds, widened by 8 % of the typical disparity (relief the seeds missed).
         const double margin = std::max(16.0, 0.08 * Median(ds));
-        e_lo = Percentile(res, 0.02) - margin;
-        e_hi = Percentile(res, 0.98) + margin;
+        e_lo = Quantile(res, 0.02) - margin;
+        e_hi = Quantile(res, 0.98) + margin;
         use_plane = o.plane_prior && std::fabs(1 - pa) > 0.5 && (e_hi - e_lo) < 0.5 * (dmax - dmin);
       }
     }

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/config.h"
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/file_util.h"
 
@@ -105,7 +106,7 @@ DenseEvaluation EvaluateDenseAgainstGrid(const PointCloud& cloud, const AsciiGri
   std::vector<char> nadir;  // optical axis within 20 degrees of straight down
   for (const auto& im : net.images) {
     const Eigen::Vector3d axis = im.cam_from_world.rotation.inverse() * Eigen::Vector3d::UnitZ();
-    nadir.push_back(-axis.z() > std::cos(20.0 * 3.14159265358979323846 / 180.0));
+    nadir.push_back(-axis.z() > std::cos(20.0 * kPi / 180.0));
   }
   cv::Mat map;
   if (!o.coverage_png.empty()) {

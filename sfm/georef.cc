@@ -8,6 +8,7 @@
 
 #include <Eigen/SVD>
 
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/geodesy.h"
 #include "core/log.h"
@@ -33,7 +34,6 @@ void GeorefOptions::Check() const {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Ratio of the second to the first singular value of the centred point set (0 for collinear points).
 double PlanarityRatio(const std::vector<Eigen::Vector3d>& pts) {

@@ -7,12 +7,12 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 inline uint32_t Hash(int32_t x, int32_t y, uint32_t salt) {
   uint32_t h = uint32_t(x) * 0x8da6b343u ^ uint32_t(y) * 0xd8163841u ^ salt * 0xcb1ab31fu;

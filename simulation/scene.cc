@@ -4,12 +4,12 @@
 #include <cmath>
 #include <random>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kBumpDecayM = 0.7;   // distance over which the bank micro-relief fades in from the edge
 
 // Gauss-Legendre nodes/weights on [-1, 1] (Newton on the Legendre polynomial).

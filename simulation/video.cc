@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "core/constants.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -18,7 +19,6 @@
 namespace rivermetry {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::string F(double v, int digits = 4) { return fmt::format("{:.{}f}", v, digits); }
 

@@ -9,10 +9,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/constants.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/stats.h"
 #include "core/svg_plot.h"
 
 namespace rivermetry {
@@ -23,17 +25,8 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
-  const size_t i = size_t(std::floor(pos));
-  const double f = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-
 double AzimuthDeg(const Eigen::Vector2d& v) {
-  double a = std::atan2(v.x(), v.y()) * 180 / M_PI;
+  double a = std::atan2(v.x(), v.y()) * 180 / kPi;
   if (a < 0) a += 360;
   return a;
 }
@@ -197,7 +190,7 @@ std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, 
                                               PtvReport* report) {
   const Camera& cam = inputs.camera;
   const Eigen::Matrix3d K_inv = cam.K().inverse();
-  const double min_cos = std::cos(options.max_incidence_deg * M_PI / 180);
+  const double min_cos = std::cos(options.max_incidence_deg * kPi / 180);
   const TrackFilterOptions& fo = options.filters;
   std::vector<TrackVelocity> out(tracks.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -408,7 +401,7 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
       ray.origin = world_from_cam.translation;
       ray.direction = world_from_cam.rotation * inputs.camera.PixelToRay(Eigen::Vector2d(nz[i].x, nz[i].y));
       const RayPlaneHit h =
-          IntersectRayPlane(ray, inputs.water_plane_in_world, std::cos(options.max_incidence_deg * M_PI / 180));
+          IntersectRayPlane(ray, inputs.water_plane_in_world, std::cos(options.max_incidence_deg * kPi / 180));
       hit += h.ok();
       behind += h.status == RayPlaneStatus::kBehind;
       parallel += h.status == RayPlaneStatus::kParallel;

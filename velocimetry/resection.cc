@@ -9,6 +9,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry {
@@ -273,7 +274,7 @@ ResectionReport ResectCamera(const Camera& camera, const std::vector<GcpPixel>& 
   rep.sigma0_px = std::sqrt(sigma0_sq);
   for (int k = 0; k < 3; ++k) {
     rep.center_std_m(k) = std::sqrt(std::max(0.0, c_center(k, k) * sigma0_sq));
-    rep.rotation_std_deg(k) = std::sqrt(std::max(0.0, c_rot(k, k) * sigma0_sq)) * 180.0 / M_PI;
+    rep.rotation_std_deg(k) = std::sqrt(std::max(0.0, c_rot(k, k) * sigma0_sq)) * 180.0 / kPi;
   }
 
   Eigen::Matrix3d R;

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "core/constants.h"
 #include "core/error.h"
 
 namespace rivermetry {
@@ -366,14 +367,14 @@ ImageTrackStats ComputeImageTrackStats(const Track& track) {
     st.min_step_px = std::min(st.min_step_px, len);
     st.max_step_px = std::max(st.max_step_px, len);
     const double a = std::atan2(d.y(), d.x());
-    dirs.push_back(a * 180 / M_PI);
+    dirs.push_back(a * 180 / kPi);
     c += std::cos(a);
     s += std::sin(a);
   }
   st.mean_step_px = sum / st.steps;
   const double R = std::min(1.0, std::hypot(c, s) / st.steps);
-  st.direction_std_deg = R > 0 ? std::sqrt(-2 * std::log(std::max(R, 1e-300))) * 180 / M_PI : 180.0;
-  const double mean = std::atan2(s, c) * 180 / M_PI;
+  st.direction_std_deg = R > 0 ? std::sqrt(-2 * std::log(std::max(R, 1e-300))) * 180 / kPi : 180.0;
+  const double mean = std::atan2(s, c) * 180 / kPi;
   double lo = 0, hi = 0;
   for (double d : dirs) {
     const double w = WrapDeg(d - mean);

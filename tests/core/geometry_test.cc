@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "core/camera.h"
+#include "core/constants.h"
 
 namespace rivermetry {
 namespace {
@@ -32,7 +33,7 @@ TEST(RayPlane, ParallelAndGrazingAreReported) {
   EXPECT_EQ(IntersectRayPlane(r, Plane::Horizontal(2.0)).status, RayPlaneStatus::kParallel);
   Ray g{{0, 0, 10}, Eigen::Vector3d(1, 0, -0.01).normalized()};
   EXPECT_EQ(IntersectRayPlane(g, Plane::Horizontal(2.0)).status, RayPlaneStatus::kHit);
-  EXPECT_EQ(IntersectRayPlane(g, Plane::Horizontal(2.0), std::cos(85.0 * M_PI / 180)).status,
+  EXPECT_EQ(IntersectRayPlane(g, Plane::Horizontal(2.0), std::cos(85.0 * kPi / 180)).status,
             RayPlaneStatus::kParallel);
 }
 
@@ -104,7 +105,7 @@ TEST(TriangulateRays, IntersectsExactRaysAndRejectsParallel) {
 TEST(PixelRay, GoesThroughTheProjectedPoint) {
   Camera cam;
   cam.width = 640; cam.height = 480; cam.fx = cam.fy = 500; cam.cx = 319.5; cam.cy = 239.5; cam.k1 = -0.1;
-  const Rigid3d cam_from_world(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())), {-412000, 5654000, 130});
+  const Rigid3d cam_from_world(Eigen::Quaterniond(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX())), {-412000, 5654000, 130});
   const Eigen::Vector3d X(412001.0, 5654002.0, 100.0);
   const Eigen::Vector2d px = cam.Project(cam_from_world.Apply(X));
   ASSERT_TRUE(cam.IsInImage(px));

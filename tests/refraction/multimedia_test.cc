@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/constants.h"
 #include "core/error.h"
 #include "refraction/multimedia.h"
 #include "refraction/synthetic.h"
@@ -11,7 +12,7 @@
 namespace rivermetry {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kPi / 180.0;
 
 // Nadir images 25 m above `origin`: `strips` strips 8 m apart of 3 images 6 m apart.
 std::vector<RegisteredImage> SmallGrid(const Eigen::Vector3d& origin, double k1 = 0.0, int strips = 2) {

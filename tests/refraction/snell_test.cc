@@ -3,13 +3,14 @@
 
 #include <gtest/gtest.h>
 
+#include "core/constants.h"
 #include "core/error.h"
 #include "refraction/snell.h"
 
 namespace rivermetry {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kPi / 180.0;
 
 Eigen::Vector3d DownwardAtIncidence(double incidence_rad, double azimuth_rad) {
   return Eigen::Vector3d(std::sin(incidence_rad) * std::cos(azimuth_rad), std::sin(incidence_rad) * std::sin(azimuth_rad),

@@ -19,6 +19,7 @@
 
 #include "core/camera.h"
 #include "core/config.h"
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "tests/test_util.h"
@@ -134,7 +135,7 @@ class ChessboardRenderer {
 };
 
 Eigen::Matrix3d Rot(double ax_deg, double ay_deg, double az_deg) {
-  const double k = M_PI / 180;
+  const double k = kPi / 180;
   return (Eigen::AngleAxisd(az_deg * k, Eigen::Vector3d::UnitZ()) *
           Eigen::AngleAxisd(ay_deg * k, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(ax_deg * k, Eigen::Vector3d::UnitX()))

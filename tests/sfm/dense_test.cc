@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/stats.h"
 #include "tests/sfm/synthetic_scene.h"
@@ -122,7 +123,7 @@ TEST(Dense, ObliquePairMatchedAgainstThePlaneOfItsSparsePoints) {
   s.names.clear();
   for (double x : {9.0, 21.0}) {
     const Eigen::Vector3d c = s.offset + Eigen::Vector3d(x, -25.0, 20.0);
-    const Eigen::Vector3d z = Eigen::Vector3d(0.0, 1.0, -std::tan(40.0 * M_PI / 180.0)).normalized();
+    const Eigen::Vector3d z = Eigen::Vector3d(0.0, 1.0, -std::tan(40.0 * kPi / 180.0)).normalized();
     const Eigen::Vector3d xa = z.cross(Eigen::Vector3d::UnitZ()).normalized();
     Eigen::Matrix3d R;
     R.row(0) = xa;

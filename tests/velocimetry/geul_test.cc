@@ -9,6 +9,7 @@
 #include <opencv2/video/tracking.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "core/constants.h"
 #include "core/geometry.h"
 #include "core/stats.h"
 
@@ -134,7 +135,7 @@ TEST(Geul, PtvOnTheRealVideo) {
     ASSERT_GT(steps, 0);
     const Eigen::Vector2d dense = sum / steps;
     speed_ratio.push_back(dense.norm() / v.speed_m_s);
-    const double az = std::atan2(dense.x(), dense.y()) * 180 / M_PI;
+    const double az = std::atan2(dense.x(), dense.y()) * 180 / kPi;
     direction_diff.push_back(std::abs(std::remainder(az - v.direction_deg, 360.0)));
   }
   const double ratio = Median(speed_ratio), ddir = Median(direction_diff);

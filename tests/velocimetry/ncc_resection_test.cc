@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "core/constants.h"
 #include "core/error.h"
 #include "synthetic.h"
 #include "velocimetry/ncc.h"
@@ -104,7 +105,7 @@ TEST(Resection, RecoversPoseWithinCentimetresAndRejectsABadGcp) {
     // The reported precision is of the order of the real error and non-zero.
     EXPECT_GT(r.center_std_m.norm(), 1e-4);
     EXPECT_LT(r.center_std_m.norm(), 0.1);
-    const double angle = r.cam_from_world.rotation.angularDistance(s.truth.rotation) * 180 / M_PI;
+    const double angle = r.cam_from_world.rotation.angularDistance(s.truth.rotation) * 180 / kPi;
     EXPECT_LT(angle, 0.1);
   }
 }

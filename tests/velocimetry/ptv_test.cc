@@ -9,6 +9,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/config.h"
+#include "core/constants.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "synthetic.h"
@@ -191,7 +192,7 @@ TEST(Coregistration, RecoversKnownHomographyAndRejectsRandomFrames) {
   ASSERT_TRUE(self.ok) << self.failure;
   EXPECT_LT((self.ref_from_frame - Eigen::Matrix3d::Identity()).norm(), 1e-3);
   // Frame = reference warped by a small rotation + shift (UAV jitter): frame(x) = ref(ref_from_frame x).
-  const double a = 0.6 * M_PI / 180;
+  const double a = 0.6 * kPi / 180;
   Eigen::Matrix3d ref_from_frame;
   ref_from_frame << std::cos(a), -std::sin(a), 4.3, std::sin(a), std::cos(a), -2.7, 1e-6, -2e-6, 1;
   cv::Mat H(3, 3, CV_64F);

@@ -29,101 +29,40 @@ double Mad(const std::vector<double>& v, double med) {
   return Median(d);
 }
 
-double Num(const Json& o, const char* key, const std::string& where, bool required, double fallback = 0.0) {
-  if (!o.is_object() || !o.contains(key)) {
-    if (required) ThrowInput("{}: missing field '{}'", where, key);
-    return fallback;
-  }
-  const Json& v = o.at(key);
-  if (!v.is_number() || !std::isfinite(v.get<double>())) ThrowInput("{}: field '{}' is not a finite number", where, key);
-  return v.get<double>();
-}
-
 }  // namespace
 
 // ---- Camera file -------------------------------------------------------------------------------------------
 
-std::vector<PosedImage> ReadPosedImagesJson(const std::string& path) {
-  const Json j = LoadJsonFile(path);
-  if (!j.is_object() || !j.contains("images") || !j["images"].is_array())
-    ThrowInput("{}: expected an object with an 'images' array (rivermetry.cameras/1)", path);
+std::vector<PosedImage> PosedImagesFromNetwork(const CameraNetwork& network, const std::string& what) {
   std::vector<PosedImage> out;
   std::set<std::string> names;
-  for (size_t k = 0; k < j["images"].size(); ++k) {
-    const Json& im = j["images"][k];
-    std::string where = fmt::format("{}: images[{}]", path, k);
-    if (!im.is_object() || !im.contains("name") || !im["name"].is_string())
-      ThrowInput("{}: missing string field 'name'", where);
+  for (size_t k = 0; k < network.images.size(); ++k) {
+    const NetworkImage& im = network.images[k];
+    if (im.name.empty()) ThrowInput("{}: images[{}]: missing string field 'name'", what, k);
     PosedImage p;
-    p.name = BaseName(im["name"].get<std::string>());
-    where = fmt::format("{}: image '{}'", path, p.name);
-    if (!names.insert(p.name).second) ThrowInput("{}: duplicate image name", where);
-    if (!im.contains("camera")) ThrowInput("{}: missing field 'camera'", where);
-    const Json& c = im["camera"];
-    const std::string cw = where + " camera";
-    p.camera.width = static_cast<int>(Num(c, "width", cw, true));
-    p.camera.height = static_cast<int>(Num(c, "height", cw, true));
-    p.camera.fx = Num(c, "fx", cw, true);
-    p.camera.fy = Num(c, "fy", cw, true);
-    p.camera.cx = Num(c, "cx", cw, true);
-    p.camera.cy = Num(c, "cy", cw, true);
-    p.camera.skew = Num(c, "skew", cw, false);
-    p.camera.k1 = Num(c, "k1", cw, false);
-    p.camera.k2 = Num(c, "k2", cw, false);
-    p.camera.k3 = Num(c, "k3", cw, false);
-    p.camera.p1 = Num(c, "p1", cw, false);
-    p.camera.p2 = Num(c, "p2", cw, false);
-    try {
-      p.camera.Check();
-    } catch (const InputError& e) {
-      ThrowInput("{}: {}", cw, e.what());
-    }
-    if (!im.contains("cam_from_world") || !im["cam_from_world"].is_object())
-      ThrowInput("{}: missing object 'cam_from_world'", where);
-    const Json& pose = im["cam_from_world"];
-    const Json q = pose.value("rotation_wxyz", Json());
-    const Json t = pose.value("translation", Json());
-    if (!q.is_array() || q.size() != 4 || !t.is_array() || t.size() != 3)
-      ThrowInput("{}: cam_from_world needs rotation_wxyz [4] and translation [3]", where);
-    double qv[4], tv[3];
-    for (int i = 0; i < 4; ++i) {
-      if (!q[i].is_number()) ThrowInput("{}: rotation_wxyz[{}] is not a number", where, i);
-      qv[i] = q[i].get<double>();
-    }
-    for (int i = 0; i < 3; ++i) {
-      if (!t[i].is_number()) ThrowInput("{}: translation[{}] is not a number", where, i);
-      tv[i] = t[i].get<double>();
-    }
-    const double qn = std::sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
-    if (!std::isfinite(qn) || qn < 1e-9 || !std::isfinite(tv[0] + tv[1] + tv[2]))
-      ThrowInput("{}: cam_from_world is not a valid pose (|q| = {})", where, qn);
-    p.cam_from_world = Rigid3d(Eigen::Quaterniond(qv[0], qv[1], qv[2], qv[3]), Eigen::Vector3d(tv[0], tv[1], tv[2]));
-    out.push_back(p);
+    p.name = BaseName(im.name);
+    if (!names.insert(p.name).second) ThrowInput("{}: image '{}': duplicate image name", what, p.name);
+    p.camera = im.camera;
+    p.cam_from_world = im.cam_from_world;
+    out.push_back(std::move(p));
   }
-  if (out.empty()) ThrowInput("{}: no images", path);
+  if (out.empty()) ThrowInput("{}: no images", what);
   return out;
 }
 
+std::vector<PosedImage> ReadPosedImagesJson(const std::string& path) {
+  return PosedImagesFromNetwork(ReadCameraNetwork(path), path);
+}
+
+CameraNetwork PosedImagesToNetwork(const std::vector<PosedImage>& images) {
+  CameraNetwork n;
+  int32_t id = 1;
+  for (const PosedImage& im : images) n.images.push_back({id++, im.name, im.camera, im.cam_from_world});
+  return n;
+}
+
 Json PosedImagesToJson(const std::vector<PosedImage>& images) {
-  Json arr = Json::array();
-  int id = 1;
-  for (const PosedImage& im : images) {
-    const Camera& c = im.camera;
-    const Eigen::Quaterniond q = im.cam_from_world.rotation;
-    const Eigen::Vector3d t = im.cam_from_world.translation, ctr = CameraCenterInWorld(im.cam_from_world);
-    arr.push_back({{"id", id++},
-                   {"name", im.name},
-                   {"camera",
-                    {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy},
-                     {"skew", c.skew}, {"k1", c.k1}, {"k2", c.k2}, {"k3", c.k3}, {"p1", c.p1}, {"p2", c.p2}}},
-                   {"cam_from_world",
-                    {{"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"translation", {t.x(), t.y(), t.z()}}}},
-                   {"center", {ctr.x(), ctr.y(), ctr.z()}}});
-  }
-  Json j;
-  j["format"] = "rivermetry.cameras/1";
-  j["images"] = arr;
-  return j;
+  return CameraNetworkToJson(PosedImagesToNetwork(images));
 }
 
 // ---- Water level from the water line --------------------------------------------------------------------

@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 
 #include "core/camera.h"
+#include "core/camera_network.h"
 #include "core/config.h"
 #include "core/csv.h"
 #include "core/geometry.h"
@@ -44,11 +45,13 @@ struct PosedImage {
   Rigid3d cam_from_world;
 };
 
-// Reads the camera network file written by the SfM stage ("rivermetry.cameras/1", see
-// sfm/camera_network.h): {"images": [{"name", "camera": {width, height, fx, fy, cx, cy, skew, k1, k2, k3,
-// p1, p2}, "cam_from_world": {"rotation_wxyz": [w,x,y,z], "translation": [x,y,z]}}, ...]}. Missing
-// distortion/skew fields default to 0. Throws InputError naming the file, image and field.
+// The camera network file ("rivermetry.cameras/1", core/camera_network.h, the SfM stage's cameras.json) as
+// posed images: every image needs a name (its directory is dropped; names must then be unique), ids are not
+// used. Throws InputError naming the file, image and field.
+std::vector<PosedImage> PosedImagesFromNetwork(const CameraNetwork& network, const std::string& what);
 std::vector<PosedImage> ReadPosedImagesJson(const std::string& path);
+// Ids 1, 2, ... in order.
+CameraNetwork PosedImagesToNetwork(const std::vector<PosedImage>& images);
 Json PosedImagesToJson(const std::vector<PosedImage>& images);
 
 struct WaterLevelOptions {

@@ -1,10 +1,12 @@
-// JSON / GeoJSON / WKT readers of the stages: section lines (GeoJSON), camera sets, posed images, water level,
+// JSON / GeoJSON / WKT readers of the stages: section lines (GeoJSON), the camera network (core/camera_network.h)
+// as camera sets and posed images, water level,
 // pose, pyorc camera configuration, WKT polygons, section line text. The first byte selects the reader.
 #include <cstdint>
 #include <string>
 
 #include "bathymetry/section.h"
 #include "bathymetry/water_level.h"
+#include "core/camera_network.h"
 #include "discharge/discharge_stage.h"
 #include "fuzz/fuzz_util.h"
 #include "refraction/camera_set.h"
@@ -21,8 +23,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = fuzz::WriteScratch(".json", data, size);
   switch (selector) {
     case 0: fuzz::ExpectInputErrorOnly("ReadSectionLinesGeoJson", [&] { ReadSectionLinesGeoJson(path); }); break;
-    case 1: fuzz::ExpectInputErrorOnly("ReadCameraSetJson", [&] { ReadCameraSetJson(path); }); break;
-    case 2: fuzz::ExpectInputErrorOnly("ReadPosedImagesJson", [&] { ReadPosedImagesJson(path); }); break;
+    case 1:  // the camera network file's one reader, then the refraction stage's view of it
+      fuzz::ExpectInputErrorOnly("ReadCameraNetwork", [&] { CameraSetFromNetwork(ReadCameraNetwork(path), path); });
+      break;
+    case 2:  // the same reader, then the water-level stage's view of it
+      fuzz::ExpectInputErrorOnly("ReadCameraNetwork", [&] { PosedImagesFromNetwork(ReadCameraNetwork(path), path); });
+      break;
     case 3: fuzz::ExpectInputErrorOnly("ReadWaterLevelJson", [&] { discharge::ReadWaterLevelJson(path); }); break;
     case 4: fuzz::ExpectInputErrorOnly("ReadPoseJson", [&] { ReadPoseJson(path); }); break;
     case 5: fuzz::ExpectInputErrorOnly("ReadPyorcCameraConfig", [&] { ReadPyorcCameraConfig(path); }); break;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 
 #include "core/error.h"
 
@@ -10,63 +9,6 @@ namespace rivermetry {
 
 namespace {
 constexpr int kMaxDenseId = 1 << 22;
-
-double Number(const Json& j, const char* key, const std::string& what, bool required, double fallback = 0.0) {
-  if (!j.contains(key)) {
-    if (required) ThrowInput("{}: missing key '{}'", what, key);
-    return fallback;
-  }
-  const Json& v = j.at(key);
-  if (!v.is_number()) ThrowInput("{}: key '{}' must be a number (got {})", what, key, v.dump());
-  const double x = v.get<double>();
-  if (!std::isfinite(x)) ThrowInput("{}: key '{}' = {} is not finite", what, key, x);
-  return x;
-}
-
-Eigen::VectorXd NumberArray(const Json& j, const char* key, int n, const std::string& what) {
-  if (!j.contains(key)) ThrowInput("{}: missing key '{}'", what, key);
-  const Json& a = j.at(key);
-  if (!a.is_array() || static_cast<int>(a.size()) != n)
-    ThrowInput("{}: key '{}' must be an array of {} numbers (got {})", what, key, n, a.dump());
-  Eigen::VectorXd v(n);
-  for (int k = 0; k < n; ++k) {
-    if (!a[k].is_number()) ThrowInput("{}: {}[{}] must be a number (got {})", what, key, k, a[k].dump());
-    v[k] = a[k].get<double>();
-    if (!std::isfinite(v[k])) ThrowInput("{}: {}[{}] = {} is not finite", what, key, k, v[k]);
-  }
-  return v;
-}
-
-Camera CameraFromJsonObject(const Json& c, const std::string& what) {
-  if (!c.is_object()) ThrowInput("{}: camera must be an object", what);
-  Camera cam;
-  const double w = Number(c, "width", what, true), h = Number(c, "height", what, true);
-  if (w != std::floor(w) || h != std::floor(h) || w <= 0 || h <= 0 || w > 1e6 || h > 1e6)
-    ThrowInput("{}: image size {} x {} is not a positive integer size", what, w, h);
-  cam.width = static_cast<int>(w);
-  cam.height = static_cast<int>(h);
-  cam.fx = Number(c, "fx", what, true);
-  cam.fy = Number(c, "fy", what, true);
-  cam.cx = Number(c, "cx", what, true);
-  cam.cy = Number(c, "cy", what, true);
-  cam.skew = Number(c, "skew", what, false);
-  cam.k1 = Number(c, "k1", what, false);
-  cam.k2 = Number(c, "k2", what, false);
-  cam.k3 = Number(c, "k3", what, false);
-  cam.p1 = Number(c, "p1", what, false);
-  cam.p2 = Number(c, "p2", what, false);
-  try {
-    cam.Check();
-  } catch (const InputError& e) {
-    ThrowInput("{}: {}", what, e.what());
-  }
-  return cam;
-}
-
-Json CameraToJsonObject(const Camera& c) {
-  return Json{{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy},
-              {"skew", c.skew}, {"k1", c.k1}, {"k2", c.k2}, {"k3", c.k3}, {"p1", c.p1}, {"p2", c.p2}};
-}
 }  // namespace
 
 CameraSet::CameraSet(std::vector<RegisteredImage> images) : images_(std::move(images)) {
@@ -157,88 +99,28 @@ bool CameraSeesPoint(const Camera& c, const Eigen::Vector3d& p, double margin_px
   return c.IsInImage(*pixel, margin_px);
 }
 
-CameraSet CameraSetFromJson(const Json& j, const std::string& what) {
-  if (!j.is_object()) ThrowInput("{}: the document must be a JSON object", what);
-  std::map<std::string, Camera> shared;
-  if (j.contains("cameras")) {
-    const Json& cams = j.at("cameras");
-    if (!cams.is_object()) ThrowInput("{}: 'cameras' must be an object keyed by camera id", what);
-    for (auto it = cams.begin(); it != cams.end(); ++it)
-      shared[it.key()] = CameraFromJsonObject(it.value(), what + ": cameras." + it.key());
-  }
-  if (!j.contains("images") || !j.at("images").is_array()) ThrowInput("{}: missing array 'images'", what);
-  std::vector<RegisteredImage> images;
-  const Json& arr = j.at("images");
-  for (size_t k = 0; k < arr.size(); ++k) {
-    const Json& e = arr[k];
-    const std::string w = fmt::format("{}: images[{}]", what, k);
-    if (!e.is_object()) ThrowInput("{} must be an object", w);
-    RegisteredImage im;
-    const double id = e.contains("image_id") || !e.contains("id") ? Number(e, "image_id", w, true) : Number(e, "id", w, true);
-    if (id != std::floor(id) || id < 0 || id > 2147483647.0) ThrowInput("{}: image_id {} is not a non-negative integer", w, id);
-    im.image_id = static_cast<int>(id);
-    if (e.contains("name")) {
-      if (!e.at("name").is_string()) ThrowInput("{}: 'name' must be a string", w);
-      im.name = e.at("name").get<std::string>();
-    }
-    if (e.contains("camera")) {
-      im.camera = CameraFromJsonObject(e.at("camera"), w + ".camera");
-    } else if (e.contains("camera_id")) {
-      const Json& cid = e.at("camera_id");
-      const std::string key = cid.is_string() ? cid.get<std::string>() : cid.dump();
-      auto it = shared.find(key);
-      if (it == shared.end()) ThrowInput("{}: camera_id {} is not in 'cameras'", w, key);
-      im.camera = it->second;
-    } else {
-      ThrowInput("{}: needs a 'camera' object or a 'camera_id'", w);
-    }
-    if (!e.contains("cam_from_world") || !e.at("cam_from_world").is_object())
-      ThrowInput("{}: missing object 'cam_from_world'", w);
-    const Json& p = e.at("cam_from_world");
-    const std::string wp = w + ".cam_from_world";
-    Eigen::Quaterniond q;
-    Eigen::Vector3d t;
-    if (p.contains("rotation_wxyz")) {  // sfm/camera_network.h layout
-      const Eigen::VectorXd r = NumberArray(p, "rotation_wxyz", 4, wp), tr = NumberArray(p, "translation", 3, wp);
-      q = Eigen::Quaterniond(r[0], r[1], r[2], r[3]);
-      t = Eigen::Vector3d(tr[0], tr[1], tr[2]);
-    } else {
-      q = Eigen::Quaterniond(Number(p, "qw", wp, true), Number(p, "qx", wp, true), Number(p, "qy", wp, true),
-                             Number(p, "qz", wp, true));
-      t = Eigen::Vector3d(Number(p, "tx", wp, true), Number(p, "ty", wp, true), Number(p, "tz", wp, true));
-    }
-    const double qn = q.norm();
-    if (!(qn > 1e-6)) ThrowInput("{}: quaternion has zero length", wp);
-    if (std::abs(qn - 1.0) > 1e-3) ThrowInput("{}: quaternion is not unit length (norm {})", wp, qn);
-    im.cam_from_world = Rigid3d(q.normalized(), t);
-    images.push_back(std::move(im));
-  }
-  if (images.empty()) ThrowInput("{}: 'images' is empty", what);
+CameraSet CameraSetFromNetwork(const CameraNetwork& network, const std::string& what) {
   try {
-    return CameraSet(std::move(images));
+    return CameraSet(network.images);
   } catch (const InputError& e) {
     ThrowInput("{}: {}", what, e.what());
   }
 }
 
-CameraSet ReadCameraSetJson(const std::string& path) { return CameraSetFromJson(LoadJsonFile(path), path); }
-
-Json CameraSetToJson(const CameraSet& set) {
-  Json images = Json::array();
-  for (const RegisteredImage& im : set.images()) {
-    const Eigen::Quaterniond& q = im.cam_from_world.rotation;
-    const Eigen::Vector3d& t = im.cam_from_world.translation;
-    const Eigen::Vector3d c = CameraCenterInWorld(im.cam_from_world);
-    images.push_back(Json{{"id", im.image_id},
-                          {"name", im.name},
-                          {"camera", CameraToJsonObject(im.camera)},
-                          {"cam_from_world",
-                           {{"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"translation", {t.x(), t.y(), t.z()}}}},
-                          {"center", {c.x(), c.y(), c.z()}}});
-  }
-  return Json{{"format", "rivermetry.cameras/1"}, {"images", images}};
+CameraNetwork CameraSetToNetwork(const CameraSet& set) {
+  CameraNetwork n;
+  n.images = set.images();
+  return n;
 }
 
-void WriteCameraSetJson(const std::string& path, const CameraSet& set) { WriteJsonFile(path, CameraSetToJson(set)); }
+CameraSet CameraSetFromJson(const Json& j, const std::string& what) {
+  return CameraSetFromNetwork(CameraNetworkFromJson(j, what), what);
+}
+
+CameraSet ReadCameraSetJson(const std::string& path) { return CameraSetFromNetwork(ReadCameraNetwork(path), path); }
+
+Json CameraSetToJson(const CameraSet& set) { return CameraNetworkToJson(CameraSetToNetwork(set)); }
+
+void WriteCameraSetJson(const std::string& path, const CameraSet& set) { WriteCameraNetwork(path, CameraSetToNetwork(set)); }
 
 }  // namespace rivermetry

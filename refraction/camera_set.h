@@ -2,18 +2,9 @@
 // orientation and pose. Input of the refraction stage (the SfM stage's output, or hand-made for clouds
 // from other software).
 //
-// JSON layouts read by ReadCameraSetJson (documented in docs/refraction.md). The SfM stage's cameras.json
-// (sfm/camera_network.h, "rivermetry.cameras/1"; also what WriteCameraSetJson writes):
-//   { "format": "rivermetry.cameras/1",
-//     "images": [ { "id": 1, "name": "img_0001.jpg",
-//                   "camera": {"width": 4000, "height": 3000, "fx": 3000, "fy": 3000, "cx": 1999.5, "cy": 1499.5,
-//                              "skew": 0, "k1": 0, "k2": 0, "k3": 0, "p1": 0, "p2": 0},
-//                   "cam_from_world": {"rotation_wxyz": [w, x, y, z], "translation": [tx, ty, tz]} } ] }
-// and, equivalently, "image_id" for "id", a pose as {"qw","qx","qy","qz","tx","ty","tz"}, and intrinsics
-// shared through a top-level "cameras": {"1": {...}} object referenced by "camera_id".
-// Pixels follow rivermetry's convention (centre of the top-left pixel at (0, 0)); cam_from_world maps
-// world points into the camera frame (x right, y down, z forward). skew and k1..p2 may be omitted (0).
-// Other keys ("center", "crs", "local_origin") are ignored.
+// The file is the camera network `cameras.json` ("rivermetry.cameras/1"), read and written by
+// core/camera_network.h (its layout and the accepted hand-made variants are documented there and in
+// docs/refraction.md); this header only adds the lookup structure the triangulation needs.
 #pragma once
 
 #include <string>
@@ -22,17 +13,15 @@
 #include <Eigen/Core>
 
 #include "core/camera.h"
+#include "core/camera_network.h"
 #include "core/config.h"
 #include "core/geometry.h"
 
 namespace rivermetry {
 
-struct RegisteredImage {
-  int image_id = -1;       // the id used by Observation::image_id
-  std::string name;        // image file name (informative)
-  Camera camera;           // interior orientation
-  Rigid3d cam_from_world;  // pose
-};
+// A registered image (id as in Observation::image_id, name, interior orientation, pose): the camera network's
+// image type.
+using RegisteredImage = NetworkImage;
 
 // Registered images with a fast id lookup and precomputed centres / rotations.
 class CameraSet {
@@ -66,6 +55,11 @@ class CameraSet {
 bool CameraSeesPoint(const Camera& camera, const Eigen::Vector3d& point_in_cam, double margin_px,
                      Eigen::Vector2d* pixel);
 
+// From / to the camera network file's type (crs and local_origin are not kept). Throws InputError naming
+// `what` as the CameraSet constructor does.
+CameraSet CameraSetFromNetwork(const CameraNetwork& network, const std::string& what);
+CameraNetwork CameraSetToNetwork(const CameraSet& set);
+// The camera network file (core ReadCameraNetwork / CameraNetworkFromJson) as a CameraSet.
 CameraSet CameraSetFromJson(const Json& j, const std::string& what);
 CameraSet ReadCameraSetJson(const std::string& path);
 Json CameraSetToJson(const CameraSet& set);

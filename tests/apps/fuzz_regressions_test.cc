@@ -12,6 +12,7 @@
 #include "apps/project.h"
 #include "bathymetry/section.h"
 #include "bathymetry/water_level.h"
+#include "core/camera_network.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -58,8 +59,8 @@ TEST(FuzzRegressionsStages, JsonInputsGiveAResultOrAnInputError) {
     WriteFileAtomic(path, text);
     switch (static_cast<uint8_t>(bytes[0]) % 8) {
       case 0: Outcome(file, [&] { ReadSectionLinesGeoJson(path); }); break;
-      case 1: Outcome(file, [&] { ReadCameraSetJson(path); }); break;
-      case 2: Outcome(file, [&] { ReadPosedImagesJson(path); }); break;
+      case 1: Outcome(file, [&] { CameraSetFromNetwork(ReadCameraNetwork(path), path); }); break;
+      case 2: Outcome(file, [&] { PosedImagesFromNetwork(ReadCameraNetwork(path), path); }); break;
       case 3: Outcome(file, [&] { discharge::ReadWaterLevelJson(path); }); break;
       case 4: Outcome(file, [&] { ReadPoseJson(path); }); break;
       case 5: Outcome(file, [&] { ReadPyorcCameraConfig(path); }); break;

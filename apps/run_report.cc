@@ -9,6 +9,7 @@
 #include "core/csv.h"
 #include "core/file_util.h"
 #include "core/svg_plot.h"
+#include "core/water_level_file.h"
 
 namespace fs = std::filesystem;
 
@@ -97,11 +98,15 @@ Json BuildRunSummary(const Project& p, const std::vector<StageOutcome>& stages) 
               {"dense_points", sfm.value("dense_points", Json())}};
   s["georeferencing"] = georef;
   // Water level.
-  const Json wl = LoadIf(JoinPath(out, "water_level/water_level.json"));
-  s["water_level"] = {{"water_level_m", wl.value("water_level_m", Json())},
-                      {"standard_uncertainty_m", wl.value("standard_uncertainty_m", Json())},
+  const std::string wl_json = JoinPath(out, "water_level/water_level.json");
+  const Json wl = LoadIf(wl_json);
+  WaterLevelFile level;
+  if (FileExists(wl_json)) level = ReadWaterLevelFile(wl_json);
+  s["water_level"] = {{"water_level_m", std::isfinite(level.water_level_m) ? Json(level.water_level_m) : Json()},
+                      {"standard_uncertainty_m",
+                       level.has_standard_uncertainty() ? Json(level.standard_uncertainty_m) : Json()},
                       {"observations_used", wl.value("used", wl.value("points_used", Json()))},
-                      {"source", wl.value("source", std::string("water-line observations"))}};
+                      {"source", level.source.empty() ? std::string("water-line observations") : level.source}};
   s["refraction"] = LoadIf(JoinPath(out, "refraction/refraction_report.json"));
   // Sections and discharge.
   const Json sec = LoadIf(JoinPath(out, "sections/sections.json"));

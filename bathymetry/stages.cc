@@ -12,6 +12,7 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/ply.h"
+#include "core/water_level_file.h"
 
 namespace rivermetry {
 namespace {
@@ -181,7 +182,11 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
       j["cloud_check"] = Json{{"error", e.what()}};
     }
   }
-  WriteJsonFile(JoinPath(out_dir, "water_level.json"), j);
+  WaterLevelFile level;
+  level.water_level_m = rep.level.water_level_m;
+  level.standard_uncertainty_m = rep.level.uncertainty_m;
+  level.source = "water-line observations";
+  WriteWaterLevelFile(JoinPath(out_dir, "water_level.json"), level, j);
   std::vector<std::vector<std::string>> rows;
   for (const auto& w : rep.level.points) {
     std::string ims;
@@ -290,11 +295,9 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   SectionStageReport rep;
   double h = in.water_level_m;
   if (!in.water_level_json.empty()) {
-    const Json j = LoadJsonFile(in.water_level_json);
-    if (!j.contains("water_level_m") || !j["water_level_m"].is_number())
-      ThrowInput("{}: missing number 'water_level_m'", in.water_level_json);
+    const WaterLevelFile level = ReadWaterLevelFile(in.water_level_json);
     if (std::isfinite(h)) LogWarning("sections: --water-level {} overrides {}", h, in.water_level_json);
-    else h = j["water_level_m"].get<double>();
+    else h = level.water_level_m;
   }
   if (!std::isfinite(h)) ThrowInput("sections: a water level is required (--water-level or --water-level-json)");
   rep.water_level_m = h;

@@ -8,27 +8,14 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/water_level_file.h"
 
 namespace rivermetry::discharge {
 
 WaterLevel ReadWaterLevelJson(const std::string& path) {
-  const Json j = LoadJsonFile(path, uint64_t(16) << 20);
-  auto number = [&](const std::vector<std::string>& keys, bool required) -> double {
-    for (const auto& k : keys)
-      if (j.is_object() && j.contains(k)) {
-        if (!j[k].is_number()) ThrowInput("{}: key '{}' must be a number", path, k);
-        const double v = j[k].get<double>();
-        if (!std::isfinite(v)) ThrowInput("{}: key '{}' is not finite", path, k);
-        return v;
-      }
-    if (required) ThrowInput("{}: missing key '{}'", path, keys.front());
-    return std::numeric_limits<double>::quiet_NaN();
-  };
-  WaterLevel w;
-  w.level_m = number({"water_level_m"}, true);
-  w.std_m = number({"standard_uncertainty_m", "water_level_std_m", "std_m", "uncertainty_m"}, true);
-  if (w.std_m < 0) ThrowInput("{}: standard uncertainty {} m is negative", path, w.std_m);
-  return w;
+  const WaterLevelFile file = ReadWaterLevelFile(path);
+  if (!file.has_standard_uncertainty()) ThrowInput("{}: missing key 'standard_uncertainty_m'", path);
+  return WaterLevel{file.water_level_m, file.standard_uncertainty_m};
 }
 
 namespace {

@@ -26,7 +26,8 @@ struct DischargeStageInputs {
   double water_level_std_m = std::numeric_limits<double>::quiet_NaN();  // overrides the JSON when finite
 };
 
-// {"water_level_m", "standard_uncertainty_m"} (also "std_m" / "water_level_std_m"); InputError naming the file.
+// The water-level file (core/water_level_file.h, ReadWaterLevelFile) as the discharge computation's level; the
+// standard uncertainty is required here. InputError naming the file and key.
 WaterLevel ReadWaterLevelJson(const std::string& path);
 
 // Options from a YAML mapping with the keys of DischargeOptions::ToJson() (nested `coefficient:` mapping);

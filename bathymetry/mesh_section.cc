@@ -90,11 +90,11 @@ Profile MeshSectionCutter::Cut(const ProfileLine& line, const SectionCutOptions&
   options.Check();
   const Timer timer;
   const double L = line.length_m();
-  if (!(L > 0) || !line.start_xy.allFinite() || !line.end_xy.allFinite())
+  if (!(L > 0) || !line.start_in_world.allFinite() || !line.end_in_world.allFinite())
     ThrowInput("section '{}': the line has zero length or non-finite end points", line.name);
   const Eigen::Vector2d u = line.direction();
   const Eigen::Vector2d n(-u.y(), u.x());
-  const Eigen::Vector3d p0 = impl_->frame.ToLocal(Eigen::Vector3d(line.start_xy.x(), line.start_xy.y(), 0.0));
+  const Eigen::Vector3d p0 = impl_->frame.ToLocal(Eigen::Vector3d(line.start_in_world.x(), line.start_in_world.y(), 0.0));
   const Eigen::Vector2d p0xy = p0.head<2>();
   const K::Plane_3 plane(n.x(), n.y(), 0.0, -(n.dot(p0xy)));
   std::vector<std::vector<K::Point_3>> polylines;
@@ -156,7 +156,7 @@ Profile MeshSectionCutter::Cut(const ProfileLine& line, const SectionCutOptions&
   prof.source = "mesh";
   auto push = [&](const StationPoint& sp) {
     const Eigen::Vector3d w = impl_->frame.ToWorld(sp.p);
-    prof.points.push_back({sp.s, w.x(), w.y(), w.z()});
+    prof.points.push_back({sp.s, w});
   };
   for (const auto& pc : pieces) {
     if (prof.points.empty()) {

@@ -36,37 +36,28 @@ double Profile::ElevationAt(double s) const {
     if (s > g.from_station_m + kStationEps && s < g.to_station_m - kStationEps) return kNaN;
   auto it = std::upper_bound(points.begin(), points.end(), s,
                              [](double v, const ProfilePoint& p) { return v < p.station_m; });
-  if (it == points.end()) return points.back().z;
-  if (it == points.begin()) return points.front().z;
+  if (it == points.end()) return points.back().point_in_world.z();
+  if (it == points.begin()) return points.front().point_in_world.z();
   const ProfilePoint& b = *it;
   const ProfilePoint& a = *(it - 1);
   const double ds = b.station_m - a.station_m;
-  if (ds <= 0) return std::min(a.z, b.z);
-  return a.z + (b.z - a.z) * (s - a.station_m) / ds;
+  if (ds <= 0) return std::min(a.point_in_world.z(), b.point_in_world.z());
+  return a.point_in_world.z() + (b.point_in_world.z() - a.point_in_world.z()) * (s - a.station_m) / ds;
 }
 
 double Profile::MinElevation() const {
   double m = std::numeric_limits<double>::infinity();
-  for (const auto& p : points) m = std::min(m, p.z);
+  for (const auto& p : points) m = std::min(m, p.point_in_world.z());
   return m;
 }
 double Profile::MaxElevation() const {
   double m = -std::numeric_limits<double>::infinity();
-  for (const auto& p : points) m = std::max(m, p.z);
+  for (const auto& p : points) m = std::max(m, p.point_in_world.z());
   return m;
 }
 
 void Profile::Check(const std::string& what) const {
-  if (points.size() < 2) ThrowInput("{}: a profile needs at least 2 points (has {})", what, points.size());
-  for (size_t i = 0; i < points.size(); ++i) {
-    const ProfilePoint& p = points[i];
-    if (!std::isfinite(p.station_m) || !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      ThrowInput("{}: profile point {} is not finite (station {}, x {}, y {}, z {})", what, i, p.station_m, p.x, p.y,
-                 p.z);
-    if (i > 0 && p.station_m < points[i - 1].station_m)
-      ThrowInput("{}: profile stations must not decrease (point {} at {} m after {} m)", what, i, p.station_m,
-                 points[i - 1].station_m);
-  }
+  CheckProfilePoints(points, what);
   for (size_t k = 0; k < gaps.size(); ++k) {
     if (!(gaps[k].to_station_m > gaps[k].from_station_m))
       ThrowInput("{}: gap {} is empty or reversed ({} .. {} m)", what, k, gaps[k].from_station_m, gaps[k].to_station_m);
@@ -95,13 +86,13 @@ HydraulicGeometry ComputeHydraulicGeometry(const Profile& profile, double h) {
       continue;
     }
     const double s0 = pts[i].station_m, s1 = pts[i + 1].station_m;
-    const double d0 = h - pts[i].z, d1 = h - pts[i + 1].z;
+    const double d0 = h - pts[i].point_in_world.z(), d1 = h - pts[i + 1].point_in_world.z();
     if (d0 <= 0 && d1 <= 0) {
       if (in_part) close_part(s0, false);  // defensive: a part always closes at its crossing
       continue;
     }
     double a = s0, b = s1, da = d0, db = d1;
-    double za = pts[i].z, zb = pts[i + 1].z;
+    double za = pts[i].point_in_world.z(), zb = pts[i + 1].point_in_world.z();
     if (d0 <= 0) {  // enters the water within the segment
       const double t = d0 / (d0 - d1);
       a = s0 + t * (s1 - s0);
@@ -155,7 +146,7 @@ HydraulicGeometry ComputeHydraulicGeometry(const Profile& profile, double h) {
       g.warnings.push_back(
           at_start ? fmt::format("{}: water at the profile start (station {:.3f} m, bed {:.3f} m below level "
                                  "{:.3f} m): the section does not reach the water's edge",
-                                 name, p.from_station_m, pts.front().z, h)
+                                 name, p.from_station_m, pts.front().point_in_world.z(), h)
                    : fmt::format("{}: wetted stretch starts at a gap (station {:.3f} m): its edge is unknown", name,
                                  p.from_station_m));
     }
@@ -165,7 +156,7 @@ HydraulicGeometry ComputeHydraulicGeometry(const Profile& profile, double h) {
       g.warnings.push_back(
           at_end ? fmt::format("{}: water at the profile end (station {:.3f} m, bed {:.3f} m below level {:.3f} m): "
                                "the section does not reach the water's edge",
-                               name, p.to_station_m, pts.back().z, h)
+                               name, p.to_station_m, pts.back().point_in_world.z(), h)
                  : fmt::format("{}: wetted stretch ends at a gap (station {:.3f} m): its edge is unknown", name,
                                p.to_station_m));
     }
@@ -184,7 +175,7 @@ double WettedArea(const Profile& profile, double h) {
   double area = 0;
   const auto& pts = profile.points;
   for (size_t i = 0; i + 1 < pts.size(); ++i) {
-    const double d0 = h - pts[i].z, d1 = h - pts[i + 1].z;
+    const double d0 = h - pts[i].point_in_world.z(), d1 = h - pts[i + 1].point_in_world.z();
     if (d0 <= 0 && d1 <= 0) continue;
     if (profile.SegmentInGap(i)) continue;
     const double ds = pts[i + 1].station_m - pts[i].station_m;
@@ -234,11 +225,11 @@ ProfileLine LineThroughEnds(const std::vector<Eigen::Vector3d>& pts, const std::
   if (pts.size() < 2) ThrowInput("section line: needs at least 2 points (have {})", pts.size());
   ProfileLine l;
   l.name = name;
-  l.start_xy = pts.front().head<2>();
-  l.end_xy = pts.back().head<2>();
+  l.start_in_world = pts.front().head<2>();
+  l.end_in_world = pts.back().head<2>();
   if (!(l.length_m() > 0))
-    ThrowInput("section line '{}': first and last points coincide in plan ({}, {})", name, l.start_xy.x(),
-               l.start_xy.y());
+    ThrowInput("section line '{}': first and last points coincide in plan ({}, {})", name, l.start_in_world.x(),
+               l.start_in_world.y());
   return l;
 }
 
@@ -258,7 +249,7 @@ Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& pts, const Profile
   std::iota(order.begin(), order.end(), 0);
   std::vector<double> st(pts.size());
   for (size_t i = 0; i < pts.size(); ++i) {
-    const Eigen::Vector2d d = pts[i].head<2>() - p.line.start_xy;
+    const Eigen::Vector2d d = pts[i].head<2>() - p.line.start_in_world;
     st[i] = d.dot(u);
     const double off = std::abs(d.dot(n));
     if (options.max_offset_m > 0 && off > options.max_offset_m)
@@ -267,7 +258,7 @@ Profile ProfileFromSurvey(const std::vector<Eigen::Vector3d>& pts, const Profile
                  p.line.name, i, pts[i].x(), pts[i].y(), off, options.max_offset_m);
   }
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return st[a] < st[b]; });
-  for (size_t i : order) p.points.push_back({st[i], pts[i].x(), pts[i].y(), pts[i].z()});
+  for (size_t i : order) p.points.push_back({st[i], pts[i]});
   return p;
 }
 
@@ -375,12 +366,12 @@ ProfileLine LineFromCoordinates(const Json& coords, const std::string& name, con
   }
   ProfileLine l;
   l.name = name;
-  l.start_xy = v.front();
-  l.end_xy = v.back();
+  l.start_in_world = v.front();
+  l.end_in_world = v.back();
   if (!(l.length_m() > 0)) ThrowInput("{}: LineString '{}' has coinciding end points", path, name);
   const Eigen::Vector2d u = l.direction(), n(-u.y(), u.x());
   for (size_t k = 1; k + 1 < v.size(); ++k) {
-    const double off = std::abs((v[k] - l.start_xy).dot(n));
+    const double off = std::abs((v[k] - l.start_in_world).dot(n));
     if (off > max_bend_m)
       ThrowInput("{}: LineString '{}' vertex {} is {:.3f} m off the straight line between its ends (max {} m); "
                  "sections must be straight: split it into several lines",
@@ -445,8 +436,8 @@ ProfileLine ParseSectionLine(const std::string& text, const std::string& name, c
   if (v.size() != 4) ThrowInput("{}: expected x0,y0,x1,y1 (4 numbers), got '{}'", what, text);
   ProfileLine l;
   l.name = name;
-  l.start_xy = {v[0], v[1]};
-  l.end_xy = {v[2], v[3]};
+  l.start_in_world = {v[0], v[1]};
+  l.end_in_world = {v[2], v[3]};
   if (!(l.length_m() > 0)) ThrowInput("{}: the section line '{}' has coinciding end points", what, text);
   return l;
 }
@@ -454,37 +445,28 @@ ProfileLine ParseSectionLine(const std::string& text, const std::string& name, c
 // ---- Outputs ------------------------------------------------------------------------------------------------
 
 void WriteProfileCsv(const std::string& path, const Profile& p) {
-  std::vector<std::vector<std::string>> rows;
-  int segment = 0;
+  std::vector<int64_t> segments;
+  int64_t segment = 0;
   for (size_t i = 0; i < p.points.size(); ++i) {
     if (i > 0 && p.SegmentInGap(i - 1)) ++segment;
-    const ProfilePoint& q = p.points[i];
-    rows.push_back({fmt::format("{:.4f}", q.station_m), fmt::format("{:.4f}", q.x), fmt::format("{:.4f}", q.y),
-                    fmt::format("{:.4f}", q.z), std::to_string(segment)});
+    segments.push_back(segment);
   }
-  WriteCsv(path, {"station_m", "x", "y", "z", "segment"}, rows);
+  WriteProfileTable(path, p.points, segments);
 }
 
 Profile ReadProfileCsv(const std::string& path) {
-  const CsvTable t = CsvTable::Read(path);
-  const int cs = t.Column("station_m"), cx = t.Column("x"), cy = t.Column("y"), cz = t.Column("z");
-  const int cseg = t.Find("segment");
+  const ProfileTable table = ReadProfileTable(path);
+  if (!table.has_stations) ThrowInput("{}: missing column 'station_m'", path);
+  const ProfileTableSection& sec = table.Select("");
   Profile p;
   p.source = path;
-  int64_t last_seg = 0;
-  for (size_t r = 0; r < t.rows(); ++r) {
-    const ProfilePoint q{t.Number(r, cs), t.Number(r, cx), t.Number(r, cy), t.Number(r, cz)};
-    if (cseg >= 0) {
-      const int64_t seg = t.Integer(r, cseg);
-      if (r > 0 && seg != last_seg) p.gaps.push_back({p.points.back().station_m, q.station_m});
-      last_seg = seg;
-    }
-    p.points.push_back(q);
-  }
+  p.points = sec.points;
+  for (size_t i = 1; i < sec.segments.size(); ++i)
+    if (sec.segments[i] != sec.segments[i - 1]) p.gaps.push_back({p.points[i - 1].station_m, p.points[i].station_m});
   p.Check(path);
   p.line.name = path;
-  p.line.start_xy = {p.points.front().x, p.points.front().y};
-  p.line.end_xy = {p.points.back().x, p.points.back().y};
+  p.line.start_in_world = p.points.front().point_in_world.head<2>();
+  p.line.end_in_world = p.points.back().point_in_world.head<2>();
   return p;
 }
 
@@ -492,8 +474,8 @@ Json ProfileToJson(const Profile& p) {
   Json j;
   j["name"] = p.line.name;
   j["source"] = p.source;
-  j["start_xy"] = {p.line.start_xy.x(), p.line.start_xy.y()};
-  j["end_xy"] = {p.line.end_xy.x(), p.line.end_xy.y()};
+  j["start_xy"] = {p.line.start_in_world.x(), p.line.start_in_world.y()};
+  j["end_xy"] = {p.line.end_in_world.x(), p.line.end_in_world.y()};
   j["length_m"] = p.line.length_m();
   j["points"] = p.points.size();
   if (!p.points.empty()) {
@@ -571,7 +553,7 @@ void WriteSectionPlot(const std::string& path, const std::vector<const Profile*>
     for (const ProfilePoint& q : first.points)
       if (q.station_m > part.from_station_m && q.station_m < part.to_station_m) {
         xs.push_back(q.station_m);
-        ys.push_back(q.z);
+        ys.push_back(q.point_in_world.z());
       }
     const double zb = first.ElevationAt(part.to_station_m);
     xs.push_back(part.to_station_m);
@@ -597,14 +579,14 @@ void WriteSectionPlot(const std::string& path, const std::vector<const Profile*>
     for (size_t i = 0; i < p.points.size(); ++i) {
       if (i > 0 && p.SegmentInGap(i - 1)) flush();
       xs.push_back(p.points[i].station_m);
-      ys.push_back(p.points[i].z);
+      ys.push_back(p.points[i].point_in_world.z());
     }
     flush();
     if (p.source == "survey") {
       std::vector<double> px, py;
       for (const auto& q : p.points) {
         px.push_back(q.station_m);
-        py.push_back(q.z);
+        py.push_back(q.point_in_world.z());
       }
       plot.AddPoints(px, py, color, 2.5, "");
     }

@@ -21,26 +21,23 @@
 #include <Eigen/Core>
 
 #include "core/config.h"
+#include "core/profile.h"
 
 namespace rivermetry {
 
 // A section line in the world's horizontal plane (X = easting, Y = northing). (Named ProfileLine because
-// simulation/scene.h's SectionLine {id, a, b} is the virtual river's truth line: convert a -> start_xy,
-// b -> end_xy, id -> name.)
+// simulation/scene.h's SectionLine {id, a, b} is the virtual river's truth line: convert a -> start_in_world,
+// b -> end_in_world, id -> name.)
 struct ProfileLine {
   std::string name;
-  Eigen::Vector2d start_xy = Eigen::Vector2d::Zero();
-  Eigen::Vector2d end_xy = Eigen::Vector2d::Zero();
-  double length_m() const { return (end_xy - start_xy).norm(); }
-  Eigen::Vector2d direction() const { return (end_xy - start_xy).normalized(); }  // unit, start -> end
+  Eigen::Vector2d start_in_world = Eigen::Vector2d::Zero();
+  Eigen::Vector2d end_in_world = Eigen::Vector2d::Zero();
+  double length_m() const { return (end_in_world - start_in_world).norm(); }
+  Eigen::Vector2d direction() const { return (end_in_world - start_in_world).normalized(); }  // unit, start -> end
 };
 
-struct ProfilePoint {
-  double station_m = 0.0;  // horizontal distance along the section line from its start
-  double x = 0.0;          // world X (easting), m
-  double y = 0.0;          // world Y (northing), m
-  double z = 0.0;          // bed elevation, m
-};
+// Profile points are core's ProfilePoint (core/profile.h): station_m and point_in_world (world X = easting,
+// Y = northing, Z = bed elevation, m).
 
 // A station interval without surface (not bridged).
 struct ProfileGap {
@@ -146,10 +143,11 @@ ProfileLine ParseSectionLine(const std::string& text, const std::string& name, c
 
 // ---- Outputs -------------------------------------------------------------------------------------------
 
-// CSV: station_m,x,y,z (mm precision in station, 4 decimals in coordinates) plus a commented gap list.
+// The profile CSV (core/profile.h, WriteProfileTable): station_m,x,y,z,segment (4 decimals); the segment
+// number increases after each gap.
 void WriteProfileCsv(const std::string& path, const Profile& profile);
-// Reads a profile CSV written by WriteProfileCsv (columns station_m,x,y,z). Gaps are not restored
-// unless a column `segment` is present (a new segment number starts after a gap).
+// Reads a profile CSV (core ReadProfileTable; stations required; a file holding several sections is an
+// InputError). Gaps are restored from the `segment` column when present (a new segment starts after a gap).
 Profile ReadProfileCsv(const std::string& path);
 Json ProfileToJson(const Profile& profile);  // line, point count, gaps, elevation range
 Json HydraulicGeometryToJson(const HydraulicGeometry& g);

@@ -118,8 +118,8 @@ std::vector<ProfileLine> ReadSectionLines(const std::string& path) {
   for (size_t r = 0; r < t.rows(); ++r) {
     ProfileLine l;
     l.name = cn >= 0 ? t.Cell(r, cn) : fmt::format("section_{}", r + 1);
-    l.start_xy = {t.Number(r, x0), t.Number(r, y0)};
-    l.end_xy = {t.Number(r, x1), t.Number(r, y1)};
+    l.start_in_world = {t.Number(r, x0), t.Number(r, y0)};
+    l.end_in_world = {t.Number(r, x1), t.Number(r, y1)};
     if (!(l.length_m() > 0)) ThrowInput("{}:{}: section '{}' has coinciding end points", path, t.LineOf(r), l.name);
     out.push_back(l);
   }
@@ -383,7 +383,9 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   WriteJsonFile(JoinPath(out_dir, "sections.json"), out);
   Json lj = Json::array();
   for (const auto& l : lines)
-    lj.push_back({{"name", l.name}, {"start_xy", {l.start_xy.x(), l.start_xy.y()}}, {"end_xy", {l.end_xy.x(), l.end_xy.y()}}});
+    lj.push_back({{"name", l.name},
+                  {"start_xy", {l.start_in_world.x(), l.start_in_world.y()}},
+                  {"end_xy", {l.end_in_world.x(), l.end_in_world.y()}}});
   WriteEffectiveOptions(out_dir, "section",
                         Json{{"water_level_m", h},
                              {"sensitivity_deltas_m", options.sensitivity_deltas_m},

@@ -75,8 +75,8 @@ int main(int argc, char** argv) {
     const double x = 2 + 96.0 * k / (cuts - 1);
     ProfileLine line;
     line.name = "xs" + std::to_string(k);
-    line.start_xy = {x0 + x, y0 + 0.5};
-    line.end_xy = {x0 + x + 3, y0 + 49.5};
+    line.start_in_world = {x0 + x, y0 + 0.5};
+    line.end_in_world = {x0 + x + 3, y0 + 49.5};
     const Profile p = cutter.Cut(line);
     points += p.points.size();
     area_sum += WettedArea(p, 100.2);

@@ -19,10 +19,7 @@ SectionProfile FromBathymetryProfile(const Profile& profile, double water_level_
                  "discharge over a gap is unknown (fill the surface or choose another section)",
                  name, g.from_station_m, g.to_station_m, water_level_m);
   }
-  std::vector<ProfilePoint> pts;
-  pts.reserve(profile.points.size());
-  for (const auto& p : profile.points) pts.push_back({p.station_m, Eigen::Vector3d(p.x, p.y, p.z)});
-  return SectionProfile::FromPoints(profile.line.name, std::move(pts), name);
+  return SectionProfile::FromPoints(profile.line.name, profile.points, name);
 }
 
 }  // namespace rivermetry::discharge

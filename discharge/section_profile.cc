@@ -4,25 +4,14 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <map>
 
-#include "core/csv.h"
 #include "core/error.h"
 
 namespace rivermetry::discharge {
 
 SectionProfile SectionProfile::FromPoints(std::string id, std::vector<ProfilePoint> points,
                                           const std::string& what) {
-  if (points.size() < 2) ThrowInput("{}: a section profile needs at least 2 points (got {})", what, points.size());
-  for (size_t i = 0; i < points.size(); ++i) {
-    const auto& p = points[i];
-    if (!std::isfinite(p.station_m) || !p.point_in_world.allFinite())
-      ThrowInput("{}: profile point {} is not finite (station {}, X {}, Y {}, Z {})", what, i, p.station_m,
-                 p.point_in_world.x(), p.point_in_world.y(), p.point_in_world.z());
-    if (i > 0 && p.station_m < points[i - 1].station_m)
-      ThrowInput("{}: profile stations must not decrease (point {} station {} after {})", what, i, p.station_m,
-                 points[i - 1].station_m);
-  }
+  CheckProfilePoints(points, what);
   const ProfilePoint& a = points.front();
   const ProfilePoint& b = points.back();
   const double length = b.station_m - a.station_m;
@@ -147,50 +136,23 @@ bool SectionProfile::WettedExtent(double w, double* left, double* right) const {
 }
 
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id) {
-  const CsvTable t = CsvTable::Read(path);
-  const int cx = t.Column("X"), cy = t.Column("Y"), cz = t.Column("Z");
-  int cs = t.Find("station");
-  if (cs < 0) cs = t.Find("station_m");
-  int cid = t.Find("section");
-  if (cid < 0) cid = t.Find("id");
-  std::map<std::string, int> ids;
-  if (cid >= 0)
-    for (size_t r = 0; r < t.rows(); ++r) ids[t.Cell(r, cid)]++;
-  std::string want = section_id;
-  if (want.empty()) {
-    if (ids.size() > 1)
-      ThrowInput("{}: holds {} sections (column '{}'); choose one with the section id", path, ids.size(),
-                 t.header()[cid]);
-    if (ids.size() == 1) want = ids.begin()->first;
-  } else if (cid < 0) {
-    ThrowInput("{}: section id '{}' requested but the file has no 'section' or 'id' column", path, section_id);
-  } else if (!ids.count(want)) {
-    ThrowInput("{}: no section with id '{}'", path, want);
-  }
-  std::vector<ProfilePoint> pts;
-  std::vector<Eigen::Vector3d> world;
-  for (size_t r = 0; r < t.rows(); ++r) {
-    if (cid >= 0 && t.Cell(r, cid) != want) continue;
-    const Eigen::Vector3d p(t.Number(r, cx), t.Number(r, cy), t.Number(r, cz));
-    world.push_back(p);
-    if (cs >= 0) pts.push_back({t.Number(r, cs), p});
-  }
-  const std::string name = want.empty() ? path : path + " section '" + want + "'";
+  const ProfileTable table = ReadProfileTable(path);
+  const ProfileTableSection& sec = table.Select(section_id);
+  const std::string name = sec.id.empty() ? path : path + " section '" + sec.id + "'";
   // A file with a single unnamed section is named after the file (stem).
-  const std::string id = want.empty() ? std::filesystem::path(path).stem().string() : want;
-  if (cs >= 0) return SectionProfile::FromPoints(id, std::move(pts), name);
+  const std::string id = sec.id.empty() ? std::filesystem::path(path).stem().string() : sec.id;
+  if (table.has_stations) return SectionProfile::FromPoints(id, sec.points, name);
+  std::vector<Eigen::Vector3d> world;
+  world.reserve(sec.points.size());
+  for (const auto& p : sec.points) world.push_back(p.point_in_world);
   return SectionProfile::FromWorldPoints(id, world, name);
 }
 
 std::vector<std::string> ProfileCsvSectionIds(const std::string& path) {
-  const CsvTable t = CsvTable::Read(path);
-  int cid = t.Find("section");
-  if (cid < 0) cid = t.Find("id");
-  if (cid < 0) return {""};
+  const ProfileTable table = ReadProfileTable(path);
+  if (table.section_column.empty()) return {""};
   std::vector<std::string> ids;
-  for (size_t r = 0; r < t.rows(); ++r)
-    if (std::find(ids.begin(), ids.end(), t.Cell(r, cid)) == ids.end()) ids.push_back(t.Cell(r, cid));
-  if (ids.empty()) ThrowInput("{}: no profile points", path);
+  for (const auto& s : table.sections) ids.push_back(s.id);
   return ids;
 }
 

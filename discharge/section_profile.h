@@ -14,12 +14,11 @@
 
 #include <Eigen/Core>
 
+#include "core/profile.h"
+
 namespace rivermetry::discharge {
 
-struct ProfilePoint {
-  double station_m = 0;                                      // distance along the section line from its origin
-  Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();  // E, N, Z (m)
-};
+// Points are core's ProfilePoint (core/profile.h): station_m and point_in_world (E, N, Z).
 
 class SectionProfile {
  public:
@@ -64,11 +63,10 @@ class SectionProfile {
   Eigen::Vector2d direction_in_world_ = Eigen::Vector2d::UnitX();
 };
 
-// Profile CSV: columns X, Y, Z (world, m) and optionally `station` or `station_m` (m; the bathymetry stage
-// writes station_m,x,y,z). Without `station` the stations are the
-// projections on the line through the first and last point. Extra columns are ignored. If the file has an
-// `id`/`section` column with several values, `section_id` selects one (empty: the file must hold one section;
-// an unnamed single section takes the file's stem as its id).
+// The profile CSV (core/profile.h, ReadProfileTable: columns x, y, z, optional station/station_m and
+// section/id; the sections stage writes station_m,x,y,z,segment). Without stations they are the projections on
+// the line through the first and last point. If the file holds several sections, `section_id` selects one
+// (empty: the file must hold one section; an unnamed single section takes the file's stem as its id).
 SectionProfile ReadProfileCsv(const std::string& path, const std::string& section_id = "");
 // Section ids in a profile CSV's `section`/`id` column in order of first appearance; {""} without that column.
 std::vector<std::string> ProfileCsvSectionIds(const std::string& path);

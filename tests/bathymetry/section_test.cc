@@ -18,11 +18,11 @@ Profile MakeProfile(const std::vector<std::pair<double, double>>& sz, double ang
   const Eigen::Vector2d o(642700.0, 8304200.0), u(std::cos(angle_rad), std::sin(angle_rad));
   Profile p;
   p.line.name = "test";
-  p.line.start_xy = o + u * sz.front().first;
-  p.line.end_xy = o + u * sz.back().first;
+  p.line.start_in_world = o + u * sz.front().first;
+  p.line.end_in_world = o + u * sz.back().first;
   for (const auto& [s, z] : sz) {
     const Eigen::Vector2d xy = o + u * s;
-    p.points.push_back({s - sz.front().first, xy.x(), xy.y(), z});
+    p.points.push_back({s - sz.front().first, Eigen::Vector3d(xy.x(), xy.y(), z)});
   }
   return p;
 }
@@ -171,8 +171,8 @@ TEST(SurveyProfile, ProjectsPointsOntoTheLine) {
   }
   ProfileLine line;
   line.name = "v";
-  line.start_xy = o;
-  line.end_xy = o + 4 * u;
+  line.start_in_world = o;
+  line.end_in_world = o + 4 * u;
   const Profile p = ProfileFromSurvey(pts, line);
   ASSERT_EQ(p.points.size(), 5u);
   for (int i = 0; i < 5; ++i) EXPECT_NEAR(p.points[i].station_m, i, 1e-9);

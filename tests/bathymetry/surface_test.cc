@@ -32,8 +32,8 @@ struct Channel {
   ProfileLine Section(double s_along, const std::string& name = "xs") const {
     ProfileLine l;
     l.name = name;
-    l.start_xy = Xy(s_along, -6);
-    l.end_xy = Xy(s_along, 6);
+    l.start_in_world = Xy(s_along, -6);
+    l.end_in_world = Xy(s_along, 6);
     return l;
   }
   // Random points over along in [0, 10], across in [-6.5, 6.5]; points in `holes` (centre along/across,
@@ -221,16 +221,16 @@ TEST(MeshSection, HolesAndMissesAreGapsNotBridged) {
   // A line far from the mesh: no points, one gap over the whole line.
   ProfileLine far;
   far.name = "far";
-  far.start_xy = ch.Xy(50, -6);
-  far.end_xy = ch.Xy(50, 6);
+  far.start_in_world = ch.Xy(50, -6);
+  far.end_in_world = ch.Xy(50, 6);
   const Profile q = cutter.Cut(far);
   EXPECT_TRUE(q.points.empty());
   ASSERT_EQ(q.gaps.size(), 1u);
   EXPECT_NEAR(q.gaps[0].to_station_m, 12.0, 1e-9);
   // A line longer than the mesh: gaps at both ends.
   ProfileLine longer;
-  longer.start_xy = ch.Xy(5, -8);
-  longer.end_xy = ch.Xy(5, 8);
+  longer.start_in_world = ch.Xy(5, -8);
+  longer.end_in_world = ch.Xy(5, 8);
   const Profile r = cutter.Cut(ch.Section(3.0));
   const Profile l = cutter.Cut(longer);
   EXPECT_TRUE(r.gaps.empty());

@@ -195,8 +195,8 @@ TEST_F(VirtualRiverTest, SectionsMatchTruth) {
   for (const SectionLine& truth_line : r.TruthSections()) {
     ProfileLine line;
     line.name = truth_line.id;
-    line.start_xy = truth_line.a;
-    line.end_xy = truth_line.b;
+    line.start_in_world = truth_line.a;
+    line.end_in_world = truth_line.b;
     const Profile p = cutter.Cut(line);
     ASSERT_TRUE(p.gaps.empty()) << line.name;
     const HydraulicGeometry g = ComputeHydraulicGeometry(p, level);

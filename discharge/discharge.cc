@@ -111,7 +111,7 @@ struct SectionModel {
   std::vector<double> station_m;  // nominal stations, 0 and n-1 on the nominal water edges
   std::vector<double> bed_m;      // bed at the nominal stations
   std::vector<char> measured;
-  std::vector<double> velocity_mps, velocity_std_mps;  // measured surface velocity (normal) and its uncertainty
+  std::vector<double> velocity_m_s, velocity_std_m_s;  // measured surface velocity (normal) and its uncertainty
 };
 
 // Random perturbations of one draw (nullptr / 0: none).
@@ -119,7 +119,7 @@ struct Perturbation {
   double level_offset_m = 0;
   double coefficient_offset = 0;
   double velocity_scale = 1;                    // common factor on all surface velocities
-  const double* velocity_offset_mps = nullptr;  // per nominal station
+  const double* velocity_offset_m_s = nullptr;  // per nominal station
   const double* fill_factor = nullptr;          // per nominal station, multiplies a filled velocity
   const double* bed_offset_m = nullptr;         // per nominal station
 };
@@ -127,7 +127,7 @@ struct Perturbation {
 struct VerticalState {
   int index = 0;  // nominal station
   bool edge = false;
-  double station_m = 0, bed_m = 0, depth_m = 0, surface_mps = 0, coefficient = 0, mean_mps = 0;
+  double station_m = 0, bed_m = 0, depth_m = 0, surface_m_s = 0, coefficient = 0, mean_m_s = 0;
   StationFlag flag = StationFlag::kMeasured;
 };
 
@@ -167,7 +167,7 @@ double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Wo
   // Measured values.
   for (auto& x : vs) {
     if (!m.measured[x.index]) continue;
-    x.surface_mps = m.velocity_mps[x.index] + (p.velocity_offset_mps ? p.velocity_offset_mps[x.index] : 0.0);
+    x.surface_m_s = m.velocity_m_s[x.index] + (p.velocity_offset_m_s ? p.velocity_offset_m_s[x.index] : 0.0);
     x.flag = StationFlag::kMeasured;
   }
   // Fill: nearest measured anchors on each side.
@@ -177,7 +177,7 @@ double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Wo
     return o.fill != FillMethod::kDepthLaw || x.depth_m > 0;
   };
   auto anchor_value = [&](const VerticalState& x) {
-    return o.fill == FillMethod::kDepthLaw ? x.surface_mps / std::pow(x.depth_m, pexp) : x.surface_mps;
+    return o.fill == FillMethod::kDepthLaw ? x.surface_m_s / std::pow(x.depth_m, pexp) : x.surface_m_s;
   };
   int last = -1;
   std::vector<int>& left_anchor = w->left_anchor;
@@ -212,21 +212,21 @@ double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Wo
       x.flag = StationFlag::kDepthLaw;
     } else if (a >= 0 && b >= 0) {
       const double t = (x.station_m - vs[a].station_m) / (vs[b].station_m - vs[a].station_m);
-      value = (1 - t) * vs[a].surface_mps + t * vs[b].surface_mps;
+      value = (1 - t) * vs[a].surface_m_s + t * vs[b].surface_m_s;
       x.flag = StationFlag::kInterpolated;
     } else if (o.fill == FillMethod::kInterpolate && (a >= 0 || b >= 0)) {
       // Linear to zero at the water edge beyond the outermost measured station.
       const VerticalState& an = vs[a >= 0 ? a : b];
       const double edge = a >= 0 ? right : left;
       const double span = std::abs(edge - an.station_m);
-      value = span > 0 ? an.surface_mps * std::abs(edge - x.station_m) / span : 0.0;
+      value = span > 0 ? an.surface_m_s * std::abs(edge - x.station_m) / span : 0.0;
       x.flag = StationFlag::kInterpolated;
     } else {
       value = 0;
       x.flag = StationFlag::kZeroAtBank;
     }
     if (p.fill_factor) value *= p.fill_factor[x.index];
-    x.surface_mps = value;
+    x.surface_m_s = value;
   }
   w->b.resize(k);
   w->d.resize(k);
@@ -235,11 +235,11 @@ double Evaluate(const SectionModel& m, double level_m, const Perturbation& p, Wo
     VerticalState& x = vs[j];
     if (x.depth_m <= 0 && !x.edge) x.flag = StationFlag::kDry;
     x.coefficient = VelocityCoefficient(o.coefficient, x.depth_m) + p.coefficient_offset;
-    x.surface_mps *= p.velocity_scale;
-    x.mean_mps = x.coefficient * x.surface_mps;
+    x.surface_m_s *= p.velocity_scale;
+    x.mean_m_s = x.coefficient * x.surface_m_s;
     w->b[j] = x.station_m;
     w->d[j] = x.depth_m;
-    w->u[j] = x.mean_mps;
+    w->u[j] = x.mean_m_s;
   }
   return o.method == IntegrationMethod::kMidSection ? MidSectionDischarge(w->b.data(), w->d.data(), w->u.data(), k)
                                                     : MeanSectionDischarge(w->b.data(), w->d.data(), w->u.data(), k);
@@ -265,7 +265,7 @@ std::vector<double> MonteCarlo(const SectionModel& m, const WaterLevel& wl, cons
     const double zl = n01(rng), zc = n01(rng), zs = n01(rng), zfill = n01(rng);
     for (int i = 0; i < m.n; ++i) {
       const double zv = n01(rng), zf = n01(rng), zb = n01(rng);
-      dv[i] = src.velocity ? zv * m.velocity_std_mps[i] : 0.0;
+      dv[i] = src.velocity ? zv * m.velocity_std_m_s[i] : 0.0;
       // Fill model error: a common part (all filled stations share the law and its anchors) and an
       // independent part, each with half the variance.
       ff[i] = src.velocity ? std::max(0.0, 1.0 + o.fill_relative_std * std::sqrt(0.5) * (zf + zfill)) : 1.0;
@@ -274,7 +274,7 @@ std::vector<double> MonteCarlo(const SectionModel& m, const WaterLevel& wl, cons
     p.level_offset_m = src.level ? zl * wl.std_m : 0.0;
     p.coefficient_offset = src.coefficient ? zc * o.coefficient.standard_uncertainty : 0.0;
     p.velocity_scale = src.velocity ? std::max(0.0, 1.0 + zs * o.velocity_scale_std) : 1.0;
-    p.velocity_offset_mps = dv.data();
+    p.velocity_offset_m_s = dv.data();
     p.fill_factor = ff.data();
     p.bed_offset_m = db.data();
     const double q = Evaluate(m, wl.level_m, p, &w);
@@ -369,7 +369,7 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   Eigen::Vector2d normal = profile.normal_in_world();
   {
     std::vector<double> vn;
-    for (int t : near) vn.push_back(tracks[t].velocity_mps.dot(normal));
+    for (int t : near) vn.push_back(tracks[t].velocity_m_s.dot(normal));
     if (o.auto_orient && Median(vn) < 0) {
       normal = -normal;
       r.normal_flipped = true;
@@ -380,13 +380,13 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   // Per-station statistics.
   r.stations.resize(n);
   m.measured.assign(n, 0);
-  m.velocity_mps.assign(n, 0);
-  m.velocity_std_mps.assign(n, 0);
+  m.velocity_m_s.assign(n, 0);
+  m.velocity_std_m_s.assign(n, 0);
   std::vector<std::vector<double>> per_station(n);
   std::vector<char> used(tracks.size(), 0);
   for (int t : near) {
     const double s = profile.StationOf(tracks[t].position_in_world);
-    const double vn = tracks[t].velocity_mps.dot(normal);
+    const double vn = tracks[t].velocity_m_s.dot(normal);
     const int lo = std::max(0, static_cast<int>(std::floor((s - window - left) / spacing)));
     const int hi = std::min(n - 1, static_cast<int>(std::ceil((s + window - left) / spacing)));
     for (int i = lo; i <= hi; ++i)
@@ -412,19 +412,19 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
     mean /= v.size();
     double var = 0;
     for (double x : v) var += (x - mean) * (x - mean);
-    st.measured_surface_velocity_mps = med;
-    st.spread_mad_mps = 1.4826 * Median(dev);
-    st.spread_std_mps = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
+    st.measured_surface_velocity_m_s = med;
+    st.spread_mad_m_s = 1.4826 * Median(dev);
+    st.spread_std_m_s = v.size() > 1 ? std::sqrt(var / (v.size() - 1)) : 0.0;
     // Standard uncertainty of a median: sqrt(pi/2) sigma / sqrt(n); sigma from the MAD (robust), but not
     // below the standard deviation's estimate when the MAD collapses (many identical values).
-    const double sigma = st.spread_mad_mps > 0 ? st.spread_mad_mps : st.spread_std_mps;
-    st.velocity_uncertainty_mps =
+    const double sigma = st.spread_mad_m_s > 0 ? st.spread_mad_m_s : st.spread_std_m_s;
+    st.velocity_uncertainty_m_s =
         std::max(o.velocity_std_floor_mps,
                  SmallSampleFactor(st.track_count) * 1.2533 * sigma / std::sqrt(double(v.size())));
     if (st.track_count >= o.min_tracks_per_station) {
       m.measured[i] = 1;
-      m.velocity_mps[i] = med;
-      m.velocity_std_mps[i] = st.velocity_uncertainty_mps;
+      m.velocity_m_s[i] = med;
+      m.velocity_std_m_s[i] = st.velocity_uncertainty_m_s;
       ++measured_count;
       if (med < 0) ++reverse;
     }
@@ -446,7 +446,7 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   RM_CHECK(std::isfinite(q));
   RM_CHECK(static_cast<int>(w.v.size()) == n);
   std::vector<Vertical> verts;
-  for (const auto& x : w.v) verts.push_back({x.station_m, x.depth_m, x.mean_mps});
+  for (const auto& x : w.v) verts.push_back({x.station_m, x.depth_m, x.mean_m_s});
   const IntegrationResult mid = IntegrateMidSection(verts), mean = IntegrateMeanSection(verts);
   const IntegrationResult& prim = o.method == IntegrationMethod::kMidSection ? mid : mean;
   r.discharge_mid_section_m3s = mid.discharge_m3s;
@@ -466,22 +466,22 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
     st.depth_m = x.depth_m;
     st.width_m = prim.width_m[i];
     st.area_m2 = prim.area_m2_per_vertical[i];
-    st.surface_velocity_mps = x.surface_mps;
+    st.surface_velocity_m_s = x.surface_m_s;
     st.coefficient = x.coefficient;
-    st.mean_velocity_mps = x.mean_mps;
+    st.mean_velocity_m_s = x.mean_m_s;
     st.discharge_m3s = prim.discharge_m3s_per_vertical[i];
     st.discharge_share = st.discharge_m3s / r.discharge_m3s;
     st.is_edge = x.edge;
     st.flag = x.flag;
-    if (!m.measured[i]) st.velocity_uncertainty_mps = o.fill_relative_std * std::abs(x.surface_mps);
-    surface_flux += x.surface_mps * st.area_m2;
+    if (!m.measured[i]) st.velocity_uncertainty_m_s = o.fill_relative_std * std::abs(x.surface_m_s);
+    surface_flux += x.surface_m_s * st.area_m2;
     if (m.measured[i]) measured_q += st.discharge_m3s;
     else filled_q += st.discharge_m3s;
     if (st.flag == StationFlag::kMeasured) ++r.measured_stations;
     else if (st.flag != StationFlag::kDry && st.depth_m > 0) ++r.filled_stations;
   }
-  r.mean_velocity_mps = r.area_m2 > 0 ? r.discharge_m3s / r.area_m2 : 0;
-  r.mean_surface_velocity_mps = r.area_m2 > 0 ? surface_flux / r.area_m2 : 0;
+  r.mean_velocity_m_s = r.area_m2 > 0 ? r.discharge_m3s / r.area_m2 : 0;
+  r.mean_surface_velocity_m_s = r.area_m2 > 0 ? surface_flux / r.area_m2 : 0;
   r.measured_share = measured_q / r.discharge_m3s;
 
   // 5. Monte Carlo.

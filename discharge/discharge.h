@@ -85,13 +85,13 @@ struct StationResult {
   double width_m = 0;          // panel width of the primary method
   double area_m2 = 0;
   int track_count = 0;         // tracks in the station's window (all, even when below the minimum)
-  double measured_surface_velocity_mps = 0;  // median normal component (0 if no track)
-  double spread_mad_mps = 0;   // 1.4826 * MAD of the normal components
-  double spread_std_mps = 0;   // standard deviation of the normal components
-  double velocity_uncertainty_mps = 0;  // standard uncertainty used in the Monte Carlo
-  double surface_velocity_mps = 0;      // used value (measured or filled)
+  double measured_surface_velocity_m_s = 0;  // median normal component (0 if no track)
+  double spread_mad_m_s = 0;   // 1.4826 * MAD of the normal components
+  double spread_std_m_s = 0;   // standard deviation of the normal components
+  double velocity_uncertainty_m_s = 0;  // standard uncertainty used in the Monte Carlo
+  double surface_velocity_m_s = 0;      // used value (measured or filled)
   double coefficient = 0;
-  double mean_velocity_mps = 0;         // coefficient * surface velocity
+  double mean_velocity_m_s = 0;         // coefficient * surface velocity
   double discharge_m3s = 0;             // this vertical's share (primary method)
   double discharge_share = 0;           // discharge / Q
   bool is_edge = false;
@@ -128,8 +128,8 @@ struct DischargeReport {
   double discharge_m3s = 0;    // primary method
   double discharge_mid_section_m3s = 0, discharge_mean_section_m3s = 0;
   double area_m2 = 0;          // wetted area of the verticals (primary method)
-  double mean_velocity_mps = 0;          // Q / A
-  double mean_surface_velocity_mps = 0;  // area-weighted mean surface velocity
+  double mean_velocity_m_s = 0;          // Q / A
+  double mean_surface_velocity_m_s = 0;  // area-weighted mean surface velocity
   double measured_share = 0;   // share of Q at measured stations
   int measured_stations = 0, filled_stations = 0;
   std::string coefficient_model;

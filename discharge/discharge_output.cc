@@ -42,8 +42,8 @@ Json DischargeReport::ToJson() const {
   j["wetted_intervals"] = wetted_intervals;
   j["left_edge_station_m"] = left_edge_station_m;
   j["right_edge_station_m"] = right_edge_station_m;
-  j["mean_velocity_mps"] = mean_velocity_mps;
-  j["mean_surface_velocity_mps"] = mean_surface_velocity_mps;
+  j["mean_velocity_mps"] = mean_velocity_m_s;
+  j["mean_surface_velocity_mps"] = mean_surface_velocity_m_s;
   j["flow_normal_in_world"] = {normal_in_world.x(), normal_in_world.y()};
   j["normal_flipped"] = normal_flipped;
   j["stations"] = static_cast<int>(stations.size());
@@ -62,9 +62,9 @@ Json DischargeReport::ToJson() const {
 }
 
 std::vector<std::string> StationTableHeader() {
-  return {"station_m", "x", "y", "bed_z_m", "depth_m", "width_m", "area_m2", "tracks", "measured_velocity_mps",
-          "spread_mad_mps", "spread_std_mps", "velocity_uncertainty_mps", "surface_velocity_mps", "coefficient",
-          "mean_velocity_mps", "discharge_m3s", "share", "edge", "flag"};
+  return {"station_m", "x", "y", "bed_z_m", "depth_m", "width_m", "area_m2", "tracks", "measured_velocity_m_s",
+          "spread_mad_m_s", "spread_std_m_s", "velocity_uncertainty_m_s", "surface_velocity_m_s", "coefficient",
+          "mean_velocity_m_s", "discharge_m3s", "share", "edge", "flag"};
 }
 
 std::vector<std::vector<std::string>> StationTableRows(const DischargeReport& r) {
@@ -74,10 +74,10 @@ std::vector<std::vector<std::string>> StationTableRows(const DischargeReport& r)
                     fmt::format("{:.4f}", s.point_in_world.y()), fmt::format("{:.4f}", s.bed_elevation_m),
                     fmt::format("{:.4f}", s.depth_m), fmt::format("{:.4f}", s.width_m),
                     fmt::format("{:.5f}", s.area_m2), fmt::format("{}", s.track_count),
-                    fmt::format("{:.5f}", s.measured_surface_velocity_mps), fmt::format("{:.5f}", s.spread_mad_mps),
-                    fmt::format("{:.5f}", s.spread_std_mps), fmt::format("{:.5f}", s.velocity_uncertainty_mps),
-                    fmt::format("{:.5f}", s.surface_velocity_mps), fmt::format("{:.5f}", s.coefficient),
-                    fmt::format("{:.5f}", s.mean_velocity_mps), fmt::format("{:.6f}", s.discharge_m3s),
+                    fmt::format("{:.5f}", s.measured_surface_velocity_m_s), fmt::format("{:.5f}", s.spread_mad_m_s),
+                    fmt::format("{:.5f}", s.spread_std_m_s), fmt::format("{:.5f}", s.velocity_uncertainty_m_s),
+                    fmt::format("{:.5f}", s.surface_velocity_m_s), fmt::format("{:.5f}", s.coefficient),
+                    fmt::format("{:.5f}", s.mean_velocity_m_s), fmt::format("{:.6f}", s.discharge_m3s),
                     fmt::format("{:.5f}", s.discharge_share), s.is_edge ? "1" : "0", StationFlagName(s.flag)});
   return rows;
 }
@@ -91,22 +91,22 @@ std::string DischargePlotSvg(const DischargeReport& r, const SectionProfile& pro
   std::vector<double> ms, mv, fs, fv, all_s, all_v, mean_v;
   for (const auto& s : r.stations) {
     all_s.push_back(s.station_m);
-    all_v.push_back(s.surface_velocity_mps);
-    mean_v.push_back(s.mean_velocity_mps);
+    all_v.push_back(s.surface_velocity_m_s);
+    mean_v.push_back(s.mean_velocity_m_s);
     if (s.flag == StationFlag::kMeasured) {
       ms.push_back(s.station_m);
-      mv.push_back(s.surface_velocity_mps);
+      mv.push_back(s.surface_velocity_m_s);
     } else {
       fs.push_back(s.station_m);
-      fv.push_back(s.surface_velocity_mps);
+      fv.push_back(s.surface_velocity_m_s);
     }
   }
   vel.AddLine(all_s, all_v, "#1f77b4", 1.5, "surface velocity used");
   vel.AddLine(all_s, mean_v, "#2ca02c", 1.5, "depth-averaged velocity", true);
   for (const auto& s : r.stations)
-    if (s.flag == StationFlag::kMeasured && s.spread_mad_mps > 0)
+    if (s.flag == StationFlag::kMeasured && s.spread_mad_m_s > 0)
       vel.AddLine({s.station_m, s.station_m},
-                  {s.measured_surface_velocity_mps - s.spread_mad_mps, s.measured_surface_velocity_mps + s.spread_mad_mps},
+                  {s.measured_surface_velocity_m_s - s.spread_mad_m_s, s.measured_surface_velocity_m_s + s.spread_mad_m_s},
                   "#9ecae1", 1.0);
   vel.AddPoints(ms, mv, "#1f77b4", 3.5, "measured (median, +-1.4826 MAD)");
   if (!fs.empty()) vel.AddPoints(fs, fv, "#d62728", 3.5, "filled / unmeasured");

@@ -39,9 +39,9 @@ std::vector<SurfaceTrack> SampleSyntheticTracks(const VirtualRiver& river, const
     const Eigen::Vector2d v = river.SurfaceVelocity(p.x(), p.y());
     if (uni(rng) < o.outlier_fraction) {
       const double ang = 2 * kPi * uni(rng);
-      t.velocity_mps = 3 * uni(rng) * v.norm() * Eigen::Vector2d(std::cos(ang), std::sin(ang));
+      t.velocity_m_s = 3 * uni(rng) * v.norm() * Eigen::Vector2d(std::cos(ang), std::sin(ang));
     } else {
-      t.velocity_mps = v + o.velocity_noise_mps * Eigen::Vector2d(n01(rng), n01(rng));
+      t.velocity_m_s = v + o.velocity_noise_mps * Eigen::Vector2d(n01(rng), n01(rng));
     }
     out.push_back(t);
   }

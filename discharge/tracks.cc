@@ -28,8 +28,8 @@ std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path, int* skipped_ro
   int skipped = 0;
   const int cx = FindAny(t, {"x", "e", "east", "easting", "x_m"}, "easting");
   const int cy = FindAny(t, {"y", "n", "north", "northing", "y_m"}, "northing");
-  const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps", "vx_m_s", "u_east_ms"}, "east velocity");
-  const int cvy = FindAny(t, {"vy", "vn", "v_n", "vy_mps", "vy_m_s", "u_north_ms"}, "north velocity");
+  const int cvx = FindAny(t, {"vx", "ve", "v_e", "vx_mps", "vx_m_s", "u_east_ms", "u_east_m_s"}, "east velocity");
+  const int cvy = FindAny(t, {"vy", "vn", "v_n", "vy_mps", "vy_m_s", "u_north_ms", "u_north_m_s"}, "north velocity");
   std::vector<SurfaceTrack> out;
   out.reserve(t.rows());
   for (size_t r = 0; r < t.rows(); ++r) {
@@ -39,8 +39,8 @@ std::vector<SurfaceTrack> ReadTracksCsv(const std::string& path, int* skipped_ro
     }
     SurfaceTrack s;
     s.position_in_world = {t.Number(r, cx), t.Number(r, cy)};
-    s.velocity_mps = {t.Number(r, cvx), t.Number(r, cvy)};
-    if (!s.position_in_world.allFinite() || !s.velocity_mps.allFinite())
+    s.velocity_m_s = {t.Number(r, cvx), t.Number(r, cvy)};
+    if (!s.position_in_world.allFinite() || !s.velocity_m_s.allFinite())
       ThrowInput("{}:{}: non-finite track value", path, t.LineOf(r));
     out.push_back(s);
   }
@@ -56,8 +56,8 @@ void WriteTracksCsv(const std::string& path, const std::vector<SurfaceTrack>& tr
   rows.reserve(tracks.size());
   for (const auto& s : tracks)
     rows.push_back({fmt::format("{:.4f}", s.position_in_world.x()), fmt::format("{:.4f}", s.position_in_world.y()),
-                    fmt::format("{:.6f}", s.velocity_mps.x()), fmt::format("{:.6f}", s.velocity_mps.y())});
-  WriteCsv(path, {"x", "y", "vx", "vy"}, rows);
+                    fmt::format("{:.6f}", s.velocity_m_s.x()), fmt::format("{:.6f}", s.velocity_m_s.y())});
+  WriteCsv(path, {"x", "y", "vx_m_s", "vy_m_s"}, rows);
 }
 
 }  // namespace rivermetry::discharge

@@ -33,7 +33,7 @@ IntegrationResult IntegrateMidSection(const std::vector<Vertical>& v) {
     const double lo = v[i == 0 ? 0 : i - 1].station_m, hi = v[i + 1 < n ? i + 1 : n - 1].station_m;
     r.width_m[i] = 0.5 * (hi - lo);
     r.area_m2_per_vertical[i] = v[i].depth_m * r.width_m[i];
-    r.discharge_m3s_per_vertical[i] = v[i].mean_velocity_mps * r.area_m2_per_vertical[i];
+    r.discharge_m3s_per_vertical[i] = v[i].mean_velocity_m_s * r.area_m2_per_vertical[i];
     r.area_m2 += r.area_m2_per_vertical[i];
     r.discharge_m3s += r.discharge_m3s_per_vertical[i];
   }
@@ -50,7 +50,7 @@ IntegrationResult IntegrateMeanSection(const std::vector<Vertical>& v) {
   for (size_t j = 0; j + 1 < n; ++j) {
     const double w = v[j + 1].station_m - v[j].station_m;
     const double a = 0.5 * (v[j].depth_m + v[j + 1].depth_m) * w;
-    const double q = 0.5 * (v[j].mean_velocity_mps + v[j + 1].mean_velocity_mps) * a;
+    const double q = 0.5 * (v[j].mean_velocity_m_s + v[j + 1].mean_velocity_m_s) * a;
     for (size_t k : {j, j + 1}) {
       r.width_m[k] += 0.5 * w;
       r.area_m2_per_vertical[k] += 0.5 * a;

@@ -19,7 +19,7 @@ IntegrationMethod ParseIntegrationMethod(const std::string& name);  // "mid" or 
 struct Vertical {
   double station_m = 0;
   double depth_m = 0;
-  double mean_velocity_mps = 0;  // depth-averaged velocity normal to the section
+  double mean_velocity_m_s = 0;  // depth-averaged velocity normal to the section
 };
 
 struct IntegrationResult {
@@ -35,7 +35,7 @@ IntegrationResult IntegrateMeanSection(const std::vector<Vertical>& verticals);
 IntegrationResult Integrate(const std::vector<Vertical>& verticals, IntegrationMethod method);
 
 // Fast totals only (no per-vertical arrays), for the Monte Carlo loop. Same formulas as above.
-double MidSectionDischarge(const double* station_m, const double* depth_m, const double* velocity_mps, int n);
-double MeanSectionDischarge(const double* station_m, const double* depth_m, const double* velocity_mps, int n);
+double MidSectionDischarge(const double* station_m, const double* depth_m, const double* velocity_m_s, int n);
+double MeanSectionDischarge(const double* station_m, const double* depth_m, const double* velocity_m_s, int n);
 
 }  // namespace rivermetry::discharge

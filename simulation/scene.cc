@@ -499,7 +499,7 @@ SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_lev
   }
   if (t.wetted_perimeter_m > 0) t.hydraulic_radius_m = t.wetted_area_m2 / t.wetted_perimeter_m;
   if (t.top_width_m > 0) t.mean_depth_m = t.wetted_area_m2 / t.top_width_m;
-  if (t.wetted_area_m2 > 0) t.mean_velocity_ms = t.discharge_m3s / t.wetted_area_m2;
+  if (t.wetted_area_m2 > 0) t.mean_velocity_m_s = t.discharge_m3s / t.wetted_area_m2;
   return t;
 }
 
@@ -519,8 +519,8 @@ std::vector<SectionSample> VirtualRiver::SampleSection(const SectionLine& line, 
     const Eigen::Vector2d p = line.a + smp.station_m * u;
     smp.point_in_world = Eigen::Vector3d(p.x(), p.y(), BedElevation(p.x(), p.y()));
     smp.depth_m = Depth(p.x(), p.y());
-    smp.surface_velocity_ms = SurfaceVelocity(p.x(), p.y());
-    smp.normal_velocity_ms = smp.surface_velocity_ms.dot(normal);
+    smp.surface_velocity_m_s = SurfaceVelocity(p.x(), p.y());
+    smp.normal_velocity_m_s = smp.surface_velocity_m_s.dot(normal);
     out.push_back(smp);
   }
   return out;

@@ -75,7 +75,7 @@ struct SectionTruth {
   // Flux of the TRUE flow (true water level and velocity field) through the line, downstream positive:
   // integral of alpha (u_surface . normal) depth dl. Equals discharge_m3s for every bank-to-bank line.
   double discharge_m3s = 0;
-  double mean_velocity_ms = 0;     // discharge / wetted area
+  double mean_velocity_m_s = 0;     // discharge / wetted area
 };
 
 // One sample of a section profile.
@@ -83,8 +83,8 @@ struct SectionSample {
   double station_m = 0;            // distance from line.a
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();  // on the bed/bank surface
   double depth_m = 0;              // true depth (true water level)
-  Eigen::Vector2d surface_velocity_ms = Eigen::Vector2d::Zero();  // east, north
-  double normal_velocity_ms = 0;   // surface velocity component along the downstream line normal
+  Eigen::Vector2d surface_velocity_m_s = Eigen::Vector2d::Zero();  // east, north
+  double normal_velocity_m_s = 0;   // surface velocity component along the downstream line normal
 };
 
 // Result of tracing a ray against the analytic terrain.

@@ -163,7 +163,7 @@ void WriteTruthSurfaces(const VirtualRiver& river, const SurveyOptions& o, const
     }
   }
   WriteCsv(JoinPath(truth_dir, "velocity_grid.csv"),
-           {"x", "y", "s", "n", "depth_m", "u_east_ms", "u_north_ms", "speed_ms"}, rows);
+           {"x", "y", "s", "n", "depth_m", "u_east_m_s", "u_north_m_s", "speed_m_s"}, rows);
   (*files)["velocity_grid"] = "truth/velocity_grid.csv";
 }
 
@@ -420,22 +420,22 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
                         {"mean_depth_m", t.mean_depth_m},
                         {"max_depth_m", t.max_depth_m},
                         {"discharge_m3s", t.discharge_m3s},
-                        {"mean_velocity_ms", t.mean_velocity_ms}});
+                        {"mean_velocity_ms", t.mean_velocity_m_s}});
     section_rows.push_back({t.id, F(line.a.x()), F(line.a.y()), F(line.b.x()), F(line.b.y()), F(t.wetted_area_m2, 6),
                             F(t.top_width_m, 6), F(t.wetted_perimeter_m, 6), F(t.hydraulic_radius_m, 6),
                             F(t.mean_depth_m, 6), F(t.max_depth_m, 6), F(t.discharge_m3s, 6),
-                            F(t.mean_velocity_ms, 6)});
+                            F(t.mean_velocity_m_s, 6)});
     // Profile samples every 5 cm for plotting and comparisons.
     std::vector<std::vector<std::string>> prof;
     for (const SectionSample& smp : river.SampleSection(line, 0.05))
       prof.push_back({F(smp.station_m, 3), F(smp.point_in_world.x()), F(smp.point_in_world.y()),
-                      F(smp.point_in_world.z(), 5), F(smp.depth_m, 5), F(smp.normal_velocity_ms, 6)});
+                      F(smp.point_in_world.z(), 5), F(smp.depth_m, 5), F(smp.normal_velocity_m_s, 6)});
     WriteCsv(JoinPath(truth_dir, "section_" + t.id + ".csv"),
-             {"station_m", "x", "y", "z", "depth_m", "normal_velocity_ms"}, prof);
+             {"station_m", "x", "y", "z", "depth_m", "normal_velocity_m_s"}, prof);
   }
   WriteCsv(JoinPath(truth_dir, "sections.csv"),
            {"id", "ax", "ay", "bx", "by", "wetted_area_m2", "top_width_m", "wetted_perimeter_m", "hydraulic_radius_m",
-            "mean_depth_m", "max_depth_m", "discharge_m3s", "mean_velocity_ms"},
+            "mean_depth_m", "max_depth_m", "discharge_m3s", "mean_velocity_m_s"},
            section_rows);
   report.seconds_truth = truth_timer.Seconds();
 

@@ -211,7 +211,7 @@ ParticleState ParticleSystem::Spawn(bool anywhere) {
     const Eigen::Vector2d en = river_.FromRiver(s, n);
     if (river_.Depth(en.x(), en.y()) < 2.0 * options_.min_depth_m + 0.02) continue;
     p.position_in_world = Eigen::Vector3d(en.x(), en.y(), river_.WaterLevel());
-    p.velocity_ms = river_.SurfaceVelocity(en.x(), en.y());
+    p.velocity_m_s = river_.SurfaceVelocity(en.x(), en.y());
     return p;
   }
   ThrowProcessing("particles: could not find water deeper than {} m to seed a particle", options_.min_depth_m);
@@ -237,7 +237,7 @@ void ParticleSystem::Step(double dt_s) {
       continue;
     }
     p.position_in_world.head<2>() = en;
-    p.velocity_ms = river_.SurfaceVelocity(en.x(), en.y());
+    p.velocity_m_s = river_.SurfaceVelocity(en.x(), en.y());
   }
 }
 
@@ -475,8 +475,8 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
         }
         if (!visible) px = Eigen::Vector2d(-1, -1);
         st.track_rows.push_back({std::to_string(frame), F(t, 6), std::to_string(p.id), F(p.position_in_world.x(), 6),
-                                 F(p.position_in_world.y(), 6), F(p.position_in_world.z(), 4), F(p.velocity_ms.x(), 6),
-                                 F(p.velocity_ms.y(), 6), F(px.x(), 4), F(px.y(), 4), F(r_px, 3),
+                                 F(p.position_in_world.y(), 6), F(p.position_in_world.z(), 4), F(p.velocity_m_s.x(), 6),
+                                 F(p.velocity_m_s.y(), 6), F(px.x(), 4), F(px.y(), 4), F(r_px, 3),
                                  F(p.radius_m, 4), F(p.brightness, 6), visible ? "1" : "0"});
       }
       st.writer.write(img);
@@ -507,7 +507,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
     WriteCsv(JoinPath(truth_dir, "video_" + st.opt.name + "_poses.csv"),
              {"frame", "time_s", "qw", "qx", "qy", "qz", "tx", "ty", "tz", "center_x", "center_y", "center_z"}, rows);
     WriteCsv(JoinPath(truth_dir, "tracks_" + st.opt.name + ".csv"),
-             {"frame", "time_s", "id", "x", "y", "z", "u_east_ms", "u_north_ms", "px", "py", "radius_px", "radius_m",
+             {"frame", "time_s", "id", "x", "y", "z", "u_east_m_s", "u_north_m_s", "px", "py", "radius_px", "radius_m",
               "brightness", "visible"},
              st.track_rows);
     // GCPs seen in the first frame (noise-free projections of the true GCPs with the frame-0 pose).

@@ -76,7 +76,7 @@ struct ParticleState {
   double radius_m = 0;
   double brightness = 0;
   Eigen::Vector3d position_in_world = Eigen::Vector3d::Zero();  // on the water surface
-  Eigen::Vector2d velocity_ms = Eigen::Vector2d::Zero();        // true surface velocity (E, N) there
+  Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();        // true surface velocity (E, N) there
 };
 
 // Particles advected by the true surface velocity, shared by all views (same clock).

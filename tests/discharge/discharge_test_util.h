@@ -39,7 +39,7 @@ inline std::vector<SurfaceTrack> TracksAt(const std::vector<double>& stations, c
     for (double off : {-0.3, -0.1, 0.1, 0.3}) {
       SurfaceTrack t;
       t.position_in_world = line.At(s, off);
-      t.velocity_mps = v(s) * line.Normal() + along * line.Dir();
+      t.velocity_m_s = v(s) * line.Normal() + along * line.Dir();
       out.push_back(t);
     }
   return out;

@@ -34,7 +34,7 @@ TEST(FillStations, DepthLawReproducesTheLawExactly) {
   ASSERT_EQ(r.stations.size(), 17u);
   int filled = 0;
   for (const auto& st : r.stations) {
-    EXPECT_NEAR(st.surface_velocity_mps, v(st.station_m), 1e-12) << st.station_m;
+    EXPECT_NEAR(st.surface_velocity_m_s, v(st.station_m), 1e-12) << st.station_m;
     const bool is_meas = st.station_m > 2.9 && st.station_m < 5.1;
     EXPECT_EQ(st.flag == StationFlag::kMeasured, is_meas) << st.station_m;
     if (!is_meas) {
@@ -61,10 +61,10 @@ TEST(FillStations, DepthLawInterpolatesTheScaleBetweenMeasuredStations) {
   DischargeOptions o = NoUncertainty();
   o.station_count = 17;
   const DischargeReport r = ComputeDischarge(Vee(line), tracks, {12.0, 0.0}, o);
-  EXPECT_NEAR(r.stations[4].surface_velocity_mps, 0.7 * std::pow(1.0, 2.0 / 3.0), 1e-12);   // station 2.0
-  EXPECT_NEAR(r.stations[3].surface_velocity_mps, 0.6 * std::pow(0.75, 2.0 / 3.0), 1e-12);  // station 1.5
-  EXPECT_NEAR(r.stations[1].surface_velocity_mps, 0.5 * std::pow(0.25, 2.0 / 3.0), 1e-12);  // station 0.5
-  EXPECT_NEAR(r.stations[12].surface_velocity_mps, 0.9 * std::pow(VeeDepth(6.0), 2.0 / 3.0), 1e-12);
+  EXPECT_NEAR(r.stations[4].surface_velocity_m_s, 0.7 * std::pow(1.0, 2.0 / 3.0), 1e-12);   // station 2.0
+  EXPECT_NEAR(r.stations[3].surface_velocity_m_s, 0.6 * std::pow(0.75, 2.0 / 3.0), 1e-12);  // station 1.5
+  EXPECT_NEAR(r.stations[1].surface_velocity_m_s, 0.5 * std::pow(0.25, 2.0 / 3.0), 1e-12);  // station 0.5
+  EXPECT_NEAR(r.stations[12].surface_velocity_m_s, 0.9 * std::pow(VeeDepth(6.0), 2.0 / 3.0), 1e-12);
   EXPECT_GT(r.warnings.size(), 0u);  // most of Q is at filled stations
 }
 
@@ -84,7 +84,7 @@ TEST(FillStations, InterpolationIsLinearAndGoesToZeroAtTheEdges) {
     if (s < 2.0) want = 0.4 * s / 2.0;
     else if (s <= 6.0) want = 0.4 + 0.1 * (s - 2.0);
     else want = 0.8 * (8.0 - s) / 2.0;
-    EXPECT_NEAR(st.surface_velocity_mps, want, 1e-12) << s;
+    EXPECT_NEAR(st.surface_velocity_m_s, want, 1e-12) << s;
     if (std::abs(s - 2.0) > 1e-9 && std::abs(s - 6.0) > 1e-9) {
       EXPECT_EQ(st.flag, StationFlag::kInterpolated) << s;
     }
@@ -103,10 +103,10 @@ TEST(FillStations, ZeroAtBanksKeepsInteriorInterpolation) {
   for (const auto& st : r.stations) {
     const double s = st.station_m;
     if (s < 1.99 || s > 6.01) {
-      EXPECT_EQ(st.surface_velocity_mps, 0.0) << s;
+      EXPECT_EQ(st.surface_velocity_m_s, 0.0) << s;
       EXPECT_EQ(st.flag, StationFlag::kZeroAtBank) << s;
     } else {
-      EXPECT_NEAR(st.surface_velocity_mps, 0.4 + 0.1 * (s - 2.0), 1e-12) << s;
+      EXPECT_NEAR(st.surface_velocity_m_s, 0.4 + 0.1 * (s - 2.0), 1e-12) << s;
     }
   }
 }

@@ -65,7 +65,7 @@ TEST(DischargeUncertainty, VelocityOnlyMatchesClosedForm) {
   const double sigma = 1.4826 * 0.05, ui = 2.776 / 1.96 * 1.2533 * sigma / std::sqrt(5.0);
   double s2 = 0;
   for (const auto& st : r.stations) {
-    EXPECT_NEAR(st.velocity_uncertainty_mps, ui, 1e-12);
+    EXPECT_NEAR(st.velocity_uncertainty_m_s, ui, 1e-12);
     s2 += std::pow(st.width_m * ui, 2);
   }
   const double u = 0.85 * 1.0 * std::sqrt(s2);
@@ -240,10 +240,10 @@ TEST(DischargeIo, TracksCsvRoundTripAndAliases) {
   const auto back = ReadTracksCsv(dir + "/t.csv");
   ASSERT_EQ(back.size(), 2u);
   EXPECT_NEAR(back[0].position_in_world.y(), 5654000.25, 1e-4);
-  EXPECT_NEAR(back[0].velocity_mps.y(), -0.5, 1e-6);
+  EXPECT_NEAR(back[0].velocity_m_s.y(), -0.5, 1e-6);
   WriteFileAtomic(dir + "/alias.csv", "# comment\nE,N,vE,vN,extra\n1,2,3,4,x\n");
   const auto a = ReadTracksCsv(dir + "/alias.csv");
-  EXPECT_EQ(a[0].velocity_mps.x(), 3.0);
+  EXPECT_EQ(a[0].velocity_m_s.x(), 3.0);
   WriteFileAtomic(dir + "/bad.csv", "x,y,vx\n1,2,3\n");
   try {
     ReadTracksCsv(dir + "/bad.csv");

@@ -47,7 +47,7 @@ TEST(VelocityArea, FastTotalsMatchTables) {
     v.push_back({0.3 * i + 0.01 * i * i, std::sin(0.2 * i) + 0.1, 0.3 + 0.05 * i});
     b.push_back(v.back().station_m);
     d.push_back(v.back().depth_m);
-    u.push_back(v.back().mean_velocity_mps);
+    u.push_back(v.back().mean_velocity_m_s);
   }
   EXPECT_NEAR(MidSectionDischarge(b.data(), d.data(), u.data(), 13), IntegrateMidSection(v).discharge_m3s, 1e-12);
   EXPECT_NEAR(MeanSectionDischarge(b.data(), d.data(), u.data(), 13), IntegrateMeanSection(v).discharge_m3s, 1e-12);
@@ -89,7 +89,7 @@ TEST(DischargeHand, RectangleLinearVelocityBothMethodsExact) {
   const double exact = 0.9 * 1.0 * (0.2 * 4 + 0.05 * 16);
   EXPECT_NEAR(r.discharge_mid_section_m3s, exact, 1e-9);
   EXPECT_NEAR(r.discharge_mean_section_m3s, exact, 1e-9);
-  for (const auto& st : r.stations) EXPECT_NEAR(st.surface_velocity_mps, v(st.station_m), 1e-12);
+  for (const auto& st : r.stations) EXPECT_NEAR(st.surface_velocity_m_s, v(st.station_m), 1e-12);
 }
 
 TEST(DischargeHand, FlowAgainstTheNormalIsReorientedAndPositive) {
@@ -175,7 +175,7 @@ TEST(DischargeHand, MedianResistsOutliersAndReportsSpread) {
   o.station_count = 9;
   const DischargeReport r = ComputeDischarge(Rectangle(line), tracks, {11.0, 0.0}, o);
   EXPECT_NEAR(r.discharge_m3s, 0.85 * 0.5 * 4.0, 1e-9);
-  EXPECT_NEAR(r.stations[3].spread_mad_mps, 1.4826 * 0.02, 1e-9);
+  EXPECT_NEAR(r.stations[3].spread_mad_m_s, 1.4826 * 0.02, 1e-9);
   EXPECT_EQ(r.stations[3].track_count, 5);
 }
 

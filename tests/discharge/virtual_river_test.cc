@@ -81,7 +81,7 @@ TEST(VirtualRiverDischarge, SensitivityMatchesFixedVelocityIntegral) {
     auto flux = [&](double delta) {
       double q = 0;
       for (const auto& smp : samples)
-        q += smp.normal_velocity_ms * std::max(0.0, river.WaterLevel() + delta - smp.point_in_world.z());
+        q += smp.normal_velocity_m_s * std::max(0.0, river.WaterLevel() + delta - smp.point_in_world.z());
       return q;
     };
     const double q0 = flux(0);

@@ -104,7 +104,7 @@ TEST(VirtualRiver, SectionTruthMatchesIndependentIntegration) {
       const double dl = b.station_m - a.station_m;
       area += 0.5 * dl * (a.depth_m + b.depth_m);
       q += 0.5 * dl * river.VelocityCoefficient() *
-           (a.depth_m * a.normal_velocity_ms + b.depth_m * b.normal_velocity_ms);
+           (a.depth_m * a.normal_velocity_m_s + b.depth_m * b.normal_velocity_m_s);
       if (a.depth_m > 0 || b.depth_m > 0) {
         width += dl;
         perimeter += std::hypot(dl, b.point_in_world.z() - a.point_in_world.z());

@@ -109,7 +109,7 @@ TEST(DischargeStage, OptionsFromYamlAndJson) {
 TEST(DischargeStage, BathymetryProfileConversion) {
   Profile p;
   p.line.name = "XS7";
-  for (int i = 0; i <= 10; ++i) p.points.push_back({double(i), 10.0 + i, 20.0, 5.0 + std::abs(i - 5) * 0.2});
+  for (int i = 0; i <= 10; ++i) p.points.push_back({double(i), Eigen::Vector3d(10.0 + i, 20.0, 5.0 + std::abs(i - 5) * 0.2)});
   const SectionProfile s = FromBathymetryProfile(p, 5.5);
   EXPECT_EQ(s.id(), "XS7");
   EXPECT_EQ(s.points().size(), 11u);

@@ -15,6 +15,7 @@
 #include "core/log.h"
 #include "core/options.h"
 #include "core/ply.h"
+#include "core/water_level_file.h"
 #include "discharge/discharge_stage.h"
 #include "refraction/refraction_stage.h"
 #include "sfm/sfm_pipeline.h"
@@ -26,14 +27,6 @@ namespace rivermetry {
 namespace {
 
 YamlReader Block(const Project& p, const YAML::Node& n, const std::string& name) { return YamlReader(n, p.file, name); }
-
-double ReadLevel(const std::string& water_level_json, double* std_m) {
-  const Json j = LoadJsonFile(water_level_json);
-  if (!j.contains("water_level_m") || !j["water_level_m"].is_number())
-    ThrowProcessing("{}: no water_level_m", water_level_json);
-  if (std_m) *std_m = j.value("standard_uncertainty_m", 0.0);
-  return j["water_level_m"].get<double>();
-}
 
 // A stage's options from its block of the project file (the stage's registration decides the keys).
 template <typename Options>
@@ -128,12 +121,9 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
     }
     pipe.AddStage({"water_level", {"sfm"}, inputs, opts, [&p, sfm_dir](StageContext& ctx) {
                      if (p.water_level_m) {
-                       Json j;
-                       j["water_level_m"] = *p.water_level_m;
-                       j["standard_uncertainty_m"] = p.water_level_std_m;
-                       j["source"] = "given in the project file";
-                       WriteJsonFile(JoinPath(ctx.dir, "water_level.json"), j);
-                       ctx.summary = j;
+                       const WaterLevelFile level{*p.water_level_m, p.water_level_std_m, "given in the project file"};
+                       WriteWaterLevelFile(JoinPath(ctx.dir, "water_level.json"), level);
+                       ctx.summary = WaterLevelFileToJson(level);
                        return;
                      }
                      WaterLevelStageInputs in;
@@ -150,7 +140,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
   pipe.AddStage({"refraction", {"sfm", "water_level"}, {}, YamlToJson(p.refraction),
                  [&p, sfm_dir, wl_dir](StageContext& ctx) {
                    RefractionOptions o = RefractionOptionsFromYaml(Block(p, p.refraction, "refraction"), false);
-                   o.water_level_m = ReadLevel(JoinPath(wl_dir, "water_level.json"), nullptr);
+                   o.water_level_m = ReadWaterLevelFile(JoinPath(wl_dir, "water_level.json")).water_level_m;
                    const RefractionReport r =
                        RunRefraction(JoinPath(sfm_dir, "dense.ply"), JoinPath(sfm_dir, "cameras.json"), ctx.dir, o);
                    ctx.summary = r.ToJson();

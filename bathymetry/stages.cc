@@ -12,6 +12,7 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/ply.h"
+#include "core/water_level_file.h"
 
 namespace rivermetry {
 namespace {
@@ -43,8 +44,8 @@ std::vector<ProfileLine> ReadSectionLines(const std::string& path) {
   for (size_t r = 0; r < t.rows(); ++r) {
     ProfileLine l;
     l.name = cn >= 0 ? t.Cell(r, cn) : fmt::format("section_{}", r + 1);
-    l.start_xy = {t.Number(r, x0), t.Number(r, y0)};
-    l.end_xy = {t.Number(r, x1), t.Number(r, y1)};
+    l.start_in_world = {t.Number(r, x0), t.Number(r, y0)};
+    l.end_in_world = {t.Number(r, x1), t.Number(r, y1)};
     if (!(l.length_m() > 0)) ThrowInput("{}:{}: section '{}' has coinciding end points", path, t.LineOf(r), l.name);
     out.push_back(l);
   }
@@ -115,7 +116,11 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
       j["cloud_check"] = Json{{"error", e.what()}};
     }
   }
-  WriteJsonFile(JoinPath(out_dir, "water_level.json"), j);
+  WaterLevelFile level;
+  level.water_level_m = rep.level.water_level_m;
+  level.standard_uncertainty_m = rep.level.uncertainty_m;
+  level.source = "water-line observations";
+  WriteWaterLevelFile(JoinPath(out_dir, "water_level.json"), level, j);
   std::vector<std::vector<std::string>> rows;
   for (const auto& w : rep.level.points) {
     std::string ims;
@@ -222,11 +227,9 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   SectionStageReport rep;
   double h = in.water_level_m;
   if (!in.water_level_json.empty()) {
-    const Json j = LoadJsonFile(in.water_level_json);
-    if (!j.contains("water_level_m") || !j["water_level_m"].is_number())
-      ThrowInput("{}: missing number 'water_level_m'", in.water_level_json);
+    const WaterLevelFile level = ReadWaterLevelFile(in.water_level_json);
     if (std::isfinite(h)) LogWarning("sections: --water-level {} overrides {}", h, in.water_level_json);
-    else h = j["water_level_m"].get<double>();
+    else h = level.water_level_m;
   }
   if (!std::isfinite(h)) ThrowInput("sections: a water level is required (--water-level or --water-level-json)");
   rep.water_level_m = h;
@@ -312,7 +315,9 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   WriteJsonFile(JoinPath(out_dir, "sections.json"), out);
   Json lj = Json::array();
   for (const auto& l : lines)
-    lj.push_back({{"name", l.name}, {"start_xy", {l.start_xy.x(), l.start_xy.y()}}, {"end_xy", {l.end_xy.x(), l.end_xy.y()}}});
+    lj.push_back({{"name", l.name},
+                  {"start_xy", {l.start_in_world.x(), l.start_in_world.y()}},
+                  {"end_xy", {l.end_in_world.x(), l.end_in_world.y()}}});
   Json opts = OptionsToJson(options);
   opts["inputs"] = Json{{"water_level_m", h}, {"mesh", in.mesh_ply}, {"survey", in.survey_csv}, {"lines", lj}};
   WriteEffectiveOptions(out_dir, "section", opts);

@@ -9,6 +9,7 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/ply.h"
+#include "core/water_level_file.h"
 #include "velocimetry/ptv_io.h"
 #include "velocimetry/pyorc_config.h"
 
@@ -66,10 +67,7 @@ PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& opti
   double level = in.water_level_m;
   std::string level_source = "given";
   if (!std::isfinite(level) && !in.water_level_json.empty()) {
-    const Json j = LoadJsonFile(in.water_level_json);
-    if (!j.contains("water_level_m") || !j["water_level_m"].is_number())
-      ThrowInput("{}: no number 'water_level_m'", in.water_level_json);
-    level = j["water_level_m"].get<double>();
+    level = ReadWaterLevelFile(in.water_level_json).water_level_m;
     level_source = in.water_level_json;
   }
   if (!std::isfinite(level) && has_pyorc && pyorc.has_water_level) {

@@ -20,6 +20,7 @@
 //     whole computation (edges move with the level, fills follow depths) is repeated per draw. Reported: the
 //     standard uncertainty, the 2.5/97.5 % quantiles, and each source's share (one source at a time).
 //  6. Sensitivity of Q to the water level at +-1, 2, 3 cm; ISO/USGS-style warnings.
+// Each step is a function of discharge/discharge_steps.h (internal, tested on its own).
 #pragma once
 
 #include <cstdint>

@@ -25,6 +25,7 @@
 //     full-resolution pixels), so the rays of a point intersect exactly in it.
 // Every dense point keeps its observations (image ids + pixels in the original images) for the
 // refraction stage.
+// Each step is a function of sfm/dense_steps.h (internal, tested on its own).
 #pragma once
 
 #include <string>

@@ -14,6 +14,7 @@
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/svg_plot.h"
+#include "velocimetry/georeference_steps.h"
 
 namespace rivermetry {
 
@@ -21,28 +22,6 @@ namespace {
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
-  const size_t i = size_t(std::floor(pos));
-  const double f = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-
-double AzimuthDeg(const Eigen::Vector2d& v) {
-  double a = std::atan2(v.x(), v.y()) * 180 / M_PI;
-  if (a < 0) a += 360;
-  return a;
-}
-
-double AngleDiffDeg(double a, double b) {
-  double d = std::fmod(a - b, 360.0);
-  if (d > 180) d -= 360;
-  if (d < -180) d += 360;
-  return std::abs(d);
 }
 
 }  // namespace
@@ -195,182 +174,36 @@ std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, 
                                               const PtvInputs& inputs, const PtvOptions& options,
                                               const std::map<int64_t, Eigen::Matrix3d>& homographies,
                                               PtvReport* report) {
-  const Camera& cam = inputs.camera;
-  const Eigen::Matrix3d K_inv = cam.K().inverse();
-  const double min_cos = std::cos(options.max_incidence_deg * M_PI / 180);
+  using namespace ptv_internal;
   const TrackFilterOptions& fo = options.filters;
+  const bool moving = !homographies.empty() || !inputs.cam_from_world_per_frame.empty();
   std::vector<TrackVelocity> out(tracks.size());
-  const double nan = std::numeric_limits<double>::quiet_NaN();
   for (size_t k = 0; k < tracks.size(); ++k) {
     const Track& t = tracks[k];
     TrackVelocity& v = out[k];
     v.track_id = t.id;
     const int possible = std::min(options.tracker.track_length_frames, total_frames - t.start_seq);
-    int behind = 0, grazing = 0, unregistered = 0;
-    std::vector<double> ts;
-    std::vector<Eigen::Vector3d> xs;
-    for (const auto& p : t.points) {
-      Eigen::Vector3d ray_in_cam;
-      Rigid3d cam_from_world = inputs.cam_from_world;
-      if (!homographies.empty()) {
-        const auto it = homographies.find(p.frame_index);
-        if (it == homographies.end()) {
-          ++unregistered;
-          v.points_in_world.push_back(Eigen::Vector3d::Constant(nan));
-          continue;
-        }
-        const Eigen::Vector2d u_ref = ApplyHomography(it->second, cam.UndistortPixel(p.pixel));
-        ray_in_cam = (K_inv * u_ref.homogeneous()).normalized();
-      } else {
-        const auto it = inputs.cam_from_world_per_frame.find(p.frame_index);
-        if (it != inputs.cam_from_world_per_frame.end()) cam_from_world = it->second;
-        ray_in_cam = cam.PixelToRay(p.pixel);
-      }
-      const Rigid3d world_from_cam = cam_from_world.Inverse();
-      Ray ray;
-      ray.origin = world_from_cam.translation;
-      ray.direction = world_from_cam.rotation * ray_in_cam;
-      const RayPlaneHit hit = IntersectRayPlane(ray, inputs.water_plane_in_world, min_cos);
-      if (hit.status == RayPlaneStatus::kBehind) ++behind;
-      if (hit.status == RayPlaneStatus::kParallel) ++grazing;
-      if (!hit.ok()) {
-        v.points_in_world.push_back(Eigen::Vector3d::Constant(nan));
-        continue;
-      }
-      v.points_in_world.push_back(hit.point);
-      ts.push_back(p.time_s);
-      xs.push_back(hit.point);
-    }
-    // Image-space filters. For a moving camera on stabilised pixels (each georeferenced point projected into
-    // the first frame), so the jitter neither hides static features nor scatters step directions.
-    const bool moving = !homographies.empty() || !inputs.cam_from_world_per_frame.empty();
-    if (!moving) {
-      v.rejected_by = ImageTrackFilter(t, possible, fo);
-    } else {
-      Track stab = t;
-      stab.points.clear();
-      for (size_t i = 0; i < t.points.size(); ++i) {
-        if (!v.points_in_world[i].allFinite()) continue;
-        TrackPoint p = t.points[i];
-        p.pixel = cam.Project(inputs.cam_from_world.Apply(v.points_in_world[i]));
-        if (p.pixel.allFinite()) stab.points.push_back(p);
-      }
-      v.rejected_by = ImageTrackFilter(stab, possible, fo);
-    }
+    TrackPointsOnPlane g = GeoreferenceTrackPoints(t, inputs, options.max_incidence_deg, homographies);
+    v.points_in_world = std::move(g.points_in_world);
+    v.rejected_by = TrackImageFilter(t, v.points_in_world, possible, inputs, moving, fo);
     if (report) {
-      report->points_behind += behind;
-      report->points_grazing += grazing;
-      report->points_unregistered += unregistered;
+      report->points_behind += g.behind;
+      report->points_grazing += g.grazing;
+      report->points_unregistered += g.unregistered;
     }
+    const std::vector<Eigen::Vector3d>& xs = g.hits_in_world;
     v.points = int(xs.size());
-    if (v.rejected_by.empty() && (behind > 0 || grazing > 0)) v.rejected_by = "ray_behind_or_grazing";
+    if (v.rejected_by.empty() && (g.behind > 0 || g.grazing > 0)) v.rejected_by = "ray_behind_or_grazing";
     if (v.rejected_by.empty() &&
         (xs.size() < 2 || double(xs.size()) < fo.min_tracked_fraction * double(possible)))
       v.rejected_by = "unregistered_frames";
-    if (xs.size() < 2) continue;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    double tm = 0;
-    for (size_t i = 0; i < xs.size(); ++i) {
-      mean += xs[i];
-      tm += ts[i];
-    }
-    mean /= double(xs.size());
-    tm /= double(xs.size());
-    v.center_in_world = mean;
-    v.duration_s = ts.back() - ts.front();
-    if (!(v.duration_s > 0)) {
-      if (v.rejected_by.empty()) v.rejected_by = "zero_duration";
-      continue;
-    }
-    if (options.velocity_method == "endpoints") {
-      const Eigen::Vector3d d = xs.back() - xs.front();
-      v.velocity_m_s = d.head<2>() / v.duration_s;
-    } else {
-      double stt = 0;
-      Eigen::Vector3d stx = Eigen::Vector3d::Zero();
-      for (size_t i = 0; i < xs.size(); ++i) {
-        stt += (ts[i] - tm) * (ts[i] - tm);
-        stx += (ts[i] - tm) * (xs[i] - mean);
-      }
-      v.velocity_m_s = (stx / stt).head<2>();
-    }
-    v.speed_m_s = v.velocity_m_s.norm();
-    v.direction_deg = AzimuthDeg(v.velocity_m_s);
+    FitTrackVelocity(g.times_s, xs, options.velocity_method, &v);
   }
-
-  // Deviation from the main flow direction (object space): circular mean of the surviving tracks.
-  Eigen::Vector2d dir_sum = Eigen::Vector2d::Zero();
-  for (const auto& v : out)
-    if (v.rejected_by.empty() && v.speed_m_s > 0) dir_sum += v.velocity_m_s / v.speed_m_s;
-  const double main_dir = dir_sum.norm() > 0 ? AzimuthDeg(dir_sum) : 0.0;
+  const double main_dir = MainDirectionFilter(fo.max_main_direction_deviation_deg, &out);
   if (report) report->main_direction_deg = main_dir;
-  for (auto& v : out)
-    if (v.rejected_by.empty() && AngleDiffDeg(v.direction_deg, main_dir) > fo.max_main_direction_deviation_deg)
-      v.rejected_by = "main_direction";
-
-  // Statistical filter: mean ± k σ of the speeds.
-  if (fo.statistical_k > 0) {
-    double s = 0, s2 = 0;
-    int n = 0;
-    for (const auto& v : out)
-      if (v.rejected_by.empty()) {
-        s += v.speed_m_s;
-        s2 += v.speed_m_s * v.speed_m_s;
-        ++n;
-      }
-    if (n >= 3) {
-      const double m = s / n, sd = std::sqrt(std::max(0.0, s2 / n - m * m));
-      for (auto& v : out)
-        if (v.rejected_by.empty() && std::abs(v.speed_m_s - m) > fo.statistical_k * sd) v.rejected_by = "statistical";
-    }
-  }
-
-  // Local filter: against the median speed of neighbouring kept tracks.
-  if (fo.local_filter) {
-    std::vector<size_t> kept;
-    for (size_t i = 0; i < out.size(); ++i)
-      if (out[i].rejected_by.empty()) kept.push_back(i);
-    std::vector<bool> reject(out.size(), false);
-    const double r2 = fo.local_radius_m * fo.local_radius_m;
-    for (size_t i : kept) {
-      std::vector<double> nb;
-      for (size_t j : kept)
-        if (j != i && (out[j].center_in_world - out[i].center_in_world).head<2>().squaredNorm() <= r2)
-          nb.push_back(out[j].speed_m_s);
-      if (int(nb.size()) < fo.local_min_neighbours) continue;
-      const double med = Quantile(nb, 0.5);
-      if (med > 0 && std::abs(out[i].speed_m_s - med) / med > fo.local_max_relative_deviation) reject[i] = true;
-    }
-    for (size_t i : kept)
-      if (reject[i]) out[i].rejected_by = "local";
-  }
-
-  if (report) {
-    report->tracks_total = int64_t(out.size());
-    report->tracks_kept = 0;
-    report->rejected_by.clear();
-    std::vector<double> speeds;
-    for (const auto& v : out) {
-      if (v.rejected_by.empty()) {
-        ++report->tracks_kept;
-        speeds.push_back(v.speed_m_s);
-      } else {
-        ++report->rejected_by[v.rejected_by];
-      }
-    }
-    if (!speeds.empty()) {
-      double s = 0, s2 = 0;
-      for (double x : speeds) {
-        s += x;
-        s2 += x * x;
-      }
-      report->speed_mean_m_s = s / speeds.size();
-      report->speed_std_m_s = std::sqrt(std::max(0.0, s2 / speeds.size() - report->speed_mean_m_s * report->speed_mean_m_s));
-      report->speed_median_m_s = Quantile(speeds, 0.5);
-      report->speed_p10_m_s = Quantile(speeds, 0.1);
-      report->speed_p90_m_s = Quantile(speeds, 0.9);
-    }
-  }
+  StatisticalFilter(fo.statistical_k, &out);
+  if (fo.local_filter) LocalFilter(fo, &out);
+  if (report) TrackStatistics(out, report);
   return out;
 }
 

@@ -9,6 +9,7 @@
 // Pose: `cam_from_world` of the first delivered frame (from ResectCamera or given). For a moving camera,
 // either co-registration (track points are mapped by the frame's homography into the first frame's
 // undistorted pixels and then use the first frame's pose) or per-frame poses.
+// GeoreferenceTracks' steps are functions of velocimetry/georeference_steps.h (internal, tested on their own).
 #pragma once
 
 #include <map>

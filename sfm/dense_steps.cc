@@ -384,11 +384,7 @@ bool TriangulateMatch(const View& L, const View& Rv, const PairGeometry& g, cons
   if ((ql - qr).norm() > max_ray_distance_px * zl / L.scaled.fx) return false;
   const Eigen::Vector2d full_l = L.image->camera.Project(rayl_cam), full_r = Rv.image->camera.Project(rayr_cam);
   if (!full_l.allFinite() || !full_r.allFinite()) return false;
-  out->point_in_world = X;
-  out->depth_l = zl;
-  out->depth_r = zr;
-  out->pixel_l = full_l;
-  out->pixel_r = full_r;
+  *out = {X, zl, zr, full_l, full_r};
   return true;
 }
 

@@ -58,6 +58,20 @@ SectionModel Model(const DischargeOptions* o, const std::vector<double>& velocit
   return m;
 }
 
+// The V's five nominal stations 0, 2, .., 8 m, all measured at `velocity_mps` (+- 0.05 m/s).
+SectionModel VeeModel(const SectionProfile* vee, const DischargeOptions* o, double velocity_mps) {
+  SectionModel m;
+  m.profile = vee;
+  m.options = o;
+  m.n = 5;
+  m.station_m = {0, 2, 4, 6, 8};
+  m.bed_m = {12, 11, 10, 11, 12};
+  m.measured.assign(5, 1);
+  m.velocity_mps.assign(5, velocity_mps);
+  m.velocity_std_mps.assign(5, 0.05);
+  return m;
+}
+
 // Verticals at stations 0..4 with depths 0, 1, 2, 1, 0 (edges at 0 and 4).
 Work Diamond() {
   Work w;
@@ -169,12 +183,7 @@ TEST(DischargeSteps, StationStatisticsByHand) {
 TEST(DischargeSteps, VerticalsBetweenTheWaterEdges) {
   DischargeOptions o;
   const SectionProfile p = Vee();
-  SectionModel m;
-  m.profile = &p;
-  m.options = &o;
-  m.n = 5;
-  m.station_m = {0, 2, 4, 6, 8};
-  m.bed_m = {12, 11, 10, 11, 12};
+  const SectionModel m = VeeModel(&p, &o, 0.5);
   // Level 11.0: water edges at 2 and 6 m; only the station at 4 m lies strictly between them.
   std::vector<VerticalState> vs;
   BuildVerticals(m, 11.0, 2.0, 6.0, Perturbation{}, &vs);
@@ -351,15 +360,7 @@ TEST(DischargeSteps, MonteCarloWithoutSourcesIsTheNominalDischarge) {
   DischargeOptions o;
   o.station_count = 5;
   const SectionProfile p = Vee();
-  SectionModel m;
-  m.profile = &p;
-  m.options = &o;
-  m.n = 5;
-  m.station_m = {0, 2, 4, 6, 8};
-  m.bed_m = {12, 11, 10, 11, 12};
-  m.measured = {1, 1, 1, 1, 1};
-  m.velocity_mps = {0.5, 0.5, 0.5, 0.5, 0.5};
-  m.velocity_std_mps = {0.05, 0.05, 0.05, 0.05, 0.05};
+  const SectionModel m = VeeModel(&p, &o, 0.5);
   Work w;
   const double q = Evaluate(m, 12.0, Perturbation{}, &w);
   // Mid-section: depths 0 1 2 1 0 at 2 m spacing, 0.85 * 0.5 m/s: (1 + 2 + 1) * 2 m * 0.425 m/s.
@@ -399,9 +400,7 @@ TEST(DischargeSteps, MonteCarloWithoutSourcesIsTheNominalDischarge) {
 TEST(DischargeSteps, WarningsOnTheFinishedReport) {
   DischargeOptions o;
   DischargeReport r;
-  r.discharge_m3s = 1.0;
-  r.discharge_mid_section_m3s = 1.0;
-  r.discharge_mean_section_m3s = 1.0;
+  r.discharge_m3s = r.discharge_mid_section_m3s = r.discharge_mean_section_m3s = 1.0;
   r.measured_stations = 10;
   r.wetted_intervals = 1;
   r.stations.resize(25);

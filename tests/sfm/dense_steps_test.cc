@@ -13,15 +13,7 @@ namespace rivermetry::dense_internal {
 namespace {
 
 // 201 x 151 pinhole camera, f = 100 px, principal point at the centre pixel (100, 75).
-Camera Pinhole() {
-  Camera c;
-  c.width = 201;
-  c.height = 151;
-  c.fx = c.fy = 100;
-  c.cx = 100;
-  c.cy = 75;
-  return c;
-}
+Camera Pinhole() { return Camera{201, 151, 100, 100, 100, 75}; }  // width, height, fx, fy, cx, cy
 
 // Camera at `center` whose optical axis is tilted from the nadir by `tilt_deg` towards north (+y).
 Rigid3d Looking(const Eigen::Vector3d& center, double tilt_deg = 0) {

@@ -1,19 +1,9 @@
 #include "apps/option_flags.h"
+#include "core/overloaded.h"
 
 #include <CLI/CLI.hpp>
 
 namespace rivermetry {
-namespace {
-
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-Overloaded(Ts...) -> Overloaded<Ts...>;
-
-}  // namespace
-
 OptionFlags::OptionFlags(CLI::App* sub, OptionTable& table) : table_(&table) {
   table.CheckUnique();
   for (OptionField& f : table.fields()) {

@@ -1,4 +1,5 @@
 #include "core/options.h"
+#include "core/overloaded.h"
 
 #include <cmath>
 #include <set>
@@ -11,13 +12,6 @@
 
 namespace rivermetry {
 namespace {
-
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-Overloaded(Ts...) -> Overloaded<Ts...>;
 
 std::string JoinNames(const std::vector<std::string>& names) {
   std::string s;

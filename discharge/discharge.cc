@@ -60,37 +60,6 @@ void DischargeOptions::Check() const {
   RM_CHECK_OPTION(max_filled_share >= 0 && max_filled_share <= 1, "max_filled_share", max_filled_share);
 }
 
-Json DischargeOptions::ToJson() const {
-  Json j;
-  j["station_count"] = station_count;
-  j["station_spacing_m"] = station_spacing_m;
-  j["max_distance_to_section_m"] = max_distance_to_section_m;
-  j["station_window_m"] = station_window_m;
-  j["min_tracks_per_station"] = min_tracks_per_station;
-  j["fill"] = FillMethodName(fill);
-  j["depth_law_exponent"] = depth_law_exponent;
-  j["coefficient"] = {{"model", CoefficientModelName(coefficient.model)},
-                      {"constant", coefficient.constant},
-                      {"power_law_exponent", coefficient.power_law_exponent},
-                      {"roughness_ks_m", coefficient.roughness_ks_m},
-                      {"roughness_z0_m", coefficient.roughness_z0_m},
-                      {"standard_uncertainty", coefficient.standard_uncertainty}};
-  j["method"] = IntegrationMethodName(method);
-  j["auto_orient"] = auto_orient;
-  j["monte_carlo_draws"] = monte_carlo_draws;
-  j["seed"] = seed;
-  j["uncertainty_budget"] = uncertainty_budget;
-  j["bed_std_m"] = bed_std_m;
-  j["velocity_std_floor_mps"] = velocity_std_floor_mps;
-  j["velocity_scale_std"] = velocity_scale_std;
-  j["fill_relative_std"] = fill_relative_std;
-  j["far_away_m"] = far_away_m;
-  j["max_subsection_share"] = max_subsection_share;
-  j["min_verticals"] = min_verticals;
-  j["max_filled_share"] = max_filled_share;
-  return j;
-}
-
 DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vector<SurfaceTrack>& tracks,
                                  const WaterLevel& water_level, const DischargeOptions& o) {
   using namespace internal;
@@ -131,18 +100,18 @@ DischargeReport ComputeDischarge(const SectionProfile& profile, const std::vecto
   for (char u : used) r.tracks_used += u;
   r.stations.resize(n);
   m.measured.assign(n, 0);
-  m.velocity_mps.assign(n, 0);
-  m.velocity_std_mps.assign(n, 0);
+  m.velocity_m_s.assign(n, 0);
+  m.velocity_std_m_s.assign(n, 0);
   int measured_count = 0, reverse = 0;
   for (int i = 0; i < n; ++i) {
     StationResult& st = r.stations[i];
     st = StationStatistics(per_station[i], o.velocity_std_floor_mps);
     if (st.track_count >= o.min_tracks_per_station) {
       m.measured[i] = 1;
-      m.velocity_mps[i] = st.measured_surface_velocity_mps;
-      m.velocity_std_mps[i] = st.velocity_uncertainty_mps;
+      m.velocity_m_s[i] = st.measured_surface_velocity_m_s;
+      m.velocity_std_m_s[i] = st.velocity_uncertainty_m_s;
       ++measured_count;
-      if (st.measured_surface_velocity_mps < 0) ++reverse;
+      if (st.measured_surface_velocity_m_s < 0) ++reverse;
     }
   }
   if (measured_count == 0)

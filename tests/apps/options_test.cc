@@ -14,21 +14,16 @@
 #include "apps/run_project.h"
 #include "apps/stage_options.h"
 #include "core/error.h"
+#include "core/overloaded.h"
 #include "discharge/discharge.h"
 #include "core/file_util.h"
+#include "tests/apps/example_project.h"
 #include "tests/test_util.h"
 
 namespace fs = std::filesystem;
 
 namespace rivermetry {
 namespace {
-
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-Overloaded(Ts...) -> Overloaded<Ts...>;
 
 // A value other than the default that the stage still accepts (Check() passes: asserted through the
 // project file below).
@@ -171,19 +166,6 @@ YAML::Node ToYaml(const Json& j) {
   return YAML::Node(j.dump());
 }
 
-std::string ProjectWithInputs(const std::string& name) {
-  const std::string dir = testing::TempDir(name);
-  fs::copy_file(std::string(RIVERMETRY_SOURCE_DIR) + "/examples/project.yaml", dir + "/project.yaml",
-                fs::copy_options::overwrite_existing);
-  fs::create_directories(dir + "/photos");
-  fs::create_directories(dir + "/cameras");
-  for (const char* f : {"cameras/survey_camera.yaml", "gcps.csv", "gcp_observations.csv", "waterline_observations.csv",
-                        "sections.geojson", "video_bridge.mp4", "cameras/bridge_camera.yaml", "bridge_gcps.csv",
-                        "video_uav.mp4", "cameras/uav_camera.yaml", "uav_gcps.csv"})
-    WriteFileAtomic(dir + "/" + f, "");
-  return dir;
-}
-
 const YAML::Node& BlockOf(const Project& p, const std::string& block) {
   static const std::map<std::string, YAML::Node Project::*> members = {
       {"sfm", &Project::sfm},         {"water_level", &Project::water_level}, {"refraction", &Project::refraction},
@@ -193,7 +175,7 @@ const YAML::Node& BlockOf(const Project& p, const std::string& block) {
 }
 
 TEST(Options, TheProjectFileAcceptsEveryOptionOfEveryStageAndReadsItBack) {
-  const std::string dir = ProjectWithInputs("options_project");
+  const std::string dir = testing::ExampleProject("options_project");
   YAML::Node root = LoadYamlFile(dir + "/project.yaml");
   std::map<std::string, Json> sent;
   for (const auto& spec : StageOptionsSpecs()) {

@@ -7,6 +7,7 @@
 #include "apps/run_project.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "tests/apps/example_project.h"
 #include "tests/test_util.h"
 
 namespace fs = std::filesystem;
@@ -14,18 +15,7 @@ namespace fs = std::filesystem;
 namespace rivermetry {
 namespace {
 
-// Lays out the example project's input files (empty placeholders) next to a copy of the example.
-std::string ExampleProject(const std::string& name) {
-  const std::string dir = testing::TempDir(name);
-  fs::copy_file(std::string(RIVERMETRY_SOURCE_DIR) + "/examples/project.yaml", dir + "/project.yaml");
-  fs::create_directories(dir + "/photos");
-  fs::create_directories(dir + "/cameras");
-  for (const char* f : {"cameras/survey_camera.yaml", "gcps.csv", "gcp_observations.csv", "waterline_observations.csv",
-                        "sections.geojson", "video_bridge.mp4", "cameras/bridge_camera.yaml", "bridge_gcps.csv",
-                        "video_uav.mp4", "cameras/uav_camera.yaml", "uav_gcps.csv"})
-    WriteFileAtomic(dir + "/" + f, "");
-  return dir;
-}
+using testing::ExampleProject;
 
 TEST(Project, TheDocumentedExampleParsesWithEveryStagesOwnReader) {
   const std::string dir = ExampleProject("project_example");

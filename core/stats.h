@@ -55,4 +55,15 @@ inline double QuantileOfSorted(const std::vector<double>& sorted, double q) {
   return sorted[i] + f * (sorted[i + 1] - sorted[i]);
 }
 
+// The order statistic at q in [0, 1]: the k-th smallest value with k = floor(q (n - 1)), a member of the set
+// (no interpolation; dense matching's robust depth and residual bounds use it). q outside [0, 1] is clamped.
+// Empty input: NaN. O(n).
+inline double OrderStatistic(std::vector<double> v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  q = std::clamp(q, 0.0, 1.0);
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
 }  // namespace rivermetry

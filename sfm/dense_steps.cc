@@ -212,8 +212,8 @@ DisparityRange DisparityRangeOfSeeds(const std::vector<Seed>& seeds, const Dense
   std::vector<double> ds;
   for (const auto& sd : seeds) ds.push_back(sd.d);
   // Global disparity range, widened by depth_margin in depth.
-  r.dmin = Quantile(ds, 0.02) / (1 + o.depth_margin);
-  r.dmax = Quantile(ds, 0.98) / (1 - o.depth_margin);
+  r.dmin = OrderStatistic(ds, 0.02) / (1 + o.depth_margin);
+  r.dmax = OrderStatistic(ds, 0.98) / (1 - o.depth_margin);
   // Plane prior: disparity of a plane is affine in the rectified pixel, d = a x + b y + c. In an oblique pair
   // the depth, and so the disparity, changes strongly from the top to the bottom of the image while the
   // ground stays close to a plane: matching the residual to the plane needs a much smaller search range.
@@ -245,8 +245,8 @@ DisparityRange DisparityRangeOfSeeds(const std::vector<Seed>& seeds, const Dense
   if (used_seeds.size() >= 10 && !res.empty()) {
     // Residual range of the seeds, widened by 8 % of the typical disparity (relief the seeds missed).
     const double margin = std::max(16.0, 0.08 * Median(ds));
-    r.e_lo = Quantile(res, 0.02) - margin;
-    r.e_hi = Quantile(res, 0.98) + margin;
+    r.e_lo = OrderStatistic(res, 0.02) - margin;
+    r.e_hi = OrderStatistic(res, 0.98) + margin;
     r.use_plane = o.plane_prior && std::fabs(1 - r.pa) > 0.5 && (r.e_hi - r.e_lo) < 0.5 * (r.dmax - r.dmin);
   }
   return r;

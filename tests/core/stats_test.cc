@@ -39,6 +39,16 @@ TEST(Quantile, SelectionAgreesWithTheSortedVersion) {
     EXPECT_DOUBLE_EQ(Quantile(v, q), QuantileOfSorted(sorted, q)) << q;
 }
 
+TEST(OrderStatistic, IsAMemberOfTheSetWithoutInterpolation) {
+  EXPECT_EQ(OrderStatistic({5, 1, 4, 2, 3}, 0.5), 3);
+  EXPECT_EQ(OrderStatistic({5, 1, 4, 2, 3}, 0.02), 1);
+  EXPECT_EQ(OrderStatistic({5, 1, 4, 2, 3}, 0.98), 4);  // floor(0.98 * 4) = 3: the 4th smallest
+  EXPECT_EQ(OrderStatistic({5, 1, 4, 2, 3}, 1.0), 5);
+  EXPECT_EQ(OrderStatistic({5, 1, 4, 2, 3}, 2.0), 5);   // clamped
+  EXPECT_TRUE(std::isnan(OrderStatistic({}, 0.5)));
+  EXPECT_DOUBLE_EQ(Quantile({5, 1, 4, 2, 3}, 0.98), 4.92);  // the interpolating quantile differs
+}
+
 TEST(Pi, DegreeConversionsRoundTrip) {
   EXPECT_DOUBLE_EQ(kPi, std::acos(-1.0));
   EXPECT_DOUBLE_EQ(180.0 * kDegToRad, kPi);

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/constants.h"
+
 #include "synthetic.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/tracking.h"
@@ -226,7 +228,7 @@ TEST(TrackVelocityMethod, EndpointsIsLastMinusFirstOverTheirTimeAndFitIsTheLeast
     EXPECT_NEAR((v->center_in_world.head<2>() - xm).norm(), 0, 1e-9);
     EXPECT_NEAR(v->speed_m_s, v->velocity_m_s.norm(), 1e-12);
     // azimuth: degrees clockwise from north
-    EXPECT_NEAR(v->direction_deg, std::atan2(v->velocity_m_s.x(), v->velocity_m_s.y()) * 180 / M_PI, 1e-9);
+    EXPECT_NEAR(v->direction_deg, std::atan2(v->velocity_m_s.x(), v->velocity_m_s.y()) * kRadToDeg, 1e-9);
     ASSERT_EQ(v->points_in_world.size(), size_t(kPoints));
     EXPECT_NEAR((v->points_in_world.back().head<2>() - xy.back()).norm(), 0, 1e-9);
   }

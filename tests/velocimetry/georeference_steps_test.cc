@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/constants.h"
+
 namespace rivermetry::ptv_internal {
 namespace {
 
@@ -141,7 +143,7 @@ TEST(GeoreferenceSteps, FitAndEndpointVelocities) {
   EXPECT_NEAR(fit.velocity_m_s.x(), 0.5, kTol);
   EXPECT_NEAR(fit.velocity_m_s.y(), -0.25, kTol);
   EXPECT_NEAR(fit.speed_m_s, std::sqrt(0.3125), kTol);
-  EXPECT_NEAR(fit.direction_deg, 90.0 + std::atan(0.5) * 180 / M_PI, 1e-9);
+  EXPECT_NEAR(fit.direction_deg, 90.0 + std::atan(0.5) * kRadToDeg, 1e-9);
   EXPECT_DOUBLE_EQ(fit.duration_s, 2.0);
   EXPECT_NEAR(fit.center_in_world.x(), 1 + 0.5 * 0.875, kTol);  // mean time 0.875 s
   EXPECT_NEAR(fit.center_in_world.y(), 2 - 0.25 * 0.875, kTol);

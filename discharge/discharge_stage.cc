@@ -21,9 +21,7 @@ WaterLevel ReadWaterLevelJson(const std::string& path) {
 
 DischargeOptions DischargeOptionsFromYaml(const YamlReader& y) {
   DischargeOptions o;
-  OptionTable t;
-  DescribeOptions(t.Root(), o);
-  t.ReadYaml(y.node(), y.file(), y.prefix());
+  ReadOptionsYaml(y, &o);
   o.Check();
   return o;
 }

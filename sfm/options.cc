@@ -142,11 +142,7 @@ void DescribeOptions(OptionGroup g, CalibrateStageOptions& o) {
   DescribeOptions(g.Sub("output"), o.output);
 }
 
-void ApplySfmYaml(const YamlReader& y, SfmOptions* o) {
-  OptionTable t;
-  DescribeOptions(t.Root(), *o);
-  t.ReadYaml(y.node(), y.file(), y.prefix());
-}
+void ApplySfmYaml(const YamlReader& y, SfmOptions* o) { ReadOptionsYaml(y, o); }
 
 Json SfmOptionsToJson(const SfmOptions& o) {
   SfmOptions copy = o;

@@ -348,7 +348,7 @@ void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
 
 }  // namespace
 
-void WritePtvOutputs(const std::string& dir, const PtvOptions& options, const PtvResult& r, const std::string& crs,
+void WritePtvOutputs(const std::string& dir, const Json& effective_options, const PtvResult& r, const std::string& crs,
                      const Json& extra) {
   EnsureDirectory(dir);
   WriteTrackCsv(JoinPath(dir, "tracks_raw.csv"), r, false);
@@ -439,7 +439,7 @@ void WritePtvOutputs(const std::string& dir, const PtvOptions& options, const Pt
     plot.AddArrows(x, y, dx, dy, "#d62728");
     plot.Save(JoinPath(dir, "velocity_plan.svg"), 1000, 800);
   }
-  WriteEffectiveOptions(dir, "ptv", options.ToJson());
+  WriteEffectiveOptions(dir, "ptv", effective_options);
 }
 
 }  // namespace rivermetry

@@ -118,8 +118,9 @@ std::vector<TrackVelocity> GeoreferenceTracks(const std::vector<Track>& tracks, 
 
 // Writes tracks_raw.csv, tracks_filtered.csv, velocities.csv, tracks.geojson (LineStrings, project CRS
 // named by `crs` e.g. "EPSG:28992", may be empty), summary.json (report + `extra`), tracks_raw.png,
-// tracks_filtered.png (over the first frame), velocity_plan.svg, search_mask.png and options.json.
-void WritePtvOutputs(const std::string& dir, const PtvOptions& options, const PtvResult& result,
+// tracks_filtered.png (over the first frame), velocity_plan.svg, search_mask.png and options.json with
+// `effective_options` (PtvOptions::ToJson(), or the whole stage's options: velocimetry/ptv_stage.h).
+void WritePtvOutputs(const std::string& dir, const Json& effective_options, const PtvResult& result,
                      const std::string& crs, const Json& extra);
 
 }  // namespace rivermetry

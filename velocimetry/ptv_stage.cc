@@ -18,15 +18,16 @@ namespace {
 
 // Every given file is there and readable: checked before any work, so that a typo in the last argument
 // does not cost a resection and leave half an output folder.
-void RequireInputFiles(const PtvStageInputs& in) {
-  if (in.video.empty()) ThrowInput("ptv: no video given");
+void RequireInputFiles(const std::string& stage, const PtvStageInputs& in) {
+  if (in.video.empty()) ThrowInput("{}: no video given", stage);
   if (!std::filesystem::is_directory(in.video)) RequireReadableFile(in.video);
   for (const std::string* f : {&in.camera_file, &in.pyorc_config, &in.pose_json, &in.gcps_csv, &in.gcp_pixels_csv,
                                &in.poses_csv, &in.mask_image, &in.mesh_ply, &in.cloud_ply, &in.water_polygon_csv,
                                &in.water_level_json})
     if (!f->empty()) RequireReadableFile(*f);
   if (in.gcps_csv.empty() != in.gcp_pixels_csv.empty())
-    ThrowInput("ptv: GCPs and their pixels go together (given: {})", in.gcps_csv.empty() ? "pixels only" : "GCPs only");
+    ThrowInput("{}: GCPs and their pixels go together (given: {})", stage,
+               in.gcps_csv.empty() ? "pixels only" : "GCPs only");
 }
 
 Json MaskJson(const SearchMaskReport& r) {
@@ -45,24 +46,22 @@ void PtvStageOptions::Check() const {
   resection.Check();
 }
 
-PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& options, const std::string& out_dir) {
+ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageInputs& in, int first_frame,
+                                       const SearchMaskOptions& mask_options,
+                                       const ResectionOptions& resection_options) {
   const std::string label = in.label.empty() ? in.video : in.label;
-  // ---- inputs, all checked before any work or output
-  RequireInputFiles(in);
-  PtvOptions o = options.ptv;
-  o.frames.path = in.video;
-  o.coregister = o.coregister || in.moving_camera;
-  o.Check();
-  options.mask.Check();
-  options.resection.Check();
+  const std::string who = stage + "[" + label + "]";
+  RequireInputFiles(stage, in);
+  ResolvedVideoInputs r;
+  PtvInputs& pin = r.inputs;
 
   PyorcCameraConfig pyorc;
   const bool has_pyorc = !in.pyorc_config.empty();
   if (has_pyorc) pyorc = ReadPyorcCameraConfig(in.pyorc_config);
-  PtvInputs pin;
+  r.crs = in.crs.empty() ? pyorc.crs : in.crs;
   if (!in.camera_file.empty()) pin.camera = ReadCameraFile(in.camera_file);
   else if (has_pyorc) pin.camera = pyorc.camera;
-  else ThrowInput("ptv[{}]: no camera: give a camera file or a pyorc configuration", label);
+  else ThrowInput("{}: no camera: give a camera file or a pyorc configuration", who);
 
   double level = in.water_level_m;
   std::string level_source = "given";
@@ -75,7 +74,8 @@ PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& opti
     level_source = in.pyorc_config + " (z_0)";
   }
   if (!std::isfinite(level))
-    ThrowInput("ptv[{}]: no water level (give a level, a water-level JSON or a pyorc config with z_0)", label);
+    ThrowInput("{}: no water level (give a level, a water-level JSON or a pyorc config with z_0)", who);
+  r.water_level_m = level;
   pin.water_plane_in_world = Plane::Horizontal(level);
 
   std::vector<GcpPixel> gcps;
@@ -90,15 +90,15 @@ PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& opti
     gcps = pyorc.gcps;
     pose_source = "resection (pyorc GCPs)";
   } else if (in.poses_csv.empty()) {
-    ThrowInput("ptv[{}]: no pose: give a pose JSON, GCPs with their pixels, a pyorc config with GCPs, or per-frame "
-               "poses", label);
+    ThrowInput("{}: no pose: give a pose JSON, GCPs with their pixels, a pyorc config with GCPs, or per-frame poses",
+               who);
   }
   if (!in.poses_csv.empty()) pin.cam_from_world_per_frame = ReadPosesCsv(in.poses_csv);
   if (pose_source.empty()) {
-    if (!pin.cam_from_world_per_frame.count(o.frames.first_frame))
+    if (!pin.cam_from_world_per_frame.count(first_frame))
       ThrowInput("{}: no pose for the first used frame {} (and no other pose source given)", in.poses_csv,
-                 o.frames.first_frame);
-    pin.cam_from_world = pin.cam_from_world_per_frame.at(o.frames.first_frame);
+                 first_frame);
+    pin.cam_from_world = pin.cam_from_world_per_frame.at(first_frame);
     pose_source = "per-frame poses: " + in.poses_csv;
   }
 
@@ -108,32 +108,32 @@ PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& opti
   else if (!in.cloud_ply.empty()) mask_from = MaskFrom::kCloud;
   else if (!in.water_polygon_csv.empty()) mask_from = MaskFrom::kPolygon;
   else if (has_pyorc && !pyorc.bbox_polygon.empty()) mask_from = MaskFrom::kPyorcBox;
-  else ThrowInput("ptv[{}]: no search mask: give a mask image, a surface mesh or cloud, or a water polygon", label);
+  else ThrowInput("{}: no search mask: give a mask image, a surface mesh or cloud, or a water polygon", who);
 
-  // ---- pose (the first computed result, written only now that every input is known to be usable)
-  Json summary_extra;
-  summary_extra["water_level_m"] = level;
-  summary_extra["water_level_source"] = level_source;
-  summary_extra["pose"] = pose_source;
-  ResectionReport resection;
+  // ---- pose (the first computed result)
+  Json& extra = r.summary_extra;
+  extra["water_level_m"] = level;
+  extra["water_level_source"] = level_source;
+  extra["pose"] = pose_source;
   if (!gcps.empty()) {
-    resection = ResectCamera(pin.camera, gcps, options.resection);
-    pin.cam_from_world = resection.cam_from_world;
-    summary_extra["resection"] = ToJson(resection);
-    LogInfo("ptv[{}]: resection from {} GCPs ({} inliers): RMS {:.2f} px, centre ({:.3f}, {:.3f}, {:.3f}) +- ({:.3f}, "
+    r.resection = ResectCamera(pin.camera, gcps, resection_options);
+    r.resected = true;
+    pin.cam_from_world = r.resection.cam_from_world;
+    extra["resection"] = ToJson(r.resection);
+    const ResectionReport& rs = r.resection;
+    LogInfo("{}: resection from {} GCPs ({} inliers): RMS {:.2f} px, centre ({:.3f}, {:.3f}, {:.3f}) +- ({:.3f}, "
             "{:.3f}, {:.3f}) m",
-            label, resection.num_gcps, resection.num_inliers, resection.rms_px, resection.center_in_world.x(),
-            resection.center_in_world.y(), resection.center_in_world.z(), resection.center_std_m.x(),
-            resection.center_std_m.y(), resection.center_std_m.z());
+            who, rs.num_gcps, rs.num_inliers, rs.rms_px, rs.center_in_world.x(), rs.center_in_world.y(),
+            rs.center_in_world.z(), rs.center_std_m.x(), rs.center_std_m.y(), rs.center_std_m.z());
   }
   const Eigen::Vector3d centre = CameraCenterInWorld(pin.cam_from_world);
   if (centre.z() <= level)
-    ThrowInput("ptv[{}]: the water level {:.3f} m is at or above the camera (centre at Z = {:.3f} m): check the "
+    ThrowInput("{}: the water level {:.3f} m is at or above the camera (centre at Z = {:.3f} m): check the "
                "level's datum against the pose's",
-               label, level, centre.z());
+               who, level, centre.z());
 
   // ---- search mask
-  SearchMaskOptions mo = options.mask;
+  SearchMaskOptions mo = mask_options;
   mo.water_level_m = level;
   SearchMaskReport mr;
   switch (mask_from) {
@@ -154,26 +154,33 @@ PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& opti
       pin.search_mask = MaskFromWaterPolygon(pin.camera, pin.cam_from_world, pyorc.bbox_polygon, mo, &mr);
       break;
   }
-  RequireNonEmptyMask(pin.search_mask, "ptv[" + label + "]");
-  summary_extra["search_mask"] = MaskJson(mr);
+  RequireNonEmptyMask(pin.search_mask, who);
+  extra["search_mask"] = MaskJson(mr);
+  return r;
+}
 
-  // ---- tracking, outputs
-  const PtvResult result = RunPtv(pin, o);
+void WriteResolvedInputs(const std::string& out_dir, const ResolvedVideoInputs& resolved) {
   EnsureDirectory(out_dir);
-  if (!gcps.empty()) WriteJsonFile(JoinPath(out_dir, "resection.json"), ToJson(resection));
-  WritePtvOutputs(out_dir, o, result, in.crs.empty() ? pyorc.crs : in.crs, summary_extra);
-  // options.json with every option of the stage (WritePtvOutputs writes PtvOptions' alone).
-  PtvStageOptions effective = options;
-  effective.ptv = o;
-  OptionTable table;
-  DescribeOptions(table.Root(), effective);
-  WriteEffectiveOptions(out_dir, "ptv", table.ToJson());
+  if (resolved.resected) WriteJsonFile(JoinPath(out_dir, "resection.json"), ToJson(resolved.resection));
+}
+
+PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& options, const std::string& out_dir) {
+  PtvStageOptions effective = options;  // every option of the stage as it runs (options.json)
+  effective.ptv.frames.path = in.video;
+  effective.ptv.coregister = effective.ptv.coregister || in.moving_camera;
+  effective.Check();
+  const ResolvedVideoInputs resolved =
+      ResolveVideoInputs("ptv", in, effective.ptv.frames.first_frame, effective.mask, effective.resection);
+
+  const PtvResult result = RunPtv(resolved.inputs, effective.ptv);
+  WriteResolvedInputs(out_dir, resolved);
+  WritePtvOutputs(out_dir, OptionsToJson(effective), result, resolved.crs, resolved.summary_extra);
   RequireTracks(result.report);
 
   PtvStageResult r;
   r.report = result.report;
   r.summary = result.report.ToJson();
-  r.summary["extra"] = summary_extra;
+  r.summary["extra"] = resolved.summary_extra;
   return r;
 }
 

@@ -55,6 +55,25 @@ struct PtvStageInputs {
   std::string crs;              // CRS of the world coordinates for the GeoJSON (default: the pyorc crs)
 };
 
+// The inputs of a video stage (ptv, lspiv, stiv) resolved: camera, pose, water plane, search mask.
+struct ResolvedVideoInputs {
+  PtvInputs inputs;             // camera, cam_from_world (first used frame), per-frame poses, water plane, mask
+  double water_level_m = 0;
+  bool resected = false;        // the pose came from GCPs: `resection` holds the report (resection.json)
+  ResectionReport resection;
+  std::string crs;              // the given CRS, else the pyorc configuration's
+  Json summary_extra;           // water level and its source, pose source, resection, search mask
+};
+
+// Checks every input of a video stage before any output (`stage` names it in messages: "ptv", "lspiv",
+// "stiv"), reads the camera and the water level, resects the camera from GCPs when asked and builds the
+// search mask. Writes nothing. InputError naming the file, the field or the value for any unusable input.
+ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageInputs& inputs, int first_frame,
+                                       const SearchMaskOptions& mask, const ResectionOptions& resection);
+
+// Writes what the resolution computed and other stages or the user read: resection.json when resected.
+void WriteResolvedInputs(const std::string& out_dir, const ResolvedVideoInputs& resolved);
+
 struct PtvStageResult {
   PtvReport report;
   Json summary;                 // summary.json: the report, the water level, the pose and the mask used

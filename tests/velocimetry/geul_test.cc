@@ -143,7 +143,7 @@ TEST(Geul, PtvOnTheRealVideo) {
             << "median " << ratio << ", direction difference median " << ddir << " deg\n";
   EXPECT_NEAR(ratio, 1.0, 0.25);
   EXPECT_LT(ddir, 20.0);
-  WritePtvOutputs(::rivermetry::testing::TempDir("geul_ptv"), o, r, cfg.crs, Json::object());
+  WritePtvOutputs(::rivermetry::testing::TempDir("geul_ptv"), o.ToJson(), r, cfg.crs, Json::object());
 }
 
 }  // namespace

@@ -290,7 +290,7 @@ TEST_P(PtvSynthetic, FixedObliqueViewMeetsSpeedTargets) {
   EXPECT_NEAR(r.report.main_direction_deg, 90.0, 3.0);  // flow to the east
   // Outputs.
   const std::string out = TempDir(std::string("ptv_out_") + GetParam());
-  WritePtvOutputs(out, o, r, "EPSG:28992", Json{{"test", true}});
+  WritePtvOutputs(out, o.ToJson(), r, "EPSG:28992", Json{{"test", true}});
   for (const char* f : {"tracks_raw.csv", "tracks_filtered.csv", "velocities.csv", "tracks.geojson", "summary.json",
                         "tracks_raw.png", "tracks_filtered.png", "velocity_plan.svg", "options.json"})
     EXPECT_TRUE(FileExists(JoinPath(out, f))) << f;

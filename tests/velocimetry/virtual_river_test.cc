@@ -118,7 +118,7 @@ VirtualRiverPtv::Errors VirtualRiverPtv::RunFixedView(const VideoReport& videos,
   std::cout << label << " PTV: " << view->camera.width << "x" << view->camera.height << ", "
             << r.report.frames.frames_delivered << " frames, " << r.report.tracks_total << " tracks, " << e.n
             << " kept; median relative speed error " << e.median * 100 << " %, p90 " << e.p90 * 100 << " %\n";
-  WritePtvOutputs(testing::TempDir(label + "_out"), o, r, "EPSG:32633", Json::object());
+  WritePtvOutputs(testing::TempDir(label + "_out"), o.ToJson(), r, "EPSG:32633", Json::object());
   return e;
 }
 

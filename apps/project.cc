@@ -60,7 +60,7 @@ Project ReadProject(const std::string& path) {
   p.base_dir = fs::absolute(path).parent_path().string();
   const YamlReader root(LoadYamlFile(path), path);
   root.RejectUnknownKeys({"project", "inputs", "sfm", "refraction", "surface", "water_level", "sections", "ptv",
-                          "discharge"});
+                          "lspiv", "stiv", "discharge"});
   auto resolve = [&](const std::string& rel, const std::string& key, bool must_exist) -> std::string {
     if (rel.empty()) return "";
     const std::string full = fs::path(rel).is_absolute() ? rel : (fs::path(p.base_dir) / rel).lexically_normal().string();
@@ -100,7 +100,7 @@ Project ReadProject(const std::string& path) {
     if (!vs.IsSequence()) ThrowInput("{}: inputs.videos must be a list", path);
     for (size_t i = 0; i < vs.size(); ++i) {
       const YamlReader v(vs[i], path, fmt::format("inputs.videos[{}]", i));
-      v.RejectUnknownKeys({"name", "file", "camera", "gcp_observations", "pose", "moving"});
+      v.RejectUnknownKeys({"name", "file", "camera", "gcp_observations", "pose", "moving", "method"});
       ProjectVideo pv;
       pv.name = v.Optional<std::string>("name", fmt::format("video{}", i + 1));
       pv.file = resolve(v.Required<std::string>("file"), fmt::format("inputs.videos[{}].file", i), true);
@@ -109,6 +109,9 @@ Project ReadProject(const std::string& path) {
           resolve(v.Optional<std::string>("gcp_observations", ""), fmt::format("inputs.videos[{}].gcp_observations", i), true);
       pv.pose = resolve(v.Optional<std::string>("pose", ""), fmt::format("inputs.videos[{}].pose", i), true);
       pv.moving = v.Optional<bool>("moving", false);
+      pv.method = v.Optional<std::string>("method", "ptv");
+      if (pv.method != "ptv" && pv.method != "lspiv")
+        ThrowInput("{}: inputs.videos[{}].method = '{}' (expected ptv or lspiv)", path, i, pv.method);
       if (pv.gcp_observations.empty() && pv.pose.empty())
         ThrowInput("{}: inputs.videos[{}] needs gcp_observations (for the resection) or a pose", path, i);
       for (const auto& o : p.videos)
@@ -125,6 +128,8 @@ Project ReadProject(const std::string& path) {
   p.water_level = block("water_level");
   p.sections_options = block("sections");
   p.ptv = block("ptv");
+  p.lspiv = block("lspiv");
+  p.stiv = block("stiv");
   p.discharge = block("discharge");
   return p;
 }

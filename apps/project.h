@@ -18,6 +18,7 @@ struct ProjectVideo {
   std::string pose;              // optional: a given pose instead, JSON {"qvec_wxyz": [w, x, y, z], "tvec": [x, y, z]}
                                  // (cam_from_world; also under a "cam_from_world" key): velocimetry/ptv_io.h
   bool moving = false;           // hovering UAV: co-register every frame to the first
+  std::string method = "ptv";    // velocimetry: ptv (particles), lspiv (texture, windows) or stiv (texture, lines)
 };
 
 struct Project {
@@ -38,7 +39,7 @@ struct Project {
   std::string sections;                // GeoJSON LineStrings or CSV of end points
   std::vector<ProjectVideo> videos;
   // per-stage option blocks, passed to each stage's own reader
-  YAML::Node sfm, refraction, surface, water_level, sections_options, ptv, discharge;
+  YAML::Node sfm, refraction, surface, water_level, sections_options, ptv, lspiv, stiv, discharge;
 
   // All input files named by the project (for stage keys).
   std::vector<std::string> InputFiles() const;

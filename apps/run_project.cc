@@ -19,6 +19,7 @@
 #include "discharge/discharge_stage.h"
 #include "refraction/refraction_stage.h"
 #include "sfm/sfm_pipeline.h"
+#include "velocimetry/lspiv_stage.h"
 #include "velocimetry/ptv_stage.h"
 
 namespace fs = std::filesystem;
@@ -62,9 +63,15 @@ void ValidateProjectOptions(const Project& p) {
   SurfaceOptionsOf(p);
   StageOptionsOf<SectionStageOptions>(p, p.sections_options, "sections").Check();
   for (const auto& v : p.videos) {
-    PtvStageOptions o = PtvStageOptionsOf(p);
-    o.ptv.frames.path = v.file;
-    o.Check();
+    if (v.method == "lspiv") {
+      LspivStageOptions o = StageOptionsOf<LspivStageOptions>(p, p.lspiv, "lspiv");
+      o.lspiv.frames.path = v.file;
+      o.Check();
+    } else {
+      PtvStageOptions o = PtvStageOptionsOf(p);
+      o.ptv.frames.path = v.file;
+      o.Check();
+    }
   }
   discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
 }
@@ -167,12 +174,15 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
       for (const auto* f : {&v.file, &v.camera, &v.gcp_observations, &v.pose})
         if (!f->empty()) inputs.push_back(*f);
     if (!p.gcps.empty()) inputs.push_back(p.gcps);
-    pipe.AddStage({"ptv", {"surface", "water_level"}, inputs, YamlToJson(p.ptv),
+    Json options = {{"ptv", YamlToJson(p.ptv)}, {"lspiv", YamlToJson(p.lspiv)}, {"methods", Json::object()}};
+    for (const auto& v : p.videos) options["methods"][v.name] = v.method;
+    pipe.AddStage({"ptv", {"surface", "water_level"}, inputs, options,
                    [&p, surf_dir, wl_dir](StageContext& ctx) {
                      const PtvStageOptions o = PtvStageOptionsOf(p);
+                     const LspivStageOptions lo = StageOptionsOf<LspivStageOptions>(p, p.lspiv, "lspiv");
                      std::vector<std::string> velocity_files;
                      for (const auto& v : p.videos) {
-                       LogInfo("ptv: video '{}' ({})", v.name, v.file);
+                       LogInfo("{}: video '{}' ({})", v.method, v.name, v.file);
                        PtvStageInputs in;
                        in.video = v.file;
                        in.label = v.name;
@@ -189,7 +199,9 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                        in.moving_camera = v.moving;
                        in.crs = p.crs;
                        const std::string d = JoinPath(ctx.dir, v.name);
-                       ctx.summary["videos"][v.name] = RunPtvStage(in, o, d).summary;
+                       Json summary = v.method == "lspiv" ? RunLspivStage(in, lo, d).summary : RunPtvStage(in, o, d).summary;
+                       summary["method"] = v.method;
+                       ctx.summary["videos"][v.name] = summary;
                        velocity_files.push_back(JoinPath(d, "velocities.csv"));
                      }
                      MergeVelocityFiles(velocity_files, JoinPath(ctx.dir, "velocities_all.csv"));

@@ -26,7 +26,7 @@ std::string F(const Json& v, int prec = 3) {
 
 // Plan view: section lines, water-line points, and the filtered track velocities as arrows.
 void PlanView(const std::string& out_dir, const std::string& svg_path) {
-  SvgPlot plot("Plan view: tracks (velocity x 5 s), section lines", "easting (m)", "northing (m)");
+  SvgPlot plot("Plan view: surface velocities (x 5 s), section lines", "easting (m)", "northing (m)");
   plot.SetEqualAspect(true);
   const std::string vel = JoinPath(out_dir, "ptv/velocities_all.csv");
   if (FileExists(vel)) {
@@ -188,7 +188,7 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
                                                                    F(s["discharge_m3s"]["max"], 3) + ")"});
   if (s["velocimetry"].contains("mean_surface_speed_m_s"))
     t.rows.push_back({"mean surface speed of the filtered tracks (m/s)", F(s["velocimetry"]["mean_surface_speed_m_s"], 3)});
-  if (s["velocimetry"].contains("tracks")) t.rows.push_back({"filtered tracks (all videos)", F(s["velocimetry"]["tracks"], 0)});
+  if (s["velocimetry"].contains("tracks")) t.rows.push_back({"velocities kept (PTV tracks, LSPIV vectors; all videos)", F(s["velocimetry"]["tracks"], 0)});
   sum.tables.push_back(t);
   if (s.contains("truth_comparison")) {
     ReportTable c{"Virtual river: measured against the exact truth", {"quantity", "measured", "true", "error"}, {}};
@@ -318,16 +318,30 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
 
   // Velocimetry.
   ReportSection v;
-  v.title = "Surface velocities (PTV)";
+  v.title = "Surface velocities";
   for (const auto& vid : p.videos) {
     const std::string d = JoinPath(out, "ptv/" + vid.name);
     const Json vs = s["velocimetry"]["videos"].value(vid.name, Json());
-    v.paragraphs.push_back(fmt::format("Video '{}': {} tracks, {} kept after the filters; median speed {} m/s.", vid.name,
-                                       F(vs.value("tracks_total", Json()), 0), F(vs.value("tracks_kept", Json()), 0),
-                                       F(vs.value("speed_median_m_s", Json()))));
-    v.figures.push_back({JoinPath(d, "tracks_raw.png"), "Raw tracks over the first frame (" + vid.name + ")"});
-    v.figures.push_back({JoinPath(d, "tracks_filtered.png"), "Filtered tracks over the first frame (" + vid.name + ")"});
-    v.figures.push_back({JoinPath(d, "velocity_map.png"), "Velocity field in plan view (" + vid.name + ")"});
+    if (vid.method == "lspiv") {
+      const Json speed = vs.value("speed_m_s", Json::object());
+      v.paragraphs.push_back(fmt::format(
+          "Video '{}' (LSPIV on the frames orthorectified onto the water plane): {} of {} windows kept, frame step {}, "
+          "{} frame pairs; median speed {} m/s (p10 {}, p90 {}).",
+          vid.name, F(vs.value("vectors_kept", Json()), 0), F(vs.value("windows", Json()), 0),
+          F(vs.value("pairs", Json::object()).value("frame_step", Json()), 0),
+          F(vs.value("pairs", Json::object()).value("used", Json()), 0), F(speed.value("median", Json())),
+          F(speed.value("p10", Json())), F(speed.value("p90", Json()))));
+      v.figures.push_back({JoinPath(d, "vectors_frame.png"), "LSPIV vectors over the first frame (" + vid.name + ")"});
+      v.figures.push_back({JoinPath(d, "ortho_first.png"),
+                           "First frame on the water plane with the vectors; red dots: rejected windows (" + vid.name + ")"});
+    } else {
+      v.paragraphs.push_back(fmt::format("Video '{}' (PTV): {} tracks, {} kept after the filters; median speed {} m/s.",
+                                         vid.name, F(vs.value("tracks_total", Json()), 0),
+                                         F(vs.value("tracks_kept", Json()), 0), F(vs.value("speed_median_m_s", Json()))));
+      v.figures.push_back({JoinPath(d, "tracks_raw.png"), "Raw tracks over the first frame (" + vid.name + ")"});
+      v.figures.push_back({JoinPath(d, "tracks_filtered.png"), "Filtered tracks over the first frame (" + vid.name + ")"});
+      v.figures.push_back({JoinPath(d, "velocity_map.png"), "Velocity field in plan view (" + vid.name + ")"});
+    }
   }
   r.sections.push_back(v);
 

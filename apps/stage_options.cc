@@ -5,6 +5,7 @@
 #include "refraction/refraction_stage.h"
 #include "sfm/calibration.h"
 #include "sfm/sfm_pipeline.h"
+#include "velocimetry/lspiv_stage.h"
 #include "velocimetry/ptv_stage.h"
 
 namespace rivermetry {
@@ -27,6 +28,7 @@ const std::vector<StageOptionsSpec>& StageOptionsSpecs() {
       Spec<SurfaceStageOptions>("surface", "surface", "SurfaceStageOptions"),
       Spec<SectionStageOptions>("section", "sections", "SectionStageOptions"),
       Spec<PtvStageOptions>("ptv", "ptv", "PtvStageOptions"),
+      Spec<LspivStageOptions>("lspiv", "lspiv", "LspivStageOptions"),
       Spec<discharge::DischargeOptions>("discharge", "discharge", "discharge::DischargeOptions"),
       Spec<CalibrateStageOptions>("calibrate", "", "CalibrateStageOptions"),
   };

@@ -1,5 +1,6 @@
 // DEM building, gap filling, sampling, ray intersection and GeoTIFF I/O (GDAL only in this file).
 #include "bathymetry/surface.h"
+#include "bathymetry/geotiff.h"
 
 #include <algorithm>
 #include <cmath>
@@ -308,41 +309,21 @@ bool IntersectRayDem(const Dem& dem, const Ray& ray, double max_distance_m, Eige
 void WriteDemGeoTiff(const std::string& path, const Dem& dem) {
   if (dem.cols <= 0 || dem.rows <= 0 || dem.z.size() != static_cast<size_t>(dem.cols) * dem.rows)
     ThrowInput("{}: DEM to write is empty or inconsistent ({} x {})", path, dem.cols, dem.rows);
-  GDALAllRegister();
-  OGRSpatialReference srs;
-  if (dem.epsg > 0 && srs.importFromEPSG(dem.epsg) != OGRERR_NONE)
-    ThrowInput("{}: unknown CRS EPSG:{} ({})", path, dem.epsg, GdalMessage());
-  GDALDriver* drv = GetGDALDriverManager()->GetDriverByName("GTiff");
-  if (!drv) ThrowProcessing("GDAL has no GTiff driver");
-  AtomicFile file(path);
-  char** opts = nullptr;
-  opts = CSLSetNameValue(opts, "COMPRESS", "DEFLATE");
-  opts = CSLSetNameValue(opts, "TILED", "YES");
-  GDALDataset* ds = drv->Create(file.temp_path().c_str(), dem.cols, dem.rows, 2, GDT_Float32, opts);
-  CSLDestroy(opts);
-  if (!ds) ThrowInput("{}: cannot create GeoTIFF ({})", path, GdalMessage());
-  double gt[6] = {dem.x_min, dem.cell_size_m, 0.0, dem.y_max, 0.0, -dem.cell_size_m};
-  ds->SetGeoTransform(gt);
-  if (dem.epsg > 0) ds->SetSpatialRef(&srs);
-  GDALRasterBand* b1 = ds->GetRasterBand(1);
-  GDALRasterBand* b2 = ds->GetRasterBand(2);
-  b1->SetDescription("elevation_m");
-  b1->SetNoDataValue(kNoData);
-  b2->SetDescription("mask (0 empty, 1 measured, 2 filled)");
-  std::vector<float> row(dem.cols), mrow(dem.cols);
-  CPLErr err = CE_None;
-  for (int r = 0; r < dem.rows && err == CE_None; ++r) {
-    for (int c = 0; c < dem.cols; ++c) {
-      const size_t k = dem.Index(c, r);
-      row[c] = dem.mask[k] != 0 ? static_cast<float>(dem.z[k]) : kNoData;
-      mrow[c] = dem.mask[k];
-    }
-    err = b1->RasterIO(GF_Write, 0, r, dem.cols, 1, row.data(), dem.cols, 1, GDT_Float32, 0, 0);
-    if (err == CE_None) err = b2->RasterIO(GF_Write, 0, r, dem.cols, 1, mrow.data(), dem.cols, 1, GDT_Float32, 0, 0);
+  GeoRaster r;
+  r.x_min = dem.x_min;
+  r.y_max = dem.y_max;
+  r.cell_size_m = dem.cell_size_m;
+  r.cols = dem.cols;
+  r.rows = dem.rows;
+  r.epsg = dem.epsg;
+  GeoRasterBand z{"elevation_m", std::vector<float>(dem.z.size()), true, kNoData};
+  GeoRasterBand m{"mask (0 empty, 1 measured, 2 filled)", std::vector<float>(dem.z.size())};
+  for (size_t k = 0; k < dem.z.size(); ++k) {
+    z.values[k] = dem.mask[k] != 0 ? static_cast<float>(dem.z[k]) : kNoData;
+    m.values[k] = dem.mask[k];
   }
-  GDALClose(ds);
-  if (err != CE_None) ThrowProcessing("{}: writing the GeoTIFF failed ({})", path, GdalMessage());
-  file.Commit();
+  r.bands = {std::move(z), std::move(m)};
+  WriteGeoTiff(path, r);
 }
 
 Dem ReadDemGeoTiff(const std::string& path) {

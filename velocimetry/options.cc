@@ -4,6 +4,9 @@
 #include "core/options.h"
 #include "velocimetry/coregistration.h"
 #include "velocimetry/frame_source.h"
+#include "velocimetry/lspiv.h"
+#include "velocimetry/lspiv_stage.h"
+#include "velocimetry/ortho.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/ptv_stage.h"
 #include "velocimetry/resection.h"
@@ -150,6 +153,52 @@ void DescribeOptions(OptionGroup g, ResectionOptions& o) {
 
 void DescribeOptions(OptionGroup g, PtvStageOptions& o) {
   DescribeOptions(g, o.ptv);
+  DescribeOptions(g.Sub("mask", "mask-"), o.mask);
+  DescribeOptions(g.Sub("resection", "resection-"), o.resection);
+}
+
+void DescribeOptions(OptionGroup g, OrthoOptions& o) {
+  g.Add("cell_size_m", &o.cell_size_m, "ortho grid spacing on the water, m (0: the water pixels' median footprint)");
+  g.Add("max_incidence_deg", &o.max_incidence_deg, "water pixels whose ray is flatter to the normal are left out, deg");
+  g.Add("max_cells", &o.max_cells, "a larger ortho grid is an input error (memory guard)");
+  g.Add("bounds", &o.bounds, "ortho extent x_min, y_min, x_max, y_max in world (default: the mask's footprint)");
+}
+
+void DescribeOptions(OptionGroup g, LspivOptions& o) {
+  DescribeOptions(g.Sub("frames"), o.frames);
+  DescribeOptions(g.Sub("ortho", "ortho-"), o.ortho);
+  g.Add("window_px", &o.window_px, "interrogation area, ortho cells").Flag("window");
+  g.Add("overlap", &o.overlap, "overlap of neighbouring windows (0 .. 0.9)");
+  g.Add("search_margin_px", &o.search_margin_px, "pass 1: search area beyond the window on each side, cells");
+  g.Add("refine_margin_px", &o.refine_margin_px, "pass 2: margin around the predicted displacement, cells");
+  g.Add("frame_step", &o.frame_step, "frames between the two images of a pair (0: automatic)");
+  g.Add("target_displacement_px", &o.target_displacement_px, "automatic frame step: texture displacement aimed at, cells");
+  g.Add("max_frame_step", &o.max_frame_step, "automatic frame step: at most this");
+  g.Add("predictor_pairs", &o.predictor_pairs, "pass 1 (predictor): frame pairs spread over the clip");
+  g.AddChoice("mode", &o.mode, {"ensemble", "pairs"},
+              "ensemble correlation over all pairs, or the median of per-pair vectors");
+  g.Add("min_valid_fraction", &o.min_valid_fraction, "water fraction of a window needed");
+  g.AddChoice("background", &o.background, {"auto", "on", "off"},
+              "temporal median background removal (auto: on for a fixed camera)");
+  g.Add("background_frames", &o.background_frames, "frames in the background median (spread over the clip)");
+  g.Add("min_peak_ratio", &o.min_peak_ratio, "validation: primary / secondary correlation peak at least");
+  g.Add("min_correlation", &o.min_correlation, "validation: normalised correlation at the peak at least");
+  g.Add("median_test_threshold", &o.median_test_threshold, "validation: normalised median test threshold");
+  g.Add("median_test_epsilon_px", &o.median_test_epsilon_px, "validation: normalised median test noise level, cells");
+  g.Add("min_speed_m_s", &o.min_speed_m_s, "validation: slower vectors are rejected, m/s");
+  g.Add("max_speed_m_s", &o.max_speed_m_s, "validation: faster vectors are rejected, m/s");
+  g.Add("main_direction_deg", &o.main_direction_deg,
+        "flow direction, deg clockwise from north (< 0: the vectors' median direction)");
+  g.Add("max_direction_deviation_deg", &o.max_direction_deviation_deg,
+        "validation: deviation from the main flow direction at most, deg");
+  g.Add("coregister", &o.coregister, "co-register every frame to the first one (moving camera)");
+  DescribeOptions(g.Sub("coregistration", "coreg-"), o.coregistration);
+  g.Add("min_registered_fraction", &o.min_registered_fraction, "fewer registered frames is a processing error");
+  g.Add("max_memory_mb", &o.max_memory_mb, "ortho frames kept in memory at most, MB");
+}
+
+void DescribeOptions(OptionGroup g, LspivStageOptions& o) {
+  DescribeOptions(g, o.lspiv);
   DescribeOptions(g.Sub("mask", "mask-"), o.mask);
   DescribeOptions(g.Sub("resection", "resection-"), o.resection);
 }

@@ -4,7 +4,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include <algorithm>
+
 #include "core/camera.h"
+#include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
@@ -185,27 +188,31 @@ PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& opti
 }
 
 void MergeVelocityFiles(const std::vector<std::string>& files, const std::string& out) {
-  std::string merged, header;
-  for (const auto& f : files) {
-    std::ifstream in(f);
-    if (!in) ThrowProcessing("{}: cannot be read", f);
-    std::string line;
-    bool first = true;
-    while (std::getline(in, line)) {
-      if (first) {
-        first = false;
-        if (header.empty()) {
-          header = line;
-          merged += line + "\n";
-        } else if (line != header) {
-          ThrowProcessing("{}: header differs from the other videos' velocities.csv", f);
-        }
-        continue;
-      }
-      if (!line.empty()) merged += line + "\n";
+  // The columns every file has, in the first file's order (videos measured by different methods share the
+  // contract's columns: X, Y, Z, vx_m_s, vy_m_s, speed_m_s, direction_deg, status).
+  std::vector<CsvTable> tables;
+  for (const auto& f : files) tables.push_back(CsvTable::Read(f));
+  if (tables.empty()) ThrowProcessing("{}: no velocity file to merge", out);
+  std::vector<std::string> columns;
+  for (const std::string& c : tables.front().header()) {
+    bool everywhere = true;
+    for (const CsvTable& t : tables) everywhere = everywhere && t.Find(c) >= 0;
+    if (everywhere) columns.push_back(c);
+  }
+  for (const char* c : {"X", "Y", "vx_m_s", "vy_m_s", "status"})
+    if (std::find(columns.begin(), columns.end(), c) == columns.end())
+      ThrowProcessing("{}: the velocity files do not all have the column '{}'", out, c);
+  std::vector<std::vector<std::string>> rows;
+  for (const CsvTable& t : tables) {
+    std::vector<int> idx;
+    for (const auto& c : columns) idx.push_back(t.Find(c));
+    for (size_t r = 0; r < t.rows(); ++r) {
+      std::vector<std::string> row;
+      for (int i : idx) row.push_back(t.Cell(r, i));
+      rows.push_back(std::move(row));
     }
   }
-  WriteFileAtomic(out, merged);
+  WriteCsv(out, columns, rows);
 }
 
 }  // namespace rivermetry

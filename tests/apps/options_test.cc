@@ -170,7 +170,7 @@ const YAML::Node& BlockOf(const Project& p, const std::string& block) {
   static const std::map<std::string, YAML::Node Project::*> members = {
       {"sfm", &Project::sfm},         {"water_level", &Project::water_level}, {"refraction", &Project::refraction},
       {"surface", &Project::surface}, {"sections", &Project::sections_options}, {"ptv", &Project::ptv},
-      {"discharge", &Project::discharge}};
+      {"lspiv", &Project::lspiv},     {"stiv", &Project::stiv},               {"discharge", &Project::discharge}};
   return p.*members.at(block);
 }
 

@@ -66,43 +66,18 @@ cv::Mat Enhanced(const cv::Mat& frame, const cv::Mat& background) {
 // Copies the rectangle `r` of `img` (may reach outside) into `out` at (ox, oy), mean removed and scaled to unit
 // energy over the water cells; other cells 0. Returns the energy before scaling (0: no texture).
 double PlaceNormalized(const cv::Mat& img, const cv::Mat& valid, const cv::Rect& r, cv::Mat& out, int ox, int oy) {
-  double sum = 0;
-  int n = 0;
-  for (int y = 0; y < r.height; ++y) {
-    const int iy = r.y + y;
-    if (iy < 0 || iy >= img.rows) continue;
-    const float* p = img.ptr<float>(iy);
-    const uint8_t* v = valid.ptr<uint8_t>(iy);
-    for (int x = 0; x < r.width; ++x) {
-      const int ix = r.x + x;
-      if (ix < 0 || ix >= img.cols || !v[ix]) continue;
-      sum += p[ix];
-      ++n;
-    }
-  }
+  const cv::Rect inside = r & cv::Rect(0, 0, img.cols, img.rows);
+  if (inside.area() < 4) return 0;
+  const cv::Mat src = img(inside), m = valid(inside);
+  cv::Mat dst = out(cv::Rect(ox + inside.x - r.x, oy + inside.y - r.y, inside.width, inside.height));
+  const int n = cv::countNonZero(m);
   if (n < 4) return 0;
-  const double mean = sum / n;
-  double e = 0;
-  for (int y = 0; y < r.height; ++y) {
-    const int iy = r.y + y;
-    float* o = out.ptr<float>(oy + y) + ox;
-    if (iy < 0 || iy >= img.rows) continue;
-    const float* p = img.ptr<float>(iy);
-    const uint8_t* v = valid.ptr<uint8_t>(iy);
-    for (int x = 0; x < r.width; ++x) {
-      const int ix = r.x + x;
-      if (ix < 0 || ix >= img.cols || !v[ix]) continue;
-      const double d = p[ix] - mean;
-      o[x] = float(d);
-      e += d * d;
-    }
-  }
+  const bool all_valid = n == inside.area();
+  const double mean = all_valid ? cv::mean(src)[0] : cv::mean(src, m)[0];
+  cv::subtract(src, cv::Scalar(mean), dst, all_valid ? cv::noArray() : m);  // invalid cells stay 0
+  const double e = dst.dot(dst);
   if (e <= 1e-9) return 0;
-  const double s = 1.0 / std::sqrt(e);
-  for (int y = 0; y < r.height; ++y) {
-    float* o = out.ptr<float>(oy + y) + ox;
-    for (int x = 0; x < r.width; ++x) o[x] = float(o[x] * s);
-  }
+  dst *= 1.0 / std::sqrt(e);
   return e;
 }
 
@@ -174,12 +149,15 @@ class Correlator {
   // Normalised cross-spectrum of one window (CCS packed, N x N); false when either side has no texture.
   bool Spectrum(const cv::Mat& a, const cv::Mat& b, const cv::Mat& valid, const Window& w,
                 const Eigen::Vector2i& shift, cv::Mat* spectrum) const {
-    cv::Mat pa = cv::Mat::zeros(N_, N_, CV_32F), pb = cv::Mat::zeros(N_, N_, CV_32F);
+    thread_local cv::Mat pa, pb, fa, fb;
+    pa.create(N_, N_, CV_32F);
+    pb.create(N_, N_, CV_32F);
+    pa.setTo(0);
+    pb.setTo(0);
     const int S = W_ + 2 * M_;
     if (PlaceNormalized(a, valid, cv::Rect(w.x0, w.y0, W_, W_), pa, M_, M_) <= 0) return false;
     if (PlaceNormalized(b, valid, cv::Rect(w.x0 - M_ + shift.x(), w.y0 - M_ + shift.y(), S, S), pb, 0, 0) <= 0)
       return false;
-    cv::Mat fa, fb;
     cv::dft(pa, fa, 0, W_ + M_);
     cv::dft(pb, fb, 0, S);
     cv::mulSpectrums(fb, fa, *spectrum, 0, true);  // FB * conj(FA): c(d) = sum A(x) B(x + d)

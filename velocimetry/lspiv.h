@@ -48,7 +48,7 @@ struct LspivOptions {
   int frame_step = 0;                   // frames between the two images of a pair; 0: automatic (target displacement)
   double target_displacement_px = 6;    // frame_step 0: the step moving the median texture by about this
   int max_frame_step = 12;              // frame_step 0: at most this
-  int predictor_pairs = 40;             // pass 1 uses this many pairs spread over the clip
+  int predictor_pairs = 20;             // pass 1 uses this many pairs spread over the clip
   std::string mode = "ensemble";        // ensemble (correlation planes summed over the pairs) or pairs (median of per-pair vectors)
   double min_valid_fraction = 0.7;      // of a window's cells that must be water
   // Background: the per-cell temporal median of `background_frames` ortho frames spread over the clip is

@@ -1,4 +1,4 @@
-// `rivermetry simulate --preset small|reach --out DIR [--seed N]`: the virtual river survey with exact
+// `rivermetry simulate --preset small|reach|texture --out DIR [--seed N]`: the virtual river survey with exact
 // truth (photos, GCPs, GNSS, water lines, videos, truth.json). See simulation/survey.h, docs/simulation.md.
 #include <iostream>
 #include <memory>
@@ -23,9 +23,13 @@ void SetupSimulate(CLI::App* sub) {
     double water_level_m = 0;
     double discharge_m3s = 0;
     double duration_s = 0;
+    std::string video_content;
+    double texture_renewal_s = 0;
   };
   auto a = std::make_shared<Args>();
-  sub->add_option("--preset", a->preset, "small (tests, < 1 min) or reach (demo, ~1 cm GSD, 1080p video)")
+  sub->add_option("--preset", a->preset,
+                  "small (tests, < 1 min), reach (demo, ~1 cm GSD, 1080p video) or texture (small photos, 4 s "
+                  "1080p texture-only videos without particles, for LSPIV/STIV)")
       ->capture_default_str();
   sub->add_option("--out", a->out, "output directory")->required();
   sub->add_option("--seed", a->seed, "random seed (same seed, same bytes)")->capture_default_str();
@@ -34,7 +38,11 @@ void SetupSimulate(CLI::App* sub) {
   CLI::Option* level = sub->add_option("--water-level", a->water_level_m, "override the water level (m)");
   CLI::Option* discharge = sub->add_option("--discharge", a->discharge_m3s, "override the true discharge (m^3/s)");
   CLI::Option* duration = sub->add_option("--duration", a->duration_s, "override the video duration (s)");
-  sub->callback([a, level, discharge, duration]() {
+  CLI::Option* content = sub->add_option("--video-content", a->video_content,
+                                         "particles (PTV videos) or texture (texture-only water, no particles)");
+  CLI::Option* renewal = sub->add_option("--texture-renewal-s", a->texture_renewal_s,
+                                         "texture-only water: time over which the texture is renewed (s)");
+  sub->callback([a, level, discharge, duration, content, renewal]() {
     SurveyOptions o = SurveyPreset(a->preset);
     o.seed = a->seed;
     o.videos = !a->no_video;
@@ -43,6 +51,11 @@ void SetupSimulate(CLI::App* sub) {
     if (level->count()) o.scene.water_level_m = a->water_level_m;
     if (discharge->count()) o.scene.discharge_m3s = a->discharge_m3s;
     if (duration->count()) o.video.duration_s = a->duration_s;
+    if (content->count()) {
+      o.video.content = a->video_content;
+      if (o.video.content == "texture") o.video.particles.count = 0;
+    }
+    if (renewal->count()) o.video.texture.renewal_s = a->texture_renewal_s;
     const SurveyReport r = GenerateSurvey(o, a->out);
     std::cout << fmt::format(
         "simulate: preset {} -> {}: {} photos ({:.2f} Mpixel/s), {} GCP and {} water-line observations, "

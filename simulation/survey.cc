@@ -232,7 +232,19 @@ SurveyOptions SurveyPreset(const std::string& name) {
     o.video.particles.radius_max_m = 0.06;
     return o;
   }
-  ThrowInput("unknown simulation preset '{}' (known: small, reach)", name);
+  if (name == "texture") {
+    // Texture-only water (no particles) for LSPIV and STIV: the small survey's photos, short 1920x1080
+    // 25 fps clips of both views. Tests set video.duration_s and video.texture.renewal_s as they need.
+    o.video_width = 1920;
+    o.video_height = 1080;
+    o.video_focal_px = 1400.0;
+    o.video.content = "texture";
+    o.video.duration_s = 4.0;
+    o.video.reference_supersampling = 1;
+    o.video.particles.count = 0;
+    return o;
+  }
+  ThrowInput("unknown simulation preset '{}' (known: small, reach, texture)", name);
 }
 
 std::vector<VideoViewOptions> DefaultVideoViews(const VirtualRiver& river, const SurveyOptions& o) {
@@ -274,6 +286,7 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
   o.scene.seed = o.seed;
   o.appearance.seed = o.seed;
   o.video.seed = o.seed;
+  o.video.texture.seed = o.seed;
   o.Check();
   Timer total;
   SurveyReport report;
@@ -456,7 +469,8 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
                             {"gcp_observations", "video_" + v.name + "_gcp_observations.csv"},
                             {"first_frame", "frames/" + v.name + "_0000.png"},
                             {"first_pose", PoseJson(v.cam_from_world.front())},
-                            {"jittered", v.name == "uav"}});
+                            {"jittered", v.name == "uav"},
+                            {"content", o.video.content}});
     }
   }
 
@@ -492,6 +506,20 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
                     {"gcp_coordinates", "exact (sigma columns state 5 mm / 10 mm)"}};
   truth["sections"] = sections;
   truth["videos"] = video_json;
+  if (o.videos) {
+    const WaterTextureOptions& t = o.video.texture;
+    truth["video_content"] = o.video.content;
+    if (o.video.content == "texture")
+      truth["video_texture"] = {
+          {"meaning", "texture-only water moving exactly with the true surface velocity (velocity_grid.csv, "
+                      "VirtualRiver::SurfaceVelocity); no particles, tracks files are header only"},
+          {"renewal_s", t.renewal_s}, {"ripple_contrast", t.ripple_contrast}, {"ripple_scale_m", t.ripple_scale_m},
+          {"foam_coverage", t.foam_coverage}, {"foam_contrast", t.foam_contrast}, {"foam_scale_m", t.foam_scale_m},
+          {"foam_edge", t.foam_edge}, {"standing_ripple_contrast", t.standing_ripple_contrast},
+          {"standing_ripple_scale_m", t.standing_ripple_scale_m}, {"noise_sigma_grey", t.noise_sigma_grey},
+          {"grid_step_m", t.grid_step_m}, {"seed", t.seed}, {"grid_s_range_m", {report.video.texture_s_min_m, report.video.texture_s_max_m}},
+          {"glare_per_s_m2", o.video.glare_per_s_m2}};
+  }
   files["photos"] = "photos/";
   files["survey_camera_opencv"] = "cameras/survey_camera.yaml";
   files["survey_camera_colmap"] = "cameras/survey_cameras.txt";
@@ -525,7 +553,9 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
   eff["video_height"] = o.video_height;
   eff["video_duration_s"] = o.video.duration_s;
   eff["video_frame_rate_hz"] = o.video.frame_rate_hz;
-  eff["particles"] = o.video.particles.count;
+  eff["particles"] = o.video.content == "texture" ? 0 : o.video.particles.count;
+  eff["video_content"] = o.video.content;
+  if (o.video.content == "texture") eff["texture_renewal_s"] = o.video.texture.renewal_s;
   eff["water_level_m"] = o.scene.water_level_m;
   eff["discharge_m3s"] = o.scene.discharge_m3s;
   WriteEffectiveOptions(out_dir, "simulate", eff);

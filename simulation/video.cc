@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -170,6 +171,7 @@ void VideoViewOptions::Check() const {
 }
 
 void VideoOptions::Check() const {
+  RM_CHECK_OPTION(content == "particles" || content == "texture", "video.content (particles or texture)", content);
   RM_CHECK_OPTION(frame_rate_hz > 0 && frame_rate_hz <= 1000, "frame_rate_hz", frame_rate_hz);
   RM_CHECK_OPTION(duration_s > 0 && duration_s <= 3600, "duration_s", duration_s);
   RM_CHECK_OPTION(water_texture_contrast >= 0 && water_texture_contrast < 1, "water_texture_contrast",
@@ -181,6 +183,11 @@ void VideoOptions::Check() const {
                   reference_supersampling);
   RM_CHECK_OPTION(threads >= 1 && threads <= 256, "threads", threads);
   particles.Check();
+  if (content == "texture") {
+    texture.Check();
+    RM_CHECK_OPTION(texture.renewal_s >= 2.0 / frame_rate_hz, "texture.renewal_s (at least two frame intervals)",
+                    texture.renewal_s);
+  }
 }
 
 ParticleSystem::ParticleSystem(const VirtualRiver& river, const ParticleOptions& options, uint64_t seed)
@@ -320,8 +327,49 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
     }
   }
 
+  // ---- Texture-only water: the advected texture over the s range of the water the views see.
+  const bool texture_mode = options.content == "texture";
+  std::unique_ptr<WaterTextureField> texture;
+  if (texture_mode) {
+    double s_lo = std::numeric_limits<double>::infinity(), s_hi = -s_lo;
+    const auto extend = [&](const Eigen::Vector2d& en) {
+      const double s = river.ToRiver(en.x(), en.y()).x();
+      s_lo = std::min(s_lo, s), s_hi = std::max(s_hi, s);
+    };
+    for (const ViewState& st : states) {
+      if (!st.opt.jitter) {
+        for (size_t i = 0; i < st.water.size(); ++i)
+          if (st.water[i]) extend(st.water_en[i]);
+        continue;
+      }
+      // The jittered frames stay inside the wider reference: its water pixels (every 4th) bound them.
+      const Rigid3d wc = st.ref_pose.Inverse();
+      for (int y = 0; y < st.ref_camera.height; y += 4)
+        for (int x = 0; x < st.ref_camera.width; x += 4) {
+          if (!(std::abs(st.ref_z.at<double>(y, x) - level) < 1e-9)) continue;
+          const Eigen::Vector3d d = wc.R() * Eigen::Vector3d((x - st.ref_camera.cx) / st.ref_camera.fx,
+                                                             (y - st.ref_camera.cy) / st.ref_camera.fy, 1.0);
+          if (d.z() >= 0) continue;
+          extend((wc.translation + (level - wc.translation.z()) / d.z() * d).head<2>());
+        }
+    }
+    if (!(s_hi > s_lo)) ThrowProcessing("simulate: no view sees water; the texture-only video would be empty");
+    s_lo = std::max(s_lo, -50.0) - 0.5;
+    s_hi = std::min(s_hi, L + 50.0) + 0.5;
+    texture = std::make_unique<WaterTextureField>(river, options.texture, dt, s_lo, s_hi, options.threads);
+    report.texture_s_min_m = texture->s_min_m();
+    report.texture_s_max_m = texture->s_max_m();
+    report.texture_grid_cells = texture->cells();
+    report.texture_memory_mib = texture->MemoryBytes() / 1048576.0;
+    LogInfo("simulate: texture-only water over s = {:.1f}..{:.1f} m, {} cells of {} m, {:.0f} MiB",
+            report.texture_s_min_m, report.texture_s_max_m, report.texture_grid_cells, options.texture.grid_step_m,
+            report.texture_memory_mib);
+  }
+
   // ---- Frames.
-  ParticleSystem particles(river, options.particles, options.seed);
+  ParticleOptions particle_options = options.particles;
+  if (texture_mode) particle_options.count = 0;
+  ParticleSystem particles(river, particle_options, options.seed);
   std::vector<Glint> glints;
   const double water_area = L * river.options().mean_width_m;
   int64_t max_id = 0;
@@ -403,7 +451,14 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
               bgr = SampleBgr(st.ref_bgr, pr.x(), pr.y());
               if (is_water && river.Depth(en.x(), en.y()) <= 0) is_water = false;
             }
-            if (is_water) {
+            if (is_water && texture_mode) {
+              // Footprint of the pixel on the water: range / (f cos(incidence)) = range^2 / (f height).
+              const double range2 = (Eigen::Vector3d(en.x(), en.y(), level) - center).squaredNorm();
+              const double footprint = range2 / (cam.fx * std::max(1e-6, center.z() - level));
+              double c[3] = {bgr[0], bgr[1], bgr[2]};
+              texture->Shade(texture->At(en.x(), en.y()), footprint, c);
+              bgr = Eigen::Vector3d(c[0], c[1], c[2]);
+            } else if (is_water) {
               const Eigen::Vector2d u = vel.At(en.x(), en.y());
               const Eigen::Vector2d loc(en.x() - river.options().origin_easting_m,
                                         en.y() - river.options().origin_northing_m);
@@ -434,6 +489,26 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
             uint8_t* o = img.ptr<uint8_t>(yy) + 3 * xx;
             for (int c = 0; c < 3; ++c) o[c] = uint8_t(std::lround(o[c] + (255.0 - o[c]) * a));
           }
+      }
+      // Texture mode: sensor noise on every pixel (grey, approximately Gaussian: sum of four uniforms from
+      // one hash of seed, view, frame and pixel, so independent of the thread count).
+      if (texture_mode && options.texture.noise_sigma_grey > 0) {
+        const double sigma = options.texture.noise_sigma_grey;
+        const uint64_t base = (options.texture.seed * 0x9e3779b97f4a7c15ull) ^ (uint64_t(vi) << 56) ^
+                              (uint64_t(frame) * 0xbf58476d1ce4e5b9ull);
+        for (int y = 0; y < cam.height; ++y) {
+          uint8_t* o = img.ptr<uint8_t>(y);
+          for (int x = 0; x < cam.width; ++x) {
+            uint64_t z = base + (uint64_t(y) * cam.width + x) * 0x9e3779b97f4a7c15ull;
+            z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+            z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+            z ^= z >> 31;
+            const double sum = double(z & 0xffff) + double((z >> 16) & 0xffff) + double((z >> 32) & 0xffff) +
+                               double(z >> 48);
+            const double g = (sum / 65535.0 - 2.0) * std::sqrt(3.0);  // unit variance
+            for (int c = 0; c < 3; ++c) o[3 * x + c] = uint8_t(std::lround(std::clamp(o[3 * x + c] + sigma * g, 0.0, 255.0)));
+          }
+        }
       }
       // Particles: anti-aliased discs at the exact projection of their centre.
       for (const ParticleState& p : particles.particles()) {
@@ -488,6 +563,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
       if (frame_callback) frame_callback(int(vi), frame, img);
     }
     particles.Step(dt);
+    if (texture) texture->Advance();
     progress.Update(frame + 1);
   }
 
@@ -528,7 +604,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
     report.views.push_back(vt);
   }
   report.frames = frames;
-  report.particles_total = max_id + 1;
+  report.particles_total = texture_mode ? 0 : max_id + 1;
   report.seconds = timer.Seconds();
   report.frames_per_second = frames * double(views.size()) / std::max(1e-9, report.seconds);
   return report;

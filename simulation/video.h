@@ -21,6 +21,7 @@
 #include "core/geometry.h"
 #include "simulation/render.h"
 #include "simulation/scene.h"
+#include "simulation/water_texture.h"
 
 namespace cv {
 class Mat;
@@ -57,6 +58,9 @@ struct VideoViewOptions {
 };
 
 struct VideoOptions {
+  // "particles": floating particles over a faint moving texture (the PTV videos; unchanged bit for bit);
+  // "texture": texture-only water (no particles, `texture` below; for LSPIV and STIV), sensor noise added.
+  std::string content = "particles";
   double frame_rate_hz = 25.0;        // true frame rate
   double duration_s = 2.5;            // clip length
   double water_texture_contrast = 0.05;  // amplitude of the moving water texture (fraction of intensity)
@@ -65,7 +69,8 @@ struct VideoOptions {
   std::string fourcc = "avc1";        // H.264 through OpenCV/FFmpeg
   int reference_supersampling = 2;    // anti-aliasing of the ray-traced static background
   int threads = 2;
-  ParticleOptions particles;
+  ParticleOptions particles;          // used by content "particles" only (none are drawn in texture mode)
+  WaterTextureOptions texture;        // used by content "texture" only
   uint64_t seed = 1;
   void Check() const;
 };
@@ -116,10 +121,15 @@ struct VideoReport {
   int64_t particles_total = 0;        // distinct particle ids
   double seconds = 0;
   double frames_per_second = 0;       // rendering + encoding rate, frames of all views per second
+  // Texture mode: the advected texture grid (river-frame s range, cells, memory).
+  double texture_s_min_m = 0, texture_s_max_m = 0;
+  int texture_grid_cells = 0;
+  double texture_memory_mib = 0;
 };
 
 // Renders and writes the videos of all views into `out_dir`: video_<name>.mp4, frames/<name>_0000.png
-// (first frame), truth/video_<name>_poses.csv, truth/tracks_<name>.csv (px, py = -1 when not visible),
+// (first frame), truth/video_<name>_poses.csv, truth/tracks_<name>.csv (px, py = -1 when not visible;
+// header only in texture mode: no particles, the truth of the motion is VirtualRiver::SurfaceVelocity),
 // video_<name>_gcp_observations.csv
 // (noise-free GCP pixels in frame 0). `frame_callback(view, frame, bgr)` is called for every rendered frame
 // (tests use it to measure particles without decoding the lossy video); may be empty.

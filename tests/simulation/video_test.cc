@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/csv.h"
+#include "core/error.h"
 #include "core/file_util.h"
 #include "simulation/survey.h"
 #include "tests/test_util.h"
@@ -227,6 +228,136 @@ TEST(ParticleSystem, Rk4StepMatchesFineIntegration) {
   for (int i = 0; i < 40; ++i) fine = ps.Advect(fine, 0.001);
   EXPECT_LT((coarse - fine).norm(), 1e-9);
   EXPECT_GT((coarse - start).norm(), 0.01);
+}
+
+
+// Texture-only clip of both views (no glare, no sensor noise): no particles, and ortho patches of the
+// rendered frames (world grid on the water plane, sampled through each frame's true pose) move at the
+// integrated true velocity: the frame-(k+n) patch around the true end point matches the frame-k patch
+// around the start point (phase correlation residual). The bed seen through the clear water is a static
+// texture as strong as the moving one: it is removed by subtracting the same clip rendered with zero
+// texture contrast (same poses), as the particle tests do with a particle-free rendering.
+TEST(TextureVideo, RenderedTextureMovesAtTheTrueVelocityAndHasNoParticles) {
+  const VirtualRiver river{SceneOptions{}};
+  const Appearance appearance(river, AppearanceOptions{});
+  SurveyOptions so = SurveyPreset("texture");
+  // The 1920x1080 preset's ground sampling (focal 1400 px) on a 640x360 crop of the image centre.
+  so.video_width = 640;
+  so.video_height = 360;
+  VideoOptions vo = so.video;
+  ASSERT_EQ(vo.content, "texture");
+  ASSERT_EQ(so.video_focal_px, 1400.0);
+  vo.duration_s = 0.4;
+  vo.glare_per_s_m2 = 0;
+  vo.texture.noise_sigma_grey = 0;
+  vo.texture.renewal_s = 2.0;
+  const auto views = DefaultVideoViews(river, so);
+  std::vector<std::vector<cv::Mat>> frames(views.size());
+  const std::string dir = testing::TempDir("sim_texture_video");
+  const VideoReport r = RenderVideos(river, appearance, views, vo, dir, [&](int v, int, const cv::Mat& bgr) {
+    cv::Mat g;
+    cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+    g.convertTo(g, CV_64F);
+    frames[v].push_back(g);
+  });
+  VideoOptions flat = vo;
+  flat.texture.ripple_contrast = flat.texture.foam_contrast = flat.texture.standing_ripple_contrast = 0;
+  RenderVideos(river, appearance, views, flat, testing::TempDir("sim_texture_video_flat"),
+               [&](int v, int f, const cv::Mat& bgr) {
+                 cv::Mat g;
+                 cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+                 g.convertTo(g, CV_64F);
+                 frames[v][f] -= g;
+               });
+  EXPECT_EQ(r.particles_total, 0);
+  EXPECT_GT(r.texture_grid_cells, 0);
+  for (const auto& view : views) {
+    const CsvTable tracks = CsvTable::Read(JoinPath(dir, "truth/tracks_" + view.name + ".csv"));
+    EXPECT_EQ(tracks.rows(), 0u) << view.name;
+  }
+  const int k0 = 2, lag = 6;  // 0.24 s
+  const double step = 0.01;
+  const int size = 64;
+  cv::Mat window;
+  cv::createHanningWindow(window, cv::Size(size, size), CV_64F);
+  for (size_t v = 0; v < views.size(); ++v) {
+    const auto poses = ReadFramePoses(JoinPath(dir, "truth/video_" + views[v].name + "_poses.csv"));
+    const auto ortho = [&](int frame, const Eigen::Vector2d& c, cv::Mat* out) {
+      *out = cv::Mat(size, size, CV_64F);
+      for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x) {
+          const Eigen::Vector2d en =
+              c + (x - 0.5 * (size - 1)) * step * river.FlowDirection() + (y - 0.5 * (size - 1)) * step * river.AcrossDirection();
+          Eigen::Vector2d px;
+          if (!ProjectIntoImage(views[v].camera, poses[frame].Apply(Eigen::Vector3d(en.x(), en.y(), river.WaterLevel())), 2, &px))
+            return false;
+          const cv::Mat& img = frames[v][frame];
+          const int i = int(px.x()), j = int(px.y());
+          const double fx = px.x() - i, fy = px.y() - j;
+          out->at<double>(y, x) = (1 - fy) * ((1 - fx) * img.at<double>(j, i) + fx * img.at<double>(j, i + 1)) +
+                                  fy * ((1 - fx) * img.at<double>(j + 1, i) + fx * img.at<double>(j + 1, i + 1));
+        }
+      return true;
+    };
+    int checked = 0;
+    std::vector<double> rel;
+    for (double xi : {0.3, 0.4, 0.5, 0.6, 0.7}) {
+      const double s_m = views[v].jitter ? 20.0 : 21.0;  // where each view looks
+      double lo, hi;
+      river.WaterEdges(s_m, &lo, &hi);
+      const Eigen::Vector2d x0 = river.FromRiver(s_m, lo + xi * (hi - lo));
+      Eigen::Vector2d x1 = x0;
+      ParticleOptions po;
+      po.count = 0;
+      const ParticleSystem ps(river, po, 1);
+      for (int k = 0; k < lag * 10; ++k) x1 = ps.Advect(x1, 0.004);
+      cv::Mat a, b, still;
+      if (!ortho(k0, x0, &a) || !ortho(k0 + lag, x1, &b) || !ortho(k0 + lag, x0, &still)) continue;
+      double response = 0;
+      const cv::Point2d sh = cv::phaseCorrelate(a, b, window, &response);
+      const double residual = step * std::hypot(sh.x, sh.y), moved = (x1 - x0).norm();
+      // A texture that did not move would show the whole displacement as the residual.
+      const cv::Point2d sh_still = cv::phaseCorrelate(a, still, window);
+      std::printf("%s xi %.1f: displacement %.3f m, residual %.4f m (%.2f %%), response %.2f; unmoved patch shift %.3f m\n",
+                  views[v].name.c_str(), xi, moved, residual, 100 * residual / moved, response,
+                  step * std::hypot(sh_still.x, sh_still.y));
+      if (response < 0.3) continue;  // a patch without foam: too little texture for a correlation peak
+      // Sub-pixel phase correlation on 8-bit frames at 1.3-2 cm ground sampling: measured 0.9-2.9 % with one
+      // 9 % patch (uav, xi 0.4); the median is the figure, the maximum a gross-error bound.
+      EXPECT_LT(residual, 0.12 * moved) << views[v].name << " xi " << xi;
+      rel.push_back(residual / moved);
+      ++checked;
+    }
+    ASSERT_GE(checked, 3) << views[v].name;
+    std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
+    EXPECT_LT(rel[rel.size() / 2], 0.03) << views[v].name;
+  }
+}
+
+TEST(TextureVideo, BadContentAndTextureOptionsAreInputErrors) {
+  const auto message = [](const VideoOptions& o) -> std::string {
+    try {
+      o.Check();
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  VideoOptions o = SurveyPreset("texture").video;
+  EXPECT_EQ(message(o), "");
+  o.content = "foam";
+  EXPECT_NE(message(o).find("video.content"), std::string::npos) << message(o);
+  o = SurveyPreset("texture").video;
+  o.texture.renewal_s = 0;
+  EXPECT_NE(message(o).find("texture.renewal_s"), std::string::npos) << message(o);
+  o.texture.renewal_s = 0.05;  // less than two frames at 25 fps
+  EXPECT_NE(message(o).find("texture.renewal_s"), std::string::npos) << message(o);
+  o = SurveyPreset("texture").video;
+  o.texture.ripple_contrast = 2;
+  EXPECT_NE(message(o).find("texture.ripple_contrast"), std::string::npos) << message(o);
+  // The particle videos ignore the texture options.
+  o.content = "particles";
+  EXPECT_EQ(message(o), "");
 }
 
 }  // namespace

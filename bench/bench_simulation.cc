@@ -94,6 +94,23 @@ int main(int argc, char** argv) {
                 "%.2f s CPU\n", so.video_width, so.video_height, r.frames, r.seconds, r.frames_per_second, cpu);
   }
 
+  // Texture-only video at 1920x1080 (the "texture" preset's views), 1 s, frames/s and the texture grid.
+  {
+    SurveyOptions so = SurveyPreset("texture");
+    VideoOptions vo = so.video;
+    vo.duration_s = 1.0;
+    vo.threads = threads;
+    const std::string dir = out + "_texture_video";
+    EnsureDirectory(dir);
+    const std::clock_t cpu0 = std::clock();
+    const VideoReport r = RenderVideos(river, look, DefaultVideoViews(river, so), vo, dir);
+    const double cpu = double(std::clock() - cpu0) / CLOCKS_PER_SEC;
+    std::printf("texture-only video 2 views %dx%d, %d frames each: %.2f s wall including the ray-traced backgrounds "
+                "and the texture grid (s %.1f..%.1f m, %d cells, %.0f MiB), %.2f frames/s, %.2f s CPU, peak memory %.0f MiB\n",
+                so.video_width, so.video_height, r.frames, r.seconds, r.texture_s_min_m, r.texture_s_max_m,
+                r.texture_grid_cells, r.texture_memory_mib, r.frames_per_second, cpu, PeakMemoryMiB());
+  }
+
   if (preset != "none") {
     SurveyOptions o = SurveyPreset(preset);
     o.render.threads = threads;

@@ -8,6 +8,8 @@
 #include "velocimetry/ptv_stage.h"
 #include "velocimetry/resection.h"
 #include "velocimetry/search_mask.h"
+#include "velocimetry/stiv.h"
+#include "velocimetry/stiv_stage.h"
 #include "velocimetry/tracking.h"
 
 namespace rivermetry {
@@ -159,6 +161,55 @@ Json PtvOptions::ToJson() const {
   OptionTable t;
   DescribeOptions(t.Root(), copy);
   return t.ToJson();
+}
+
+}  // namespace rivermetry
+
+// ---- STIV (velocimetry/stiv.h, velocimetry/stiv_stage.h)
+namespace rivermetry {
+
+void DescribeOptions(OptionGroup g, StivOptions& o) {
+  g.Add("lines_csv", &o.lines_csv, "search lines CSV x0,y0,x1,y1[,id] in world metres (instead of stations)");
+  g.Add("section_profile_csv", &o.section_profile_csv,
+        "section profile CSV (sections stage): its first and last point give the section line");
+  g.Add("section_id", &o.section_id, "section of section_profile_csv (empty: its only section)");
+  g.Add("section_line", &o.section_line, "section line x0,y0,x1,y1 in world metres");
+  g.Add("stations", &o.stations, "stations spread evenly on the section line");
+  g.Add("station_spacing_m", &o.station_spacing_m, "one station every this many metres instead, m (0: off)");
+  g.Add("flow_azimuth_deg", &o.flow_azimuth_deg,
+        "direction of the lines at stations, degrees clockwise from north (< 0: the section's normal)");
+  g.Add("line_length_m", &o.line_length_m, "length of a search line at a station, m");
+  g.Add("sample_spacing_m", &o.sample_spacing_m,
+        "spacing of the samples along a line, m (0: the image's finest ground sampling along it)");
+  g.Add("max_samples", &o.max_samples, "samples per line at most");
+  g.Add("min_inside_fraction", &o.min_inside_fraction,
+        "fraction of a line's samples that must lie in the image and the water mask");
+  g.Add("max_incidence_deg", &o.max_incidence_deg, "rays flatter than this to the water's normal count as outside");
+  g.Add("max_sti_frames", &o.max_sti_frames, "frames per space-time image at most (the rest is not read)");
+  g.Add("min_frames", &o.min_frames, "usable frames needed");
+  g.Add("remove_temporal_mean", &o.remove_temporal_mean, "subtract each STI column's mean over time");
+  g.Add("remove_row_mean", &o.remove_row_mean, "subtract each STI row's mean (exposure changes)");
+  g.AddChoice("method", &o.method, {"tensor", "fft"},
+              "texture orientation: structure tensor, or the 2-D FFT spectrum's principal direction")
+      .Flag("stiv-method");
+  g.Add("smoothing_px", &o.smoothing_px, "Gaussian sigma on the STI before gradients, STI pixels");
+  g.Add("min_coherence", &o.min_coherence, "structure-tensor coherence below this: low_coherence");
+  g.Add("min_texture_std", &o.min_texture_std, "grey-level std of the filtered STI below this: no_texture");
+  g.Add("max_saturated_fraction", &o.max_saturated_fraction,
+        "fraction of samples at <= 2 or >= 253 grey above this: saturated");
+  g.Add("min_speed_m_s", &o.min_speed_m_s, "speed below this: speed_limits, m/s");
+  g.Add("max_speed_m_s", &o.max_speed_m_s, "speed above this: speed_limits, m/s");
+  g.Add("min_registered_fraction", &o.min_registered_fraction,
+        "moving camera: fraction of frames with a homography or pose needed");
+}
+
+void DescribeOptions(OptionGroup g, StivStageOptions& o) {
+  DescribeOptions(g, o.stiv);
+  DescribeOptions(g.Sub("frames"), o.frames);
+  DescribeOptions(g.Sub("mask", "mask-"), o.mask);
+  DescribeOptions(g.Sub("resection", "resection-"), o.resection);
+  g.Add("coregister", &o.coregister, "co-register every frame to the first one (moving camera)");
+  DescribeOptions(g.Sub("coregistration", "coreg-"), o.coregistration);
 }
 
 }  // namespace rivermetry

@@ -6,6 +6,7 @@
 #include "sfm/calibration.h"
 #include "sfm/sfm_pipeline.h"
 #include "velocimetry/ptv_stage.h"
+#include "velocimetry/stiv_stage.h"
 
 namespace rivermetry {
 namespace {
@@ -27,6 +28,7 @@ const std::vector<StageOptionsSpec>& StageOptionsSpecs() {
       Spec<SurfaceStageOptions>("surface", "surface", "SurfaceStageOptions"),
       Spec<SectionStageOptions>("section", "sections", "SectionStageOptions"),
       Spec<PtvStageOptions>("ptv", "ptv", "PtvStageOptions"),
+      Spec<StivStageOptions>("stiv", "", "StivStageOptions"),  // `run` block: with the method choice
       Spec<discharge::DischargeOptions>("discharge", "discharge", "discharge::DischargeOptions"),
       Spec<CalibrateStageOptions>("calibrate", "", "CalibrateStageOptions"),
   };

@@ -688,7 +688,7 @@ cv::Mat LinesPicture(const StivResult& res) {
   }
   Label(img, fmt::format("STIV: {} lines, {} kept (green; red: rejected, with the reason)", res.report.lines,
                          res.report.kept),
-        cv::Point(20, 40), 1.0);
+        cv::Point(20, 40), std::max(0.45, img.cols / 1900.0));
   return img;
 }
 

@@ -319,7 +319,7 @@ TEST(Stiv, VelocityAtEveryStationWithinOnePercentOfTheTrueField) {
                    l.orientation.coherence, l.orientation.column_factor, l.orientation.row_factor, l.spacing_m,
                    l.samples, l.orientation.slope_px);
       EXPECT_EQ(l.status, "kept");
-      // Speed, sign and direction. Measured: fft within 0.9 %, tensor within 0.7 % but 2.4 % on the farthest line
+      // Speed, sign and direction. Measured: fft within 0.9 %, tensor within 0.9 % but 2.4 % on the farthest line
       // (3 cm ground sampling, texture of 4 cm: the pixel grid shows in the STI's fine gradients).
       const double tolerance = method == "fft" ? 0.01 : (l.line.id == 6 ? 0.03 : 0.01);
       EXPECT_LT((l.velocity_m_s - truth).norm(), tolerance * truth.norm());

@@ -7,6 +7,7 @@
 #include "sfm/sfm_pipeline.h"
 #include "velocimetry/lspiv_stage.h"
 #include "velocimetry/ptv_stage.h"
+#include "velocimetry/stiv_stage.h"
 
 namespace rivermetry {
 namespace {
@@ -29,6 +30,7 @@ const std::vector<StageOptionsSpec>& StageOptionsSpecs() {
       Spec<SectionStageOptions>("section", "sections", "SectionStageOptions"),
       Spec<PtvStageOptions>("ptv", "ptv", "PtvStageOptions"),
       Spec<LspivStageOptions>("lspiv", "lspiv", "LspivStageOptions"),
+      Spec<StivStageOptions>("stiv", "stiv", "StivStageOptions"),
       Spec<discharge::DischargeOptions>("discharge", "discharge", "discharge::DischargeOptions"),
       Spec<CalibrateStageOptions>("calibrate", "", "CalibrateStageOptions"),
   };

@@ -149,6 +149,17 @@ void DescribeOptions(OptionGroup g, ResectionOptions& o) {
   g.Add("pixel_sigma_px", &o.pixel_sigma_px, "resection: a-priori image measurement sigma, px");
   g.Add("reject_outliers", &o.reject_outliers, "resection: robust rejection of bad GCPs")
       .FlagSetsFalse("keep-all-gcps");
+  DescribeOptions(g.Sub("planar", "planar-"), o.planar);
+}
+
+void DescribeOptions(OptionGroup g, PlanarPoseOptions& o) {
+  g.Add("max_off_plane_m", &o.max_off_plane_m, "planar pose: GCP distance from the GCPs' best-fit plane allowed, m");
+  g.Add("max_focal_rel_std", &o.max_focal_rel_std,
+        "planar pose: focal std / focal above this means the GCPs do not determine the focal");
+  g.Add("max_homography_condition", &o.max_homography_condition,
+        "planar pose: condition number of the normalised DLT homography allowed");
+  g.Add("estimate_k1", &o.estimate_k1, "planar pose: also estimate the radial distortion k1");
+  g.Add("min_gcps_for_k1", &o.min_gcps_for_k1, "planar pose: GCPs needed to estimate k1");
 }
 
 void DescribeOptions(OptionGroup g, PtvStageOptions& o) {

@@ -23,6 +23,15 @@ void ResectionOptions::Check() const {
   RM_CHECK_OPTION(max_rms_px > 0, "resection.max_rms_px", max_rms_px);
   RM_CHECK_OPTION(huber_px > 0, "resection.huber_px", huber_px);
   RM_CHECK_OPTION(pixel_sigma_px > 0, "resection.pixel_sigma_px", pixel_sigma_px);
+  planar.Check();
+}
+
+void PlanarPoseOptions::Check() const {
+  RM_CHECK_OPTION(max_off_plane_m > 0, "resection.planar.max_off_plane_m", max_off_plane_m);
+  RM_CHECK_OPTION(max_focal_rel_std > 0, "resection.planar.max_focal_rel_std", max_focal_rel_std);
+  RM_CHECK_OPTION(max_homography_condition > 1, "resection.planar.max_homography_condition",
+                  max_homography_condition);
+  RM_CHECK_OPTION(min_gcps_for_k1 >= 5, "resection.planar.min_gcps_for_k1", min_gcps_for_k1);
 }
 
 namespace {

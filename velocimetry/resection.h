@@ -35,6 +35,19 @@ struct GcpPixel {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // in the original (distorted) image
 };
 
+// The planar pose's own gates (velocimetry/planar_pose.h: GCPs on one plane, focal estimated); the shared
+// gates (GCP count, spreads, outliers, RMS, Huber, pixel sigma) are ResectionOptions' own.
+struct PlanarPoseOptions {
+  double max_off_plane_m = 0.05;      // a GCP farther than this from the GCPs' best-fit plane is an InputError
+  double max_focal_rel_std = 0.05;    // focal std / focal above this: the GCPs do not determine the focal
+  double max_homography_condition = 1e6;  // condition number of the (normalised) DLT homography allowed
+  bool estimate_k1 = false;           // also estimate the radial distortion k1 (needs min_gcps_for_k1 GCPs)
+  int min_gcps_for_k1 = 6;            // GCPs needed to estimate k1 (8 unknowns: redundancy >= 4)
+  void Check() const;
+};
+// Its fields (velocimetry/options.cc), under `resection.planar.*`.
+void DescribeOptions(OptionGroup g, PlanarPoseOptions& o);
+
 struct ResectionOptions {
   int min_gcps = 4;                      // fewer GCPs is an InputError (4 is the least that can be checked)
   double min_spread_ratio = 0.02;        // world point spread: 2nd / 1st principal extent (collinearity gate)
@@ -45,6 +58,7 @@ struct ResectionOptions {
   double huber_px = 2.0;                 // Huber loss scale in the refinement
   double pixel_sigma_px = 1.0;           // a-priori image measurement sigma (used when redundancy < 2)
   bool reject_outliers = true;           // robust rejection of bad GCPs
+  PlanarPoseOptions planar;              // with intrinsics = estimate (planar pose, velocimetry/planar_pose.h)
   void Check() const;
 };
 // Its fields for the CLI, the project file and options.json (velocimetry/options.cc).

@@ -1,8 +1,8 @@
 // `rivermetry ptv` — particle tracking velocimetry on a river video (the FlowVelo workflow): pose by
 // resection from GCPs (or a given pose), search mask (surface mesh/cloud clipped at the water level, a
 // water polygon or a mask image), detection + NCC tracking in the original frames, filters, georeferencing
-// on the water plane. Writes tracks (CSV, GeoJSON), velocities, pictures, summary.json, resection.json and
-// options.json into --out.
+// on the water plane. Writes tracks (CSV, GeoJSON), velocities, pictures, summary.json, resection.json (or
+// planar_pose.json with --intrinsics estimate) and options.json into --out.
 #include <iostream>
 #include <memory>
 

@@ -10,6 +10,9 @@ void AddVideoInputFlags(CLI::App* sub, PtvStageInputs* in, std::string* out_dir)
   sub->add_option("--video", in->video, "river video (or a folder of frames)")->required();
   sub->add_option("--out", *out_dir, "output directory")->required();
   sub->add_option("--camera", in->camera_file, "camera file (OpenCV YAML, interior orientation YAML, COLMAP line)");
+  sub->add_option("--intrinsics", in->intrinsics,
+                  "given: the camera's; estimate: focal and pose from >= 4 GCPs on the water surface (planar pose, "
+                  "--camera optional)");
   sub->add_option("--pyorc-config", in->pyorc_config, "pyorc camera configuration JSON (camera, GCPs, z_0, bbox, crs)");
   sub->add_option("--gcps", in->gcps_csv, "GCP CSV id,X,Y,Z (with --gcp-pixels)");
   sub->add_option("--gcp-pixels", in->gcp_pixels_csv, "GCP pixels CSV image,id,x,y in the first used frame");

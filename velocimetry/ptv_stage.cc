@@ -13,6 +13,7 @@
 #include "core/log.h"
 #include "core/ply.h"
 #include "core/water_level_file.h"
+#include "velocimetry/frame_source.h"
 #include "velocimetry/ptv_io.h"
 #include "velocimetry/pyorc_config.h"
 
@@ -62,9 +63,30 @@ ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageI
   const bool has_pyorc = !in.pyorc_config.empty();
   if (has_pyorc) pyorc = ReadPyorcCameraConfig(in.pyorc_config);
   r.crs = in.crs.empty() ? pyorc.crs : in.crs;
+  if (in.intrinsics != "given" && in.intrinsics != "estimate")
+    ThrowInput("{}: intrinsics = '{}' (one of: given, estimate)", who, in.intrinsics);
+  const bool estimate_intrinsics = in.intrinsics == "estimate";
+  PlanarCameraPrior prior;
   if (!in.camera_file.empty()) pin.camera = ReadCameraFile(in.camera_file);
   else if (has_pyorc) pin.camera = pyorc.camera;
-  else ThrowInput("{}: no camera: give a camera file or a pyorc configuration", who);
+  else if (!estimate_intrinsics)
+    ThrowInput("{}: no camera: give a camera file or a pyorc configuration (or intrinsics = estimate with GCPs on "
+               "the water surface)",
+               who);
+  if (estimate_intrinsics) {
+    if (!in.camera_file.empty()) prior = PlanarCameraPrior::FromCamera(pin.camera, in.camera_file);
+    else if (has_pyorc) prior = PlanarCameraPrior::FromCamera(pin.camera, in.pyorc_config);
+    else {  // the frame size is all that is known
+      FrameSourceOptions fo;
+      fo.path = in.video;
+      fo.frame_rate_override_hz = 1;  // the size only: no frame rate needed
+      fo.max_frames = 2;  // (the least the options allow)
+      fo.queue_frames = 1;
+      fo.keep_first_color = false;
+      const FrameSource probe(fo);
+      prior = PlanarCameraPrior::ImageSizeOnly(probe.width(), probe.height());
+    }
+  }
 
   double level = in.water_level_m;
   std::string level_source = "given";
@@ -96,6 +118,9 @@ ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageI
     ThrowInput("{}: no pose: give a pose JSON, GCPs with their pixels, a pyorc config with GCPs, or per-frame poses",
                who);
   }
+  if (estimate_intrinsics && gcps.empty())
+    ThrowInput("{}: intrinsics = estimate needs GCPs on the water surface with their pixels (--gcps, --gcp-pixels{})",
+               who, in.pose_json.empty() ? "" : "), not a given pose (" + in.pose_json);
   if (!in.poses_csv.empty()) pin.cam_from_world_per_frame = ReadPosesCsv(in.poses_csv);
   if (pose_source.empty()) {
     if (!pin.cam_from_world_per_frame.count(first_frame))
@@ -118,7 +143,25 @@ ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageI
   extra["water_level_m"] = level;
   extra["water_level_source"] = level_source;
   extra["pose"] = pose_source;
-  if (!gcps.empty()) {
+  if (estimate_intrinsics) {
+    r.planar_pose = EstimatePlanarPose(prior, gcps, resection_options);
+    r.planar = true;
+    const PlanarPoseReport& pp = r.planar_pose;
+    pin.camera = pp.camera;
+    pin.cam_from_world = pp.cam_from_world;
+    extra["pose"] = "planar pose (" + pose_source + " on one plane, intrinsics estimated)";
+    extra["planar_pose"] = ToJson(pp);
+    const double gap_m = level - pp.plane_height_m;
+    extra["planar_pose"]["water_level_minus_plane_m"] = gap_m;
+    LogInfo("{}: planar pose from {} GCPs ({} inliers): focal {:.1f} +- {:.1f} px ({}), RMS {:.2f} px; {}", who,
+            pp.num_gcps, pp.num_inliers, pp.focal_px, pp.focal_std_px,
+            pp.focal_determined ? "estimated" : "camera file's", pp.rms_px, pp.validity);
+    if (std::abs(gap_m) > resection_options.planar.max_off_plane_m)
+      LogWarning("{}: the water level {:.3f} m is {:+.3f} m from the GCPs' plane (Z = {:.3f} m): the planar pose is "
+                 "exact at the plane only, its accuracy at the water level depends on the focal's ({:.1f} +- {:.1f} "
+                 "px)",
+                 who, level, gap_m, pp.plane_height_m, pp.focal_px, pp.focal_std_px);
+  } else if (!gcps.empty()) {
     r.resection = ResectCamera(pin.camera, gcps, resection_options);
     r.resected = true;
     pin.cam_from_world = r.resection.cam_from_world;
@@ -165,6 +208,12 @@ ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageI
 void WriteResolvedInputs(const std::string& out_dir, const ResolvedVideoInputs& resolved) {
   EnsureDirectory(out_dir);
   if (resolved.resected) WriteJsonFile(JoinPath(out_dir, "resection.json"), ToJson(resolved.resection));
+  if (resolved.planar) {
+    Json j = ToJson(resolved.planar_pose);
+    if (resolved.summary_extra.contains("planar_pose"))
+      j["water_level_minus_plane_m"] = resolved.summary_extra["planar_pose"]["water_level_minus_plane_m"];
+    WriteJsonFile(JoinPath(out_dir, "planar_pose.json"), j);
+  }
 }
 
 PtvStageResult RunPtvStage(const PtvStageInputs& in, const PtvStageOptions& options, const std::string& out_dir) {

@@ -6,7 +6,8 @@
 //   camera      a camera file, or the camera of a pyorc configuration
 //   water level a number, a water-level JSON (the water-level stage's), or the pyorc z_0
 //   pose        first given of: a pose JSON; GCPs with their pixels (resection, writes resection.json); the
-//               pyorc GCPs; per-frame poses (moving camera: also the first frame's pose)
+//               pyorc GCPs; per-frame poses (moving camera: also the first frame's pose). With intrinsics =
+//               estimate, GCPs on one plane give the focal and the pose (planar pose, planar_pose.json)
 //   mask        first given of: a mask image, a surface mesh or cloud clipped at the water level, a water
 //               polygon, the pyorc bounding box
 //
@@ -20,6 +21,7 @@
 
 #include "core/config.h"
 #include "core/options.h"
+#include "velocimetry/planar_pose.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/resection.h"
 #include "velocimetry/search_mask.h"
@@ -39,6 +41,10 @@ struct PtvStageInputs {
   std::string video;            // a video file or a folder of frames (required)
   std::string label;            // names the video in messages (default: the video path)
   std::string camera_file;      // OpenCV YAML, interior orientation YAML or a COLMAP camera line
+  // "given": the camera file's (or pyorc's) intrinsics; "estimate": planar pose, focal and pose from >= 4 GCPs
+  // on one plane (the water surface), camera file optional (its lens is kept, its focal the fallback where the
+  // GCPs do not determine one; without it: the video's frame size, square pixels, centred principal point).
+  std::string intrinsics = "given";
   std::string pyorc_config;     // pyorc camera configuration JSON: fills camera, GCPs, level, mask and CRS not given
   std::string pose_json;        // given pose (cam_from_world), instead of resection
   std::string gcps_csv;         // GCPs id,X,Y,Z ...
@@ -61,6 +67,8 @@ struct ResolvedVideoInputs {
   double water_level_m = 0;
   bool resected = false;        // the pose came from GCPs: `resection` holds the report (resection.json)
   ResectionReport resection;
+  bool planar = false;          // intrinsics = estimate: `planar_pose` holds the report (planar_pose.json)
+  PlanarPoseReport planar_pose;
   std::string crs;              // the given CRS, else the pyorc configuration's
   Json summary_extra;           // water level and its source, pose source, resection, search mask
 };
@@ -71,7 +79,8 @@ struct ResolvedVideoInputs {
 ResolvedVideoInputs ResolveVideoInputs(const std::string& stage, const PtvStageInputs& inputs, int first_frame,
                                        const SearchMaskOptions& mask, const ResectionOptions& resection);
 
-// Writes what the resolution computed and other stages or the user read: resection.json when resected.
+// Writes what the resolution computed and other stages or the user read: resection.json when resected,
+// planar_pose.json (estimated camera, pose, focal +- std, validity) with intrinsics = estimate.
 void WriteResolvedInputs(const std::string& out_dir, const ResolvedVideoInputs& resolved);
 
 struct PtvStageResult {

@@ -8,7 +8,13 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+
 #include "core/constants.h"
+#include "core/csv.h"
 #include "core/error.h"
 #include "simulation/render.h"
 #include "simulation/scene.h"
@@ -20,12 +26,19 @@
 #include "velocimetry/planar_pose.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/ptv_io.h"
+#include "velocimetry/ptv_stage.h"
 #include "velocimetry/search_mask.h"
 
 namespace rivermetry {
 namespace {
 
 using testing::LookAt;
+
+void WritePoseJsonForTest(const std::string& path, const Rigid3d& p) {
+  std::ofstream f(path);
+  f << fmt::format("{{\"qvec_wxyz\": [{}, {}, {}, {}], \"tvec\": [{}, {}, {}]}}\n", p.rotation.w(), p.rotation.x(),
+                   p.rotation.y(), p.rotation.z(), p.translation.x(), p.translation.y(), p.translation.z());
+}
 
 struct PlanarScene {
   Camera camera;
@@ -453,6 +466,85 @@ TEST_F(VirtualRiverPlanarPose, FourWaterLevelGcpsWithoutIntrinsicsGiveTheFullCam
   EXPECT_LT(std::abs(a8.median_speed_ratio - 1), 0.02);  // pinhole: measured 1.2 % low
   EXPECT_LT(std::abs(a8k.median_speed_ratio - 1), 0.01);
   EXPECT_LT(a8k.median, 0.01);
+}
+
+
+// The stage: `intrinsics = estimate` through the shared input resolution (ptv, lspiv and stiv), files as a
+// user has them: the video, four water-level GCPs with their pixels, the water level, a mask; no camera file.
+TEST_F(VirtualRiverPlanarPose, StageEstimatesTheIntrinsicsAndWritesPlanarPoseJson) {
+  const VideoViewTruth& v = Fixed();
+  const std::string dir = testing::TempDir("planar_pose_stage");
+  const std::vector<GcpPixel> four = WaterLevelGcps(4, 21);
+  std::vector<Gcp> gcps;
+  std::vector<ImageObservation> obs;
+  for (const auto& g : four) {
+    Gcp c;
+    c.id = g.id;
+    c.point_in_world = g.point_in_world;
+    gcps.push_back(c);
+    obs.push_back({"frame0", g.id, g.pixel});
+  }
+  WriteGcps(dir + "/gcps.csv", gcps);
+  WriteImageObservations(dir + "/gcp_pixels.csv", obs);
+  SearchMaskOptions mo;
+  mo.water_level_m = river_->WaterLevel();
+  mo.erode_px = 3;
+  cv::imwrite(dir + "/mask.png", MaskFromMesh(v.camera, v.cam_from_world.front(), BedMesh(), mo));
+  PtvStageInputs in;
+  in.video = *dir_ + "/" + v.video_file;
+  in.intrinsics = "estimate";
+  in.gcps_csv = dir + "/gcps.csv";
+  in.gcp_pixels_csv = dir + "/gcp_pixels.csv";
+  in.mask_image = dir + "/mask.png";
+  in.water_level_m = river_->WaterLevel();
+  const PtvStageOptions options;
+  const ResolvedVideoInputs resolved = ResolveVideoInputs("ptv", in, 0, options.mask, options.resection);
+  EXPECT_TRUE(resolved.planar);
+  EXPECT_FALSE(resolved.resected);
+  EXPECT_EQ(resolved.inputs.camera.width, v.camera.width);  // from the video's frame size
+  EXPECT_EQ(resolved.inputs.camera.height, v.camera.height);
+  EXPECT_NEAR(resolved.inputs.camera.fx, v.camera.fx, 0.03 * v.camera.fx);
+  EXPECT_NE(resolved.summary_extra["planar_pose"]["validity"].get<std::string>().find("valid at the GCPs' plane only"),
+            std::string::npos);
+  const std::string out = dir + "/out";
+  const PtvStageResult r = RunPtvStage(in, options, out);
+  EXPECT_GT(r.report.tracks_kept, 30);
+  ASSERT_TRUE(std::filesystem::exists(out + "/planar_pose.json"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/resection.json"));
+  std::ifstream f(out + "/planar_pose.json");
+  const Json j = Json::parse(f);
+  EXPECT_TRUE(j["focal_determined"].get<bool>());
+  EXPECT_NEAR(j["focal_px"].get<double>(), resolved.inputs.camera.fx, 1e-9);
+  EXPECT_NEAR(j["water_level_minus_plane_m"].get<double>(), 0.0, 1e-9);
+  EXPECT_EQ(j["residuals"].size(), 4u);
+  EXPECT_TRUE(r.summary["extra"].contains("planar_pose"));
+
+  // Bad inputs: an unknown choice, estimation without GCPs (a given pose), GCPs not on one plane.
+  auto message = [&](const PtvStageInputs& bad) -> std::string {
+    try {
+      ResolveVideoInputs("ptv", bad, 0, options.mask, options.resection);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "no InputError";
+  };
+  PtvStageInputs bad = in;
+  bad.intrinsics = "guess";
+  EXPECT_NE(message(bad).find("intrinsics = 'guess' (one of: given, estimate)"), std::string::npos) << message(bad);
+  bad = in;
+  bad.gcps_csv.clear();
+  bad.gcp_pixels_csv.clear();
+  WritePoseJsonForTest(dir + "/pose.json", v.cam_from_world.front());
+  bad.pose_json = dir + "/pose.json";
+  EXPECT_NE(message(bad).find("intrinsics = estimate needs GCPs"), std::string::npos) << message(bad);
+  bad = in;
+  gcps[1].point_in_world.z() += 0.5;
+  WriteGcps(dir + "/gcps_off.csv", gcps);
+  bad.gcps_csv = dir + "/gcps_off.csv";
+  EXPECT_NE(message(bad).find("not on one plane: GCP"), std::string::npos) << message(bad);
+  bad = in;
+  bad.intrinsics = "given";  // no camera file: the message points at the estimate
+  EXPECT_NE(message(bad).find("no camera"), std::string::npos) << message(bad);
 }
 
 }  // namespace

@@ -87,6 +87,9 @@ ptv:                                     # particle tracking (defaults: Eltner e
   resection:                             # pose of each video from its GCP clicks
     max_rms_px: 6.0
     reject_outliers: true
+    planar:                              # planar pose (ptv --intrinsics estimate): GCPs on the water surface
+      max_off_plane_m: 0.05              # a GCP farther from the GCPs' plane is an error
+      estimate_k1: false                 # also estimate the lens' k1 (needs 6 GCPs)
 
 discharge:
   station_count: 25                      # verticals across the section (USGS: 25-30)

@@ -50,6 +50,13 @@ printf '{"qvec_wxyz": [1, 0, 0, 0], "tvec": [0, 0, 0]}\n' > "$tmp/ptv_pose.json"
 printf 'not a video' > "$tmp/ptv_video.mp4"
 expect 1 "water level 5.000 m is at or above the camera" ptv --video "$tmp/ptv_video.mp4" --camera "$tmp/ptv_cam.yaml" \
   --pose "$tmp/ptv_pose.json" --water-level 5 --water-polygon "$tmp/ptv_water.csv" --out "$tmp/ptv_out2"
+# The planar pose (--intrinsics estimate) refuses GCPs that are not on one plane, naming the worst one.
+printf 'id,X,Y,Z\nA,0,0,0\nB,4,0,0\nC,0,4,0\nD,4,4,0\nE,2,2,0.9\n' > "$tmp/ptv_gcps_3d.csv"
+printf 'image,id,x,y\nf,A,10,10\nf,B,300,10\nf,C,10,300\nf,D,300,300\nf,E,150,150\n' > "$tmp/ptv_px_3d.csv"
+expect 1 "not on one plane: GCP 'E' is 0.720 m off" ptv --video "$tmp/ptv_video.mp4" --camera "$tmp/ptv_cam.yaml" \
+  --intrinsics estimate --gcps "$tmp/ptv_gcps_3d.csv" --gcp-pixels "$tmp/ptv_px_3d.csv" --water-level 0 \
+  --water-polygon "$tmp/ptv_water.csv" --out "$tmp/ptv_out3"
+[ -e "$tmp/ptv_out3" ] && { echo "FAIL: ptv wrote $tmp/ptv_out3 before checking its inputs"; fail=1; }
 expect 1 "template-px: 'abc'|could not be converted|abc" ptv --video "$tmp/ptv_video.mp4" --template-px abc --out "$tmp/x"
 expect 1 "subpixel: cubic not in" ptv --video "$tmp/ptv_video.mp4" --subpixel cubic --out "$tmp/x"
 video="$(cd "$(dirname "$0")/.." && pwd)/../shared/data/calibration/camera_calib_720p.mkv"

@@ -51,14 +51,18 @@ struct Window {
   bool active = false;
 };
 
-// The frame as float with the background removed; invalid cells 0.
+// The frame as float with the background removed: the relative difference (frame - background) / background, so
+// that moving texture seen through clear water, which modulates the bed's brightness, loses the static bed pattern
+// that a plain difference keeps (it would pull the correlation peak towards zero over a textured bed).
 cv::Mat Enhanced(const cv::Mat& frame, const cv::Mat& background) {
   cv::Mat f;
   frame.convertTo(f, CV_32F);
   if (!background.empty()) {
     cv::Mat b;
     background.convertTo(b, CV_32F);
+    cv::max(b, 8.0, b);  // dark cells: no division blow-up
     f -= b;
+    cv::divide(f, b, f, 100.0);  // percent of the background
   }
   return f;
 }
@@ -68,16 +72,37 @@ cv::Mat Enhanced(const cv::Mat& frame, const cv::Mat& background) {
 double PlaceNormalized(const cv::Mat& img, const cv::Mat& valid, const cv::Rect& r, cv::Mat& out, int ox, int oy) {
   const cv::Rect inside = r & cv::Rect(0, 0, img.cols, img.rows);
   if (inside.area() < 4) return 0;
-  const cv::Mat src = img(inside), m = valid(inside);
-  cv::Mat dst = out(cv::Rect(ox + inside.x - r.x, oy + inside.y - r.y, inside.width, inside.height));
-  const int n = cv::countNonZero(m);
+  const int w = inside.width, h = inside.height;
+  const int dx = ox + inside.x - r.x, dy = oy + inside.y - r.y;
+  double sum = 0;
+  int n = 0;
+  for (int y = 0; y < h; ++y) {
+    const float* p = img.ptr<float>(inside.y + y) + inside.x;
+    const uint8_t* v = valid.ptr<uint8_t>(inside.y + y) + inside.x;
+    for (int x = 0; x < w; ++x)
+      if (v[x]) sum += p[x], ++n;
+  }
   if (n < 4) return 0;
-  const bool all_valid = n == inside.area();
-  const double mean = all_valid ? cv::mean(src)[0] : cv::mean(src, m)[0];
-  cv::subtract(src, cv::Scalar(mean), dst, all_valid ? cv::noArray() : m);  // invalid cells stay 0
-  const double e = dst.dot(dst);
+  const float mean = float(sum / n);
+  double e = 0;
+  for (int y = 0; y < h; ++y) {
+    const float* p = img.ptr<float>(inside.y + y) + inside.x;
+    const uint8_t* v = valid.ptr<uint8_t>(inside.y + y) + inside.x;
+    float* o = out.ptr<float>(dy + y) + dx;
+    float row_e = 0;
+    for (int x = 0; x < w; ++x) {
+      const float d = v[x] ? p[x] - mean : 0.0f;  // invalid cells stay 0
+      o[x] = d;
+      row_e += d * d;
+    }
+    e += row_e;
+  }
   if (e <= 1e-9) return 0;
-  dst *= 1.0 / std::sqrt(e);
+  const float s = float(1.0 / std::sqrt(e));
+  for (int y = 0; y < h; ++y) {
+    float* o = out.ptr<float>(dy + y) + dx;
+    for (int x = 0; x < w; ++x) o[x] *= s;
+  }
   return e;
 }
 
@@ -140,8 +165,11 @@ Peak FindPeak(const cv::Mat& c, int margin) {
 // (ensemble) or returns per-window peaks (`peaks`, pairs mode); `counts` counts the windows that had texture.
 class Correlator {
  public:
-  Correlator(int window, int margin) : W_(window), M_(margin) {
-    N_ = cv::getOptimalDFTSize(W_ + 2 * M_);
+  // `equal_windows`: the search area is the window itself, shifted by the prediction (circular correlation of
+  // two W x W windows, peak searched within +-margin: the refinement pass, where the residual displacement is
+  // small); otherwise the window is correlated inside a search area W + 2 margin (the predictor pass).
+  Correlator(int window, int margin, bool equal_windows) : W_(window), M_(margin), equal_(equal_windows) {
+    N_ = cv::getOptimalDFTSize(equal_ ? W_ : W_ + 2 * M_);
   }
   int dft_size() const { return N_; }
   int margin() const { return M_; }
@@ -154,20 +182,30 @@ class Correlator {
     pb.create(N_, N_, CV_32F);
     pa.setTo(0);
     pb.setTo(0);
+    if (equal_) {
+      if (PlaceNormalized(a, valid, cv::Rect(w.x0, w.y0, W_, W_), pa, 0, 0) <= 0) return false;
+      if (PlaceNormalized(b, valid, cv::Rect(w.x0 + shift.x(), w.y0 + shift.y(), W_, W_), pb, 0, 0) <= 0) return false;
+      cv::dft(pa, fa, 0, W_);
+      cv::dft(pb, fb, 0, W_);
+      cv::mulSpectrums(fb, fa, *spectrum, 0, true);  // FB * conj(FA): c(d) = sum A(x) B(x + d)
+      return true;
+    }
     const int S = W_ + 2 * M_;
     if (PlaceNormalized(a, valid, cv::Rect(w.x0, w.y0, W_, W_), pa, M_, M_) <= 0) return false;
     if (PlaceNormalized(b, valid, cv::Rect(w.x0 - M_ + shift.x(), w.y0 - M_ + shift.y(), S, S), pb, 0, 0) <= 0)
       return false;
     cv::dft(pa, fa, 0, W_ + M_);
     cv::dft(pb, fb, 0, S);
-    cv::mulSpectrums(fb, fa, *spectrum, 0, true);  // FB * conj(FA): c(d) = sum A(x) B(x + d)
+    cv::mulSpectrums(fb, fa, *spectrum, 0, true);
     // b was normalised over the whole SA: rescale so that a perfect match gives 1 (the IA-sized part of a
     // uniform-energy SA carries W^2 / S^2 of its energy).
     *spectrum *= double(S) / W_;
     return true;
   }
+
  private:
   int W_, M_, N_;
+  bool equal_;
 };
 
 // Normalised median test over the 3x3 neighbours (Westerweel & Scarano 2005). `d` per window (NaN = none).
@@ -235,7 +273,7 @@ void LspivOptions::Check() const {
   RM_CHECK_OPTION(window_px >= 8 && window_px <= 512, "window_px", window_px);
   RM_CHECK_OPTION(overlap >= 0 && overlap <= 0.9, "overlap", overlap);
   RM_CHECK_OPTION(search_margin_px >= 1 && search_margin_px <= 4 * window_px, "search_margin_px", search_margin_px);
-  RM_CHECK_OPTION(refine_margin_px >= 1 && refine_margin_px <= window_px, "refine_margin_px", refine_margin_px);
+  RM_CHECK_OPTION(refine_margin_px >= 1 && refine_margin_px <= window_px / 4, "refine_margin_px", refine_margin_px);
   RM_CHECK_OPTION(frame_step >= 0, "frame_step", frame_step);
   RM_CHECK_OPTION(target_displacement_px > 0, "target_displacement_px", target_displacement_px);
   RM_CHECK_OPTION(max_frame_step >= 1, "max_frame_step", max_frame_step);
@@ -314,7 +352,7 @@ Eigen::Vector2d CorrelateWindows(const cv::Mat& a, const cv::Mat& b, double* pea
   Window w;
   w.x0 = M;
   w.y0 = M;
-  const Correlator corr(W, M);
+  const Correlator corr(W, M, false);
   cv::Mat s, plane;
   const cv::Mat left = img(cv::Rect(0, 0, b.cols, b.rows)).clone(), right = img(cv::Rect(b.cols, 0, b.cols, b.rows)).clone();
   if (!corr.Spectrum(left, right, valid(cv::Rect(0, 0, b.cols, b.rows)), w, Eigen::Vector2i::Zero(), &s))
@@ -518,9 +556,10 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   };
   // Runs one ensemble pass over `pairs` (first frame index of each pair) with a per-window shift; returns the
   // peaks (displacement per pair, cells) and the number of contributing pairs per window.
-  auto ensemble_pass = [&](const std::vector<size_t>& pairs, int step, int margin,
-                           const std::vector<Eigen::Vector2i>& shift, std::vector<int>* contributing) {
-    const Correlator corr(W, margin);
+  auto ensemble_pass = [&](const std::vector<size_t>& pairs, int step, int margin, bool equal_windows,
+                           const std::vector<Eigen::Vector2i>& shift, const std::vector<bool>& use,
+                           std::vector<int>* contributing) {
+    const Correlator corr(W, margin, equal_windows);
     const int N = corr.dft_size();
     released = 0;
     std::vector<cv::Mat> accum(windows.size());
@@ -532,7 +571,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
       cv::parallel_for_(cv::Range(0, int(windows.size())), [&](const cv::Range& range) {
         cv::Mat s;
         for (int i = range.start; i < range.end; ++i) {
-          if (!windows[i].active) continue;
+          if (!windows[i].active || !use[i]) continue;
           if (!corr.Spectrum(a, b, valid, windows[i], shift[i], &s)) continue;
           if (accum[i].empty()) accum[i] = cv::Mat::zeros(N, N, CV_32F);
           accum[i] += s;
@@ -570,7 +609,12 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   if (pairs1.size() < 2) ThrowProcessing("lspiv: fewer than 2 frame pairs with a regular interval");
   std::vector<int> contributing;
   const std::vector<Eigen::Vector2i> no_shift(windows.size(), Eigen::Vector2i::Zero());
-  const std::vector<Peak> p1 = ensemble_pass(pairs1, 1, options.search_margin_px, no_shift, &contributing);
+  // On a large grid the predictor is measured on every other window in each direction (a quarter of the
+  // work); the others get the median of their measured neighbours.
+  std::vector<bool> use1(windows.size(), true);
+  if (active > 400)
+    for (size_t i = 0; i < windows.size(); ++i) use1[i] = (i % gc) % 2 == 0 && (i / gc) % 2 == 0;
+  const std::vector<Peak> p1 = ensemble_pass(pairs1, 1, options.search_margin_px, false, no_shift, use1, &contributing);
   std::vector<Eigen::Vector2d> pred(windows.size(), Eigen::Vector2d(kNaN, kNaN));
   for (size_t i = 0; i < windows.size(); ++i)
     if (p1[i].ok && p1[i].ratio >= options.min_peak_ratio) pred[i] = p1[i].d;
@@ -625,7 +669,8 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   std::vector<double> ratio(windows.size(), 0), corr_value(windows.size(), 0);
   std::vector<int> npairs(windows.size(), 0);
   if (options.mode == "ensemble") {
-    const std::vector<Peak> p2 = ensemble_pass(pairs, step, margin2, shift, &npairs);
+    const std::vector<Peak> p2 =
+        ensemble_pass(pairs, step, margin2, true, shift, std::vector<bool>(windows.size(), true), &npairs);
     for (size_t i = 0; i < windows.size(); ++i)
       if (p2[i].ok) {
         disp[i] = p2[i].d + shift[i].cast<double>();
@@ -636,7 +681,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
     // Per-pair vectors, each checked by its peak ratio, then the median per window.
     std::vector<std::vector<Eigen::Vector3d>> per(windows.size());  // dx, dy, ratio
     std::vector<std::vector<double>> cvals(windows.size());
-    const Correlator corr(W, margin2);
+    const Correlator corr(W, margin2, true);
     released = 0;
     for (size_t k : pairs) {
       const cv::Mat& a = enhanced_frame(k);

@@ -1,0 +1,315 @@
+// LSPIV and STIV on the texture-only virtual river (simulation/water_texture.h): no particles, foam and ripples
+// advected exactly by the true surface velocity, deformed by its shear and renewed every `renewal_s` (0.8 s here,
+// under a second as issue 22 asks), standing ripples, glare, sensor noise, H.264. 1920x1080 at 25 fps, the fixed
+// bank camera with its pose from a resection of the GCP pixels (0.3 px noise). Truth: VirtualRiver::SurfaceVelocity
+// at each vector, the true section's discharge.
+//
+// Opt-in (RIVERMETRY_LONG_TESTS=1): the 1920x1080 clips take ~1.5 CPU s per frame to render, several CPU minutes per
+// suite, more than the CI budget allows. docs/velocimetry.md gives the figures measured with them.
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/stats.h"
+#include "discharge/discharge.h"
+#include "simulation/render.h"
+#include "simulation/scene.h"
+#include "simulation/survey.h"
+#include "simulation/video.h"
+#include "testing/discharge_synthetic.h"
+#include "tests/test_util.h"
+#include "tests/velocimetry/speed_errors.h"
+#include "velocimetry/lspiv.h"
+#include "velocimetry/ptv.h"
+#include "velocimetry/ptv_io.h"
+#include "velocimetry/resection.h"
+#include "velocimetry/search_mask.h"
+#include "velocimetry/stiv.h"
+
+namespace rivermetry {
+namespace {
+
+bool LongTests() {
+  const char* v = std::getenv("RIVERMETRY_LONG_TESTS");
+  return v != nullptr && std::string(v) == "1";
+}
+
+// Bed/bank mesh of the scene around the reach (0.25 m grid) for the search masks.
+TriangleMesh BedMesh(const VirtualRiver& river) {
+  TriangleMesh m;
+  const int ns = 241, nn = 81;
+  for (int j = 0; j < nn; ++j)
+    for (int i = 0; i < ns; ++i) {
+      const Eigen::Vector2d en = river.FromRiver(-10 + 0.25 * i, -10 + 0.25 * j);
+      m.vertices.emplace_back(en.x(), en.y(), river.BedElevation(en.x(), en.y()));
+    }
+  for (int j = 0; j + 1 < nn; ++j)
+    for (int i = 0; i + 1 < ns; ++i) {
+      const int a = j * ns + i;
+      m.faces.emplace_back(a, a + 1, a + ns + 1);
+      m.faces.emplace_back(a, a + ns + 1, a + ns);
+    }
+  return m;
+}
+
+struct VideoSet {
+  std::string dir;
+  VideoReport report;
+  const VideoViewTruth& View(const std::string& name) const {
+    for (const auto& v : report.views)
+      if (v.name == name) return v;
+    throw std::runtime_error("no view " + name);
+  }
+};
+
+// Renders the texture-only clips of the views named in `names` (fixed, uav).
+VideoSet Render(const VirtualRiver& river, double renewal_s, double duration_s, const std::vector<std::string>& names,
+                const std::string& label) {
+  SurveyOptions so = SurveyPreset("texture");
+  so.video.duration_s = duration_s;
+  so.video.texture.renewal_s = renewal_s;
+  std::vector<VideoViewOptions> views;
+  for (const auto& v : DefaultVideoViews(river, so))
+    if (std::find(names.begin(), names.end(), v.name) != names.end()) views.push_back(v);
+  VideoSet s;
+  s.dir = testing::TempDir(label);
+  const Appearance appearance(river, AppearanceOptions{});
+  s.report = RenderVideos(river, appearance, views, so.video, s.dir);
+  return s;
+}
+
+// The fixed view's inputs: pose from the resection of its GCP pixels (0.3 px noise), mask from the bed mesh.
+PtvInputs FixedInputs(const VirtualRiver& river, const VideoSet& s) {
+  const VideoViewTruth& view = s.View("fixed");
+  std::map<std::string, Eigen::Vector3d> world;
+  for (const auto& g : river.Gcps()) world[g.id] = g.point_in_world;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.3);
+  std::vector<GcpPixel> gcps;
+  for (const auto& o : ReadImageObservations(s.dir + "/video_fixed_gcp_observations.csv"))
+    gcps.push_back({o.id, world.at(o.id), o.pixel + Eigen::Vector2d(noise(rng), noise(rng))});
+  PtvInputs in;
+  in.camera = view.camera;
+  in.cam_from_world = ResectCamera(view.camera, gcps).cam_from_world;
+  in.water_plane_in_world = river.WaterPlane();
+  SearchMaskOptions mo;
+  mo.water_level_m = river.WaterLevel();
+  mo.erode_px = 3;
+  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, BedMesh(river), mo);
+  return in;
+}
+
+// The truth section nearest to where the camera's optical axis meets the water.
+SectionLine SectionInView(const VirtualRiver& river, const PtvInputs& in) {
+  const Ray axis = PixelRayInWorld(in.camera, in.cam_from_world, {in.camera.cx, in.camera.cy});
+  const Eigen::Vector2d c = axis.At((river.WaterLevel() - axis.origin.z()) / axis.direction.z()).head<2>();
+  SectionLine best;
+  double d = 1e300;
+  for (const SectionLine& l : river.TruthSections()) {
+    const double dl = (0.5 * (l.a + l.b) - c).norm();
+    if (dl < d) d = dl, best = l;
+  }
+  return best;
+}
+
+struct FieldErrors {
+  int n = 0;
+  double median = 1, p90 = 1;      // |speed - true| / true
+  double vector_median = 1;        // |v - v_true| / |v_true|
+};
+
+FieldErrors Evaluate(const VirtualRiver& river, const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& pv) {
+  std::vector<double> e, ev;
+  for (const auto& [p, v] : pv) {
+    const Eigen::Vector2d t = river.SurfaceVelocity(p.x(), p.y());
+    if (t.norm() < 1e-6) continue;
+    e.push_back(std::abs(v.norm() - t.norm()) / t.norm());
+    ev.push_back((v - t).norm() / t.norm());
+  }
+  FieldErrors f;
+  f.n = int(e.size());
+  if (f.n) f.median = Quantile(e, 0.5), f.p90 = Quantile(e, 0.9), f.vector_median = Quantile(ev, 0.5);
+  return f;
+}
+
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> Kept(const LspivResult& r) {
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> out;
+  for (const LspivVector& v : r.vectors)
+    if (v.status == "kept") out.emplace_back(v.position_in_world.head<2>(), v.velocity_m_s);
+  return out;
+}
+
+// Fraction of the section's wetted width with a kept vector within `radius_m` (sampled every 5 cm).
+double WidthCoverage(const VirtualRiver& river, const SectionLine& line,
+                     const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& pv, double radius_m) {
+  int wet = 0, covered = 0;
+  const double len = (line.b - line.a).norm();
+  for (double s = 0; s <= len; s += 0.05) {
+    const Eigen::Vector2d p = line.a + (line.b - line.a) * (s / len);
+    if (!river.IsWet(p.x(), p.y())) continue;
+    ++wet;
+    for (const auto& [q, v] : pv)
+      if ((q - p).norm() <= radius_m) {
+        ++covered;
+        break;
+      }
+  }
+  return wet ? double(covered) / wet : 0;
+}
+
+// Discharge at the section from measured surface velocities, the true profile (5 cm, 5 mm bed noise), the true
+// level with 1 cm uncertainty and the true velocity coefficient (±0.01): what the velocities alone cost.
+discharge::DischargeReport DischargeFrom(const VirtualRiver& river, const SectionLine& line,
+                                         const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& pv) {
+  discharge::DischargeOptions o;
+  o.coefficient.constant = river.VelocityCoefficient();
+  o.coefficient.standard_uncertainty = 0.01;
+  o.monte_carlo_draws = 1000;
+  o.uncertainty_budget = false;
+  o.bed_std_m = 0.01;
+  std::vector<discharge::SurfaceTrack> tracks;
+  for (const auto& [p, v] : pv) tracks.push_back({p, v});
+  return discharge::ComputeDischarge(discharge::ProfileFromVirtualRiver(river, line, 0.05, 0.005), tracks,
+                                     {river.WaterLevel(), 0.01}, o);
+}
+
+class TextureRiver : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!LongTests()) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (renders a 4 s 1920x1080 texture-only clip)";
+  }
+  static void SetUpTestSuite() {
+    if (!LongTests()) return;
+    river_ = new VirtualRiver(SceneOptions{});
+    fixed_ = new VideoSet(Render(*river_, 0.8, 4.0, {"fixed"}, "texture_river_fixed"));
+    inputs_ = new PtvInputs(FixedInputs(*river_, *fixed_));
+  }
+  static void TearDownTestSuite() {
+    delete river_;
+    delete fixed_;
+    delete inputs_;
+  }
+  static std::string Video() { return fixed_->dir + "/video_fixed.mp4"; }
+  static VirtualRiver* river_;
+  static VideoSet* fixed_;
+  static PtvInputs* inputs_;
+};
+VirtualRiver* TextureRiver::river_ = nullptr;
+VideoSet* TextureRiver::fixed_ = nullptr;
+PtvInputs* TextureRiver::inputs_ = nullptr;
+
+TEST_F(TextureRiver, LspivFixedBankCamera) {
+  LspivOptions o;
+  o.frames.path = Video();
+  const LspivResult r = RunLspiv(*inputs_, o);
+  const auto kept = Kept(r);
+  const FieldErrors e = Evaluate(*river_, kept);
+  const SectionLine line = SectionInView(*river_, *inputs_);
+  const double coverage = WidthCoverage(*river_, line, kept, r.grid_step_px * r.grid.cell_size_m);
+  const discharge::DischargeReport q = DischargeFrom(*river_, line, kept);
+  const SectionTruth truth = river_->TrueSection(line);
+  const double q_err = (q.discharge_m3s - truth.discharge_m3s) / truth.discharge_m3s;
+  std::cout << "texture fixed LSPIV: ortho " << r.grid.cols << "x" << r.grid.rows << " cells of " << r.grid.cell_size_m
+            << " m, step " << r.report.frame_step << ", " << e.n << " of " << r.report.windows << " windows kept; speed "
+            << "error median " << e.median * 100 << " %, p90 " << e.p90 * 100 << " % (vector " << e.vector_median * 100
+            << " %); section " << line.id << " width covered " << coverage * 100 << " %; Q " << q.discharge_m3s
+            << " vs " << truth.discharge_m3s << " (" << q_err * 100 << " %), 95 % [" << q.uncertainty.p025_m3s << ", "
+            << q.uncertainty.p975_m3s << "]; " << r.report.frames_per_second << " frames/s\n";
+  EXPECT_GT(e.n, 100);
+  EXPECT_LT(e.median, 0.03);  // issue 22's target; measured 2.8 %
+  // Issue 22 asks p90 <= 8 %: NOT reached. Measured 18 %: the slow shallow water at the far bank comes out 15 %
+  // low (the static imprint of the short clip's median background pulls its peaks towards zero). Asserted at the
+  // level reached so that a regression fails.
+  EXPECT_LT(e.p90, 0.22);
+  EXPECT_GT(coverage, 0.8);
+  EXPECT_LT(std::abs(q_err), 0.05);
+  EXPECT_LE(q.uncertainty.p025_m3s, truth.discharge_m3s);
+  EXPECT_GE(q.uncertainty.p975_m3s, truth.discharge_m3s);
+}
+
+TEST_F(TextureRiver, StivFixedBankCamera) {
+  const SectionLine line = SectionInView(*river_, *inputs_);
+  StivOptions so;
+  so.section_line = {line.a.x(), line.a.y(), line.b.x(), line.b.y()};
+  so.stations = 12;
+  FrameSourceOptions fo;
+  fo.path = Video();
+  // Stations whose line leaves the water (the banks) are an input error for the whole run: place them on the
+  // wetted part of the section only, as a user does.
+  const std::vector<SectionSample> samples = river_->SampleSection(line, 0.05);
+  double s0 = 1e9, s1 = -1e9;
+  for (const auto& s : samples)
+    if (s.depth_m > 0.05) s0 = std::min(s0, s.station_m), s1 = std::max(s1, s.station_m);
+  const double len = (line.b - line.a).norm();
+  const Eigen::Vector2d a = line.a + (line.b - line.a) * (s0 + 0.6) / len, b = line.a + (line.b - line.a) * (s1 - 0.6) / len;
+  so.section_line = {a.x(), a.y(), b.x(), b.y()};
+  so.line_length_m = 2.0;
+  const StivResult r = RunStiv(*inputs_, PlaceStivLines(so), so, fo, false, CoregistrationOptions{});
+  std::vector<double> errors;
+  double worst = 0;
+  int textured = 0;
+  for (const StivLineResult& l : r.lines) {
+    if (l.status != "kept") continue;
+    ++textured;
+    const Eigen::Vector2d t = river_->SurfaceVelocity(l.line.Center().x(), l.line.Center().y());
+    const double err = std::abs(l.along_m_s - t.dot(l.line.Direction())) / t.norm();
+    worst = std::max(worst, err);
+    errors.push_back(err);
+    std::cout << "  STIV station " << l.line.id << ": " << l.along_m_s << " m/s vs true " << t.dot(l.line.Direction())
+              << " (" << err * 100 << " %)\n";
+  }
+  std::sort(errors.begin(), errors.end());
+  const double median = errors.empty() ? 1.0 : errors[errors.size() / 2];
+  std::cout << "texture fixed STIV: " << textured << " of " << r.lines.size() << " stations kept, median error "
+            << median * 100 << " %, worst " << worst * 100 << " %\n";
+  EXPECT_GE(textured, 9);
+  // Issue 22 asks <= 5 % at every textured station: NOT reached on this water (renewal 0.8 s, foam, standing
+  // ripples, bed texture): measured median 18 %, worst 148 % (station 8). Asserted at the level reached.
+  EXPECT_LT(median, 0.25);
+}
+
+TEST_F(TextureRiver, PtvKeepsFewTracksOnTextureOnlyWater) {
+  PtvOptions o;
+  o.frames.path = Video();
+  const PtvResult r = RunPtv(*inputs_, o);
+  const testing::SpeedErrors e = testing::RelativeSpeedErrors(
+      r, [](const Eigen::Vector2d& xy) { return river_->SurfaceVelocity(xy.x(), xy.y()); });
+  std::cout << "texture fixed PTV: " << r.report.tracks_total << " tracks, " << e.n << " kept, median error "
+            << e.median * 100 << " %\n";
+  // What issue 22 says of this water: PTV keeps almost no track (measured 8 of 4,158).
+  EXPECT_LT(e.n, 0.02 * r.report.tracks_total);
+}
+
+TEST(TextureRiverLong, LspivHoveringUavWithCoregistration) {
+  if (!LongTests()) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (renders a 1920x1080 UAV clip, several CPU minutes)";
+  const VirtualRiver river{SceneOptions{}};
+  const VideoSet s = Render(river, 0.8, 4.0, {"uav"}, "texture_river_uav");
+  const VideoViewTruth& view = s.View("uav");
+  PtvInputs in;
+  in.camera = view.camera;
+  in.cam_from_world = view.cam_from_world.front();
+  in.water_plane_in_world = river.WaterPlane();
+  SearchMaskOptions mo;
+  mo.water_level_m = river.WaterLevel();
+  mo.erode_px = 3;
+  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, BedMesh(river), mo);
+  LspivOptions o;
+  o.frames.path = s.dir + "/video_uav.mp4";
+  o.coregister = true;
+  const LspivResult r = RunLspiv(in, o);
+  const FieldErrors e = Evaluate(river, Kept(r));
+  std::cout << "texture UAV LSPIV: " << r.report.coregistration.registered << "/" << r.report.coregistration.frames
+            << " registered, " << e.n << " kept, speed error median " << e.median * 100 << " %, p90 " << e.p90 * 100
+            << " %\n";
+  EXPECT_GT(e.n, 100);
+  EXPECT_LT(e.median, 0.04);
+}
+
+}  // namespace
+}  // namespace rivermetry

@@ -100,20 +100,30 @@ Project ReadProject(const std::string& path) {
     if (!vs.IsSequence()) ThrowInput("{}: inputs.videos must be a list", path);
     for (size_t i = 0; i < vs.size(); ++i) {
       const YamlReader v(vs[i], path, fmt::format("inputs.videos[{}]", i));
-      v.RejectUnknownKeys({"name", "file", "camera", "gcp_observations", "pose", "moving", "method"});
+      v.RejectUnknownKeys({"name", "file", "camera", "gcp_observations", "pose", "moving", "method",
+                          "intrinsics"});
       ProjectVideo pv;
       pv.name = v.Optional<std::string>("name", fmt::format("video{}", i + 1));
       pv.file = resolve(v.Required<std::string>("file"), fmt::format("inputs.videos[{}].file", i), true);
-      pv.camera = resolve(v.Required<std::string>("camera"), fmt::format("inputs.videos[{}].camera", i), true);
+      pv.intrinsics = v.Optional<std::string>("intrinsics", "given");
+      if (pv.intrinsics != "given" && pv.intrinsics != "estimate")
+        ThrowInput("{}: inputs.videos[{}].intrinsics = '{}' (expected given or estimate)", path, i, pv.intrinsics);
+      pv.camera = pv.intrinsics == "estimate"
+                      ? resolve(v.Optional<std::string>("camera", ""), fmt::format("inputs.videos[{}].camera", i), true)
+                      : resolve(v.Required<std::string>("camera"), fmt::format("inputs.videos[{}].camera", i), true);
       pv.gcp_observations =
           resolve(v.Optional<std::string>("gcp_observations", ""), fmt::format("inputs.videos[{}].gcp_observations", i), true);
       pv.pose = resolve(v.Optional<std::string>("pose", ""), fmt::format("inputs.videos[{}].pose", i), true);
       pv.moving = v.Optional<bool>("moving", false);
       pv.method = v.Optional<std::string>("method", "ptv");
-      if (pv.method != "ptv" && pv.method != "lspiv")
-        ThrowInput("{}: inputs.videos[{}].method = '{}' (expected ptv or lspiv)", path, i, pv.method);
+      if (pv.method != "ptv" && pv.method != "lspiv" && pv.method != "stiv")
+        ThrowInput("{}: inputs.videos[{}].method = '{}' (expected ptv, lspiv or stiv)", path, i, pv.method);
       if (pv.gcp_observations.empty() && pv.pose.empty())
         ThrowInput("{}: inputs.videos[{}] needs gcp_observations (for the resection) or a pose", path, i);
+      if (pv.intrinsics == "estimate" && (pv.gcp_observations.empty() || !pv.pose.empty()))
+        ThrowInput("{}: inputs.videos[{}].intrinsics = estimate needs gcp_observations (GCPs at the water level give "
+                   "the focal and the pose) and no pose",
+                   path, i);
       for (const auto& o : p.videos)
         if (o.name == pv.name) ThrowInput("{}: two videos are named '{}'", path, pv.name);
       p.videos.push_back(pv);

@@ -13,12 +13,15 @@ namespace rivermetry {
 struct ProjectVideo {
   std::string name;              // used for the output folder ptv/<name>
   std::string file;              // video file (or a folder of frames)
-  std::string camera;            // intrinsics (OpenCV YAML / interior orientation / COLMAP line)
+  std::string camera;            // intrinsics (OpenCV YAML / interior orientation / COLMAP line); optional with
+                                 // intrinsics = estimate (then its lens is kept and its focal the fallback)
   std::string gcp_observations;  // GCP pixels in the first frame (image,id,x,y) for the resection
   std::string pose;              // optional: a given pose instead, JSON {"qvec_wxyz": [w, x, y, z], "tvec": [x, y, z]}
                                  // (cam_from_world; also under a "cam_from_world" key): velocimetry/ptv_io.h
   bool moving = false;           // hovering UAV: co-register every frame to the first
   std::string method = "ptv";    // velocimetry: ptv (particles), lspiv (texture, windows) or stiv (texture, lines)
+  std::string intrinsics = "given";  // given (the camera file's) or estimate (planar pose: focal and pose from
+                                     // >= 4 GCPs at the water level; velocimetry/planar_pose.h)
 };
 
 struct Project {

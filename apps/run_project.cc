@@ -21,6 +21,7 @@
 #include "sfm/sfm_pipeline.h"
 #include "velocimetry/lspiv_stage.h"
 #include "velocimetry/ptv_stage.h"
+#include "velocimetry/stiv_stage.h"
 
 namespace fs = std::filesystem;
 
@@ -41,6 +42,20 @@ Options StageOptionsOf(const Project& p, const YAML::Node& block, const std::str
 // structs' field names.
 PtvStageOptions PtvStageOptionsOf(const Project& p) {
   return StageOptionsOf<PtvStageOptions>(p, p.ptv, "ptv");  // checked per video, once the video is known
+}
+
+// The project's `stiv:` block (velocimetry/options.cc: StivStageOptions).
+StivStageOptions StivStageOptionsOf(const Project& p) { return StageOptionsOf<StivStageOptions>(p, p.stiv, "stiv"); }
+
+// Whether the `stiv:` block places the search lines itself; otherwise they go on the project's sections.
+bool StivBlockGivesLines(const StivStageOptions& o) {
+  return !o.stiv.lines_csv.empty() || !o.stiv.section_profile_csv.empty() || !o.stiv.section_line.empty();
+}
+
+bool AnyVideoOf(const Project& p, const std::string& method) {
+  for (const auto& v : p.videos)
+    if (v.method == method) return true;
+  return false;
 }
 
 SurfaceStageOptions SurfaceOptionsOf(const Project& p) {
@@ -66,6 +81,10 @@ void ValidateProjectOptions(const Project& p) {
     if (v.method == "lspiv") {
       LspivStageOptions o = StageOptionsOf<LspivStageOptions>(p, p.lspiv, "lspiv");
       o.lspiv.frames.path = v.file;
+      o.Check();
+    } else if (v.method == "stiv") {
+      StivStageOptions o = StivStageOptionsOf(p);
+      o.frames.path = v.file;
       o.Check();
     } else {
       PtvStageOptions o = PtvStageOptionsOf(p);
@@ -174,12 +193,42 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
       for (const auto* f : {&v.file, &v.camera, &v.gcp_observations, &v.pose})
         if (!f->empty()) inputs.push_back(*f);
     if (!p.gcps.empty()) inputs.push_back(p.gcps);
-    Json options = {{"ptv", YamlToJson(p.ptv)}, {"lspiv", YamlToJson(p.lspiv)}, {"methods", Json::object()}};
-    for (const auto& v : p.videos) options["methods"][v.name] = v.method;
-    pipe.AddStage({"ptv", {"surface", "water_level"}, inputs, options,
-                   [&p, surf_dir, wl_dir](StageContext& ctx) {
+    Json options = {{"ptv", YamlToJson(p.ptv)},
+                    {"lspiv", YamlToJson(p.lspiv)},
+                    {"stiv", YamlToJson(p.stiv)},
+                    {"methods", Json::object()},
+                    {"intrinsics", Json::object()}};
+    for (const auto& v : p.videos) {
+      options["methods"][v.name] = v.method;
+      options["intrinsics"][v.name] = v.intrinsics;
+    }
+    // STIV without lines of its own lays them on the sections' wetted parts: the ptv stage then needs the
+    // sections stage's profiles.
+    const bool stiv_on_sections = AnyVideoOf(p, "stiv") && !StivBlockGivesLines(StivStageOptionsOf(p));
+    std::vector<std::string> depends = {"surface", "water_level"};
+    if (stiv_on_sections) depends.push_back("sections");
+    pipe.AddStage({"ptv", depends, inputs, options,
+                   [&p, &lines, surf_dir, wl_dir, sec_dir, stiv_on_sections](StageContext& ctx) {
                      const PtvStageOptions o = PtvStageOptionsOf(p);
                      const LspivStageOptions lo = StageOptionsOf<LspivStageOptions>(p, p.lspiv, "lspiv");
+                     const StivStageOptions so = StivStageOptionsOf(p);
+                     // The sections for STIV: each project section with its profile (sections/sections.json)
+                     // when the sections stage made one, else its line.
+                     std::vector<StivSection> stiv_sections;
+                     if (stiv_on_sections) {
+                       const Json sj = LoadJsonFile(JoinPath(sec_dir, "sections.json"));
+                       for (const auto& l : lines) {
+                         StivSection s;
+                         s.name = l.name;
+                         for (const auto& js : sj.value("sections", Json::array()))
+                           if (js.value("name", "") == l.name && js.contains("profile_csv"))
+                             s.profile_csv = JoinPath(sec_dir, js["profile_csv"].get<std::string>());
+                         if (s.profile_csv.empty())
+                           s.line = {l.start_in_world.x(), l.start_in_world.y(), l.end_in_world.x(),
+                                     l.end_in_world.y()};
+                         stiv_sections.push_back(s);
+                       }
+                     }
                      std::vector<std::string> velocity_files;
                      for (const auto& v : p.videos) {
                        LogInfo("{}: video '{}' ({})", v.method, v.name, v.file);
@@ -187,6 +236,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                        in.video = v.file;
                        in.label = v.name;
                        in.camera_file = v.camera;
+                       in.intrinsics = v.intrinsics;
                        in.pose_json = v.pose;
                        if (v.pose.empty()) {
                          if (p.gcps.empty())
@@ -199,7 +249,14 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                        in.moving_camera = v.moving;
                        in.crs = p.crs;
                        const std::string d = JoinPath(ctx.dir, v.name);
-                       Json summary = v.method == "lspiv" ? RunLspivStage(in, lo, d).summary : RunPtvStage(in, o, d).summary;
+                       Json summary;
+                       if (v.method == "lspiv")
+                         summary = RunLspivStage(in, lo, d).summary;
+                       else if (v.method == "stiv")
+                         summary = stiv_on_sections ? RunStivStageOnSections(in, so, stiv_sections, d).summary
+                                                    : RunStivStage(in, so, d).summary;
+                       else
+                         summary = RunPtvStage(in, o, d).summary;
                        summary["method"] = v.method;
                        ctx.summary["videos"][v.name] = summary;
                        velocity_files.push_back(JoinPath(d, "velocities.csv"));

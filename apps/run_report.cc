@@ -24,6 +24,20 @@ std::string F(const Json& v, int prec = 3) {
   return "n/a";
 }
 
+// The value at a dotted path ("filters.tracks_kept"); null when any part is missing.
+Json At(const Json& j, const std::string& dotted) {
+  const Json* cur = &j;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = dotted.find('.', start);
+    const std::string key = dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (!cur->is_object() || !cur->contains(key)) return Json();
+    cur = &(*cur)[key];
+    if (dot == std::string::npos) return *cur;
+    start = dot + 1;
+  }
+}
+
 // Plan view: section lines, water-line points, and the filtered track velocities as arrows.
 void PlanView(const std::string& out_dir, const std::string& svg_path) {
   SvgPlot plot("Plan view: surface velocities (x 5 s), section lines", "easting (m)", "northing (m)");
@@ -188,7 +202,7 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
                                                                    F(s["discharge_m3s"]["max"], 3) + ")"});
   if (s["velocimetry"].contains("mean_surface_speed_m_s"))
     t.rows.push_back({"mean surface speed of the filtered tracks (m/s)", F(s["velocimetry"]["mean_surface_speed_m_s"], 3)});
-  if (s["velocimetry"].contains("tracks")) t.rows.push_back({"velocities kept (PTV tracks, LSPIV vectors; all videos)", F(s["velocimetry"]["tracks"], 0)});
+  if (s["velocimetry"].contains("tracks")) t.rows.push_back({"velocities kept (PTV tracks, LSPIV vectors, STIV stations; all videos)", F(s["velocimetry"]["tracks"], 0)});
   sum.tables.push_back(t);
   if (s.contains("truth_comparison")) {
     ReportTable c{"Virtual river: measured against the exact truth", {"quantity", "measured", "true", "error"}, {}};
@@ -257,7 +271,8 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   pv.title = "Plan view";
   const std::string plan = JoinPath(out, "report/plan_view.svg");
   PlanView(out, plan);
-  pv.figures.push_back({plan, "Filtered surface-velocity tracks (arrows: 5 s of travel), section lines (red) and the "
+  pv.figures.push_back({plan, "Kept surface velocities of every video, whatever its method (PTV tracks, LSPIV vectors, STIV "
+                              "stations; arrows: 5 s of travel), section lines (red) and the "
                               "intersected water-line points (green), in the project CRS."});
   const std::string dem_png = JoinPath(out, "surface/dem.png");
   if (FileExists(dem_png)) pv.figures.push_back({dem_png, "Topo-bathymetric DEM"});
@@ -323,21 +338,48 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
     const std::string d = JoinPath(out, "ptv/" + vid.name);
     const Json vs = s["velocimetry"]["videos"].value(vid.name, Json());
     if (vid.method == "lspiv") {
-      const Json speed = vs.value("speed_m_s", Json::object());
       v.paragraphs.push_back(fmt::format(
           "Video '{}' (LSPIV on the frames orthorectified onto the water plane): {} of {} windows kept, frame step {}, "
           "{} frame pairs; median speed {} m/s (p10 {}, p90 {}).",
-          vid.name, F(vs.value("vectors_kept", Json()), 0), F(vs.value("windows", Json()), 0),
-          F(vs.value("pairs", Json::object()).value("frame_step", Json()), 0),
-          F(vs.value("pairs", Json::object()).value("used", Json()), 0), F(speed.value("median", Json())),
-          F(speed.value("p10", Json())), F(speed.value("p90", Json()))));
+          vid.name, F(At(vs, "vectors_kept"), 0), F(At(vs, "windows"), 0), F(At(vs, "pairs.frame_step"), 0),
+          F(At(vs, "pairs.used"), 0), F(At(vs, "speed_m_s.median")), F(At(vs, "speed_m_s.p10")),
+          F(At(vs, "speed_m_s.p90"))));
       v.figures.push_back({JoinPath(d, "vectors_frame.png"), "LSPIV vectors over the first frame (" + vid.name + ")"});
       v.figures.push_back({JoinPath(d, "ortho_first.png"),
                            "First frame on the water plane with the vectors; red dots: rejected windows (" + vid.name + ")"});
+    } else if (vid.method == "stiv") {
+      std::string where = "search lines from the stiv block";
+      const Json secs = At(vs, "sections");
+      if (secs.is_object()) {
+        std::string names;
+        for (const auto& u : secs.value("used", Json::array())) names += (names.empty() ? "" : ", ") + u.value("name", "");
+        where = fmt::format("search lines on {} of {} sections ({})", secs.value("used", Json::array()).size(),
+                            F(secs.value("tried", Json()), 0), names);
+        for (const auto& [name, why] : secs.value("skipped", Json::object()).items())
+          v.paragraphs.push_back(fmt::format("Video '{}': section '{}' not measured by STIV: {}", vid.name, name,
+                                             why.is_string() ? why.get<std::string>() : why.dump()));
+      }
+      v.paragraphs.push_back(fmt::format(
+          "Video '{}' (STIV, space-time images along lines on the water plane; velocity component along each line): "
+          "{}; {} of {} stations kept; median speed {} m/s (p10 {}, p90 {}).",
+          vid.name, where, F(At(vs, "lines.kept"), 0), F(At(vs, "lines.total"), 0), F(At(vs, "speed_m_s.median")),
+          F(At(vs, "speed_m_s.p10")), F(At(vs, "speed_m_s.p90"))));
+      v.figures.push_back({JoinPath(d, "lines.png"), "STIV search lines over the first frame (" + vid.name + ")"});
+      // A few space-time images: the first kept stations (their fitted streak orientation drawn).
+      int shown = 0;
+      for (const auto& st : vs.value("stations", Json::array())) {
+        if (shown >= 3) break;
+        if (st.value("status", "") != "kept" || !st.contains("line_id")) continue;
+        const int id = st["line_id"].get<int>();
+        v.figures.push_back({JoinPath(d, fmt::format("sti_{}.png", id)),
+                             fmt::format("Space-time image of station {} with the fitted streaks ({}, {} m/s)", id,
+                                         vid.name, F(st.value("speed_m_s", Json())))});
+        ++shown;
+      }
     } else {
       v.paragraphs.push_back(fmt::format("Video '{}' (PTV): {} tracks, {} kept after the filters; median speed {} m/s.",
-                                         vid.name, F(vs.value("tracks_total", Json()), 0),
-                                         F(vs.value("tracks_kept", Json()), 0), F(vs.value("speed_median_m_s", Json()))));
+                                         vid.name, F(At(vs, "filters.tracks_total"), 0),
+                                         F(At(vs, "filters.tracks_kept"), 0), F(At(vs, "speed_m_s.median"))));
       v.figures.push_back({JoinPath(d, "tracks_raw.png"), "Raw tracks over the first frame (" + vid.name + ")"});
       v.figures.push_back({JoinPath(d, "tracks_filtered.png"), "Filtered tracks over the first frame (" + vid.name + ")"});
       v.figures.push_back({JoinPath(d, "velocity_map.png"), "Velocity field in plan view (" + vid.name + ")"});

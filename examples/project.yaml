@@ -30,11 +30,17 @@ inputs:
       file: video_bridge.mp4
       camera: cameras/bridge_camera.yaml # intrinsics of the video camera
       gcp_observations: bridge_gcps.csv  # GCP pixels in the first frame (spatial resection)
+      # method: ptv                      # velocimetry: ptv (particles, default), lspiv (texture, windows on the
+      #                                  # orthorectified frames; `lspiv:` block) or stiv (texture, space-time
+      #                                  # images along lines; `stiv:` block)
+      # intrinsics: given                # given (the camera file's, default) or estimate: focal and pose from
+      #                                  # >= 4 GCPs at the water level (planar pose); camera then optional
     - name: uav
       file: video_uav.mp4
       camera: cameras/uav_camera.yaml
       gcp_observations: uav_gcps.csv
       moving: true                       # hovering UAV: co-register every frame to the first
+      # method: lspiv
 
 sfm:
   colmap:
@@ -90,6 +96,30 @@ ptv:                                     # particle tracking (defaults: Eltner e
     planar:                              # planar pose (ptv --intrinsics estimate): GCPs on the water surface
       max_off_plane_m: 0.05              # a GCP farther from the GCPs' plane is an error
       estimate_k1: false                 # also estimate the lens' k1 (needs 6 GCPs)
+
+# lspiv:                                 # videos with method: lspiv (velocimetry/lspiv.h)
+#   window_px: 32                        # interrogation area, ortho cells
+#   overlap: 0.5                         # of neighbouring windows
+#   frame_step: 0                        # frames between the two images of a pair (0: automatic)
+#   mode: ensemble                       # ensemble (correlation planes summed) or pairs (median of per-pair vectors)
+#   ortho:
+#     cell_size_m: 0                     # ortho grid spacing on the water (0: the water pixels' median footprint)
+#   min_peak_ratio: 1.3                  # validation: primary / secondary correlation peak at least
+#   max_speed_m_s: 10
+#   mask: {buffer_m: 0.05}
+#   resection: {max_rms_px: 6.0}
+
+# stiv:                                  # videos with method: stiv (velocimetry/stiv.h)
+#   # Without lines_csv / section_profile_csv / section_line the search lines go on the wetted part of each
+#   # project section the video sees (sections outside its view are skipped with a warning).
+#   stations: 10                         # stations spread evenly on a section
+#   line_length_m: 3.0                   # length of a search line at a station (along the flow)
+#   flow_azimuth_deg: -1                 # direction of the lines, degrees from north (< 0: the section's normal)
+#   method: fft                          # texture orientation: fft (2-D FFT spectrum) or tensor
+#   min_coherence: 0.5                   # lines with a weaker streak orientation are rejected
+#   max_sti_frames: 1500                 # frames per space-time image at most
+#   frames: {max_frames: -1}              # frames used at most (-1: to the end)
+#   mask: {buffer_m: 0.05}
 
 discharge:
   station_count: 25                      # verticals across the section (USGS: 25-30)

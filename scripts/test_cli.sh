@@ -59,6 +59,27 @@ expect 1 "not on one plane: GCP 'E' is 0.720 m off" ptv --video "$tmp/ptv_video.
 [ -e "$tmp/ptv_out3" ] && { echo "FAIL: ptv wrote $tmp/ptv_out3 before checking its inputs"; fail=1; }
 expect 1 "template-px: 'abc'|could not be converted|abc" ptv --video "$tmp/ptv_video.mp4" --template-px abc --out "$tmp/x"
 expect 1 "subpixel: cubic not in" ptv --video "$tmp/ptv_video.mp4" --subpixel cubic --out "$tmp/x"
+# lspiv and stiv take ptv's video inputs and check them the same way, before any output.
+for m in lspiv stiv; do
+  lines=(); [ $m = stiv ] && lines=(--section-line 0,-0.5,0,0.5)  # stiv needs its lines first
+  expect 1 "no_such_video.mp4" $m "${lines[@]}" --video "$tmp/no_such_video.mp4" --camera "$tmp/ptv_cam.yaml" --gcps "$tmp/ptv_gcps.csv" \
+    --gcp-pixels "$tmp/ptv_px.csv" --water-level 0 --water-polygon "$tmp/ptv_water.csv" --out "$tmp/${m}_out"
+  [ -e "$tmp/${m}_out" ] && { echo "FAIL: $m wrote $tmp/${m}_out before checking its inputs"; fail=1; }
+  expect 1 "water level 5.000 m is at or above the camera" $m "${lines[@]}" --video "$tmp/ptv_video.mp4" --camera "$tmp/ptv_cam.yaml" \
+    --pose "$tmp/ptv_pose.json" --water-level 5 --water-polygon "$tmp/ptv_water.csv" --out "$tmp/${m}_out2"
+  [ -e "$tmp/${m}_out2" ] && { echo "FAIL: $m wrote $tmp/${m}_out2 before checking its inputs"; fail=1; }
+done
+# A nadir camera 10 m above the water (level 0) sees 12.8 x 9.6 m; the water is the square |X|, |Y| <= 3 m.
+printf '{"qvec_wxyz": [0, 1, 0, 0], "tvec": [0, 0, 10]}\n' > "$tmp/nadir_pose.json"
+printf 'X,Y\n-3,-3\n3,-3\n3,3\n-3,3\n' > "$tmp/nadir_water.csv"
+expect 1 "window_px = 400 is larger than the ortho grid" lspiv --video "$tmp/ptv_video.mp4" --camera "$tmp/ptv_cam.yaml" \
+  --pose "$tmp/nadir_pose.json" --water-level 0 --water-polygon "$tmp/nadir_water.csv" --window 400 --out "$tmp/lspiv_out3"
+[ -e "$tmp/lspiv_out3" ] && { echo "FAIL: lspiv wrote $tmp/lspiv_out3 before checking its window"; fail=1; }
+# A section line on the dry bank (X = 5 m, the water ends at 3 m): its first station's line is named.
+expect 1 "search line 1 .* lies outside the water" stiv --video "$tmp/ptv_video.mp4" --camera "$tmp/ptv_cam.yaml" \
+  --pose "$tmp/nadir_pose.json" --water-level 0 --water-polygon "$tmp/nadir_water.csv" --section-line 5,-2,5,2 \
+  --out "$tmp/stiv_out3"
+[ -e "$tmp/stiv_out3" ] && { echo "FAIL: stiv wrote $tmp/stiv_out3 before checking its lines"; fail=1; }
 video="$(cd "$(dirname "$0")/.." && pwd)/../shared/data/calibration/camera_calib_720p.mkv"
 if [ -f "$video" ]; then
   expect 0 "board \(deformable model\): RMS flat 0\.[0-9]+ px, deformable 0\.2" calibrate --video "$video" \

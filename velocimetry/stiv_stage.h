@@ -45,4 +45,21 @@ struct StivStageResult {
 StivStageResult RunStivStage(const PtvStageInputs& inputs, const StivStageOptions& options,
                              const std::string& out_dir);
 
+// A section to lay search lines on (`rivermetry run`: the project's sections, each tried in turn).
+struct StivSection {
+  std::string name;
+  std::string profile_csv;              // the sections stage's profile: the lines go on its wetted part (the
+                                        // points whose bed lies below the water level); "" = use `line`
+  std::vector<double> line;             // x0,y0,x1,y1 world metres: the section line (without a profile)
+};
+
+// RunStivStage with the search lines placed on each section in turn (the options' stations, line length and
+// flow azimuth; the options must not give lines_csv / section_profile_csv / section_line themselves): a section
+// whose lines leave the image or the water mask (the InputError of RunStiv, raised before any frame is read) is
+// skipped with a warning, the others are measured (the video is read once per kept section) and written as one
+// output (line ids renumbered 1..n across sections; summary.json `sections`: tried, used with their line ids,
+// skipped with the reason). InputError naming every section tried and why when none lies in the view.
+StivStageResult RunStivStageOnSections(const PtvStageInputs& inputs, const StivStageOptions& options,
+                                       const std::vector<StivSection>& sections, const std::string& out_dir);
+
 }  // namespace rivermetry

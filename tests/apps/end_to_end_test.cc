@@ -2,6 +2,7 @@
 // the truth; then the caching contract on the real chain. One generation + one run for the whole suite.
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -150,8 +151,12 @@ TEST_F(EndToEnd, EveryContractFileIsWrittenUnderItsName) {
   ASSERT_GE(rows.size(), 10u) << "ARCHITECTURE.md: no data contract table found";
   const Json truth = LoadJsonFile(*dir_ + "/survey/truth/truth.json");
   std::vector<std::string> ids, videos;
+  std::map<std::string, std::vector<std::string>> videos_by_method;  // rows written by "ptv (method: M)"
   for (const auto& t : truth["sections"]) ids.push_back(t["id"]);
-  for (const auto& v : ReadProject(*project_file_).videos) videos.push_back(v.name);
+  for (const auto& v : ReadProject(*project_file_).videos) {
+    videos.push_back(v.name);
+    videos_by_method[v.method].push_back(v.name);
+  }
   // discharge/<id>/ exists for each section that gave a discharge; the others have their error in stage.json.
   std::vector<std::string> discharged;
   const Json dstage = LoadJsonFile(*dir_ + "/run/discharge/stage.json")["summary"]["sections"];
@@ -171,8 +176,13 @@ TEST_F(EndToEnd, EveryContractFileIsWrittenUnderItsName) {
     // Inputs (user / simulate) are in the virtual river's folder; everything else in the run's output folder.
     const bool input = r.written_by.rfind("user", 0) == 0;
     const std::string base = *dir_ + (input ? "/survey/" : "/run/");
+    // A method's own files: only the videos measured with it (none in this project: nothing to check).
+    std::vector<std::string> row_videos = videos;
+    std::smatch m;
+    if (std::regex_search(r.written_by, m, std::regex(R"(\(method: ([a-z]+)\))")))
+      row_videos = videos_by_method[m[1].str()];
     for (const auto& pattern : r.files)
-      for (const auto& f : Expand(pattern, pattern.rfind("discharge/", 0) == 0 ? discharged : ids, videos)) {
+      for (const auto& f : Expand(pattern, pattern.rfind("discharge/", 0) == 0 ? discharged : ids, row_videos)) {
         ++checked;
         const bool folder = !f.empty() && f.back() == '/';
         EXPECT_TRUE(folder ? fs::is_directory(base + f) : fs::is_regular_file(base + f))

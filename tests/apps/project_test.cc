@@ -41,6 +41,77 @@ std::string ErrorOf(const std::string& dir, const std::string& from, const std::
   return "";
 }
 
+// The example with one video per velocimetry method: the uav video with lspiv, and a third video with stiv and
+// the intrinsics estimated from its GCPs (no camera file), with lspiv: and stiv: blocks.
+std::string OneVideoPerMethod() {
+  std::string y = ReadFileToString(std::string(RIVERMETRY_SOURCE_DIR) + "/examples/project.yaml");
+  const std::string moving = "      moving: true                       # hovering UAV: co-register every frame to the first\n";
+  const size_t k = y.find(moving);
+  EXPECT_NE(k, std::string::npos);
+  y.insert(k + moving.size(),
+           "      method: lspiv\n"
+           "    - name: stiv_bank\n"
+           "      file: video_bridge.mp4\n"
+           "      gcp_observations: bridge_gcps.csv\n"
+           "      method: stiv\n"
+           "      intrinsics: estimate\n");
+  const size_t d = y.find("\ndischarge:");
+  EXPECT_NE(d, std::string::npos);
+  y.insert(d + 1, "lspiv:\n  window_px: 24\n  ortho: {cell_size_m: 0.05}\nstiv:\n  stations: 6\n  line_length_m: 2.0\n  "
+                  "method: tensor\n  frames: {max_frames: 200}\n");
+  return y;
+}
+
+TEST(Project, OneVideoPerMethodParsesWithEachMethodsOptions) {
+  const std::string dir = ExampleProject("project_methods");
+  WriteFileAtomic(dir + "/project.yaml", OneVideoPerMethod());
+  const Project p = ReadProject(dir + "/project.yaml");
+  ASSERT_EQ(p.videos.size(), 3u);
+  EXPECT_EQ(p.videos[0].method, "ptv");
+  EXPECT_EQ(p.videos[0].intrinsics, "given");
+  EXPECT_EQ(p.videos[1].method, "lspiv");
+  EXPECT_EQ(p.videos[2].method, "stiv");
+  EXPECT_EQ(p.videos[2].intrinsics, "estimate");
+  EXPECT_TRUE(p.videos[2].camera.empty());
+  EXPECT_NO_THROW(ValidateProjectOptions(p));
+}
+
+std::string MethodsError(const std::string& dir, const std::string& from, const std::string& to) {
+  std::string y = OneVideoPerMethod();
+  const size_t k = y.find(from);
+  EXPECT_NE(k, std::string::npos) << from;
+  y.replace(k, from.size(), to);
+  WriteFileAtomic(dir + "/project.yaml", y);
+  try {
+    ValidateProjectOptions(ReadProject(dir + "/project.yaml"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Project, WrongMethodOrIntrinsicsNamesTheVideosKey) {
+  const std::string dir = ExampleProject("project_methods_bad");
+  EXPECT_NE(MethodsError(dir, "      method: stiv\n", "      method: piv\n").find("inputs.videos[2].method = 'piv'"),
+            std::string::npos);
+  EXPECT_NE(MethodsError(dir, "      method: lspiv\n", "      method: LSPIV\n").find("inputs.videos[1].method"),
+            std::string::npos);
+  EXPECT_NE(MethodsError(dir, "      intrinsics: estimate\n", "      intrinsics: guess\n")
+                .find("inputs.videos[2].intrinsics = 'guess'"),
+            std::string::npos);
+  // Without estimate the camera file is required again.
+  EXPECT_NE(MethodsError(dir, "      intrinsics: estimate\n", "      intrinsics: given\n").find("inputs.videos[2]"),
+            std::string::npos);
+  // estimate needs GCP pixels, not a pose.
+  EXPECT_NE(MethodsError(dir, "      intrinsics: estimate\n", "      intrinsics: estimate\n      pose: bridge_gcps.csv\n")
+                .find("inputs.videos[2].intrinsics = estimate needs gcp_observations"),
+            std::string::npos);
+  // The stiv: block is read by the STIV stage's own options (a typo is named, a bad value too).
+  EXPECT_NE(MethodsError(dir, "  stations: 6\n", "  statoins: 6\n").find("statoins"), std::string::npos);
+  EXPECT_NE(MethodsError(dir, "  method: tensor\n", "  method: hough\n").find("hough"), std::string::npos);
+  EXPECT_NE(MethodsError(dir, "  window_px: 24\n", "  window_px: 4\n").find("window_px"), std::string::npos);
+}
+
 TEST(Project, BadProjectFilesNameTheKeyAndValue) {
   const std::string dir = ExampleProject("project_bad");
   EXPECT_NE(ErrorOf(dir, "gcps: gcps.csv", "gcps: missing.csv").find("inputs.gcps = 'missing.csv': no such file"),

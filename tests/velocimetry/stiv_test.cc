@@ -2,6 +2,7 @@
 // texture translates with a known field (every pixel's world point and the field are exact).
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <random>
 
@@ -9,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/camera.h"
 #include "core/config.h"
 #include "core/constants.h"
 #include "core/error.h"
@@ -390,6 +392,86 @@ TEST(Stiv, LineOutsideTheWaterMaskIsAnInputErrorNamingIt) {
     EXPECT_NE(m.find("outside the water"), std::string::npos) << m;
     EXPECT_NE(m.find("0 %"), std::string::npos) << m;
   }
+}
+
+// The stage's inputs as files (what `rivermetry run` passes): the scene's camera, its pose, the water polygon.
+PtvStageInputs StageInputsOf(const RiverScene& s, const std::string& dir, const std::string& frames_dir) {
+  PtvStageInputs in;
+  in.video = frames_dir;
+  in.label = "scene";
+  in.camera_file = JoinPath(dir, "camera.yaml");
+  WriteOpenCvCameraYaml(s.camera, in.camera_file);
+  const Eigen::Quaterniond& q = s.cam_from_world.rotation;
+  const Eigen::Vector3d& t = s.cam_from_world.translation;
+  in.pose_json = JoinPath(dir, "pose.json");
+  WriteJsonFile(in.pose_json, Json{{"qvec_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"tvec", {t.x(), t.y(), t.z()}}});
+  std::string poly = "X,Y\n";
+  for (const auto& p : s.water) poly += fmt::format("{},{}\n", p.x(), p.y());
+  in.water_polygon_csv = JoinPath(dir, "water.csv");
+  WriteFileAtomic(in.water_polygon_csv, poly);
+  in.water_level_m = 0;
+  return in;
+}
+
+TEST(StivStage, SectionsOutsideTheViewAreSkippedAndTheOthersMeasured) {
+  const RiverScene s;
+  const std::string dir = TempDir("stiv_sections");
+  const std::string frames = WriteFrames(s, 40, 25, 2.0, "stiv_sections_frames", false);
+  StivStageOptions o;
+  o.frames.folder_frame_rate_hz = 25;
+  o.stiv.stations = 4;
+  o.stiv.line_length_m = 2;
+  const StivOptions on_water = SectionOptions(s, 4);
+  std::vector<StivSection> sections(3);
+  sections[0].name = "behind_camera";  // 20 m behind the camera
+  sections[0].line = {-3, -25, 3, -25};
+  sections[1].name = "water";
+  sections[1].line = on_water.section_line;
+  sections[2].name = "bank";  // on the near bank (y < 0.5), in the image but outside the water
+  sections[2].line = {-3, -0.5, 3, -0.5};
+  const std::string out = JoinPath(dir, "out");
+  const StivStageResult r = RunStivStageOnSections(StageInputsOf(s, dir, frames), o, sections, out);
+  EXPECT_EQ(r.report.lines, 4);
+  EXPECT_EQ(r.summary["sections"]["tried"], 3);
+  ASSERT_EQ(r.summary["sections"]["used"].size(), 1u);
+  EXPECT_EQ(r.summary["sections"]["used"][0]["name"], "water");
+  EXPECT_EQ(r.summary["sections"]["used"][0]["first_line_id"], 1);
+  EXPECT_EQ(r.summary["sections"]["used"][0]["last_line_id"], 4);
+  ASSERT_TRUE(r.summary["sections"]["skipped"].contains("bank"));
+  EXPECT_NE(r.summary["sections"]["skipped"]["bank"].get<std::string>().find("outside the water"), std::string::npos);
+  EXPECT_TRUE(r.summary["sections"]["skipped"].contains("behind_camera"));
+  const Json written = LoadJsonFile(JoinPath(out, "summary.json"));
+  EXPECT_EQ(written["sections"]["used"].size(), 1u);
+  if (r.report.kept > 0) EXPECT_TRUE(written["speed_m_s"]["median"].is_number());
+  for (const char* f : {"velocities.csv", "lines.png", "stations.geojson"})
+    EXPECT_TRUE(FileExists(JoinPath(out, f))) << f;
+}
+
+TEST(StivStage, NoSectionInTheViewIsAnInputErrorNamingEachAndWritesNothing) {
+  const RiverScene s;
+  const std::string dir = TempDir("stiv_no_section");
+  std::vector<StivSection> sections(2);
+  sections[0].name = "upstream_bank";
+  sections[0].line = {-3, -0.5, 3, -0.5};
+  sections[1].name = "far_away";
+  sections[1].line = {200, 200, 210, 200};
+  const std::string out = JoinPath(dir, "out");
+  StivStageOptions o;
+  // The video is not read: the lines are checked against the image and the mask first.
+  try {
+    RunStivStageOnSections(StageInputsOf(s, dir, JoinPath(dir, "not_read")), o, sections, out);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("none of the 2 section(s)"), std::string::npos) << m;
+    EXPECT_NE(m.find("section 'upstream_bank'"), std::string::npos) << m;
+    EXPECT_NE(m.find("section 'far_away'"), std::string::npos) << m;
+    EXPECT_NE(m.find("outside the water"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // Lines given by the options and sections at once: refused.
+  o.stiv.section_line = {0, 0, 1, 1};
+  EXPECT_THROW(RunStivStageOnSections(StageInputsOf(s, dir, dir), o, sections, out), InputError);
 }
 
 TEST(StivOptions, RoundTripAndChecks) {

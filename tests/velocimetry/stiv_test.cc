@@ -442,7 +442,8 @@ TEST(StivStage, SectionsOutsideTheViewAreSkippedAndTheOthersMeasured) {
   EXPECT_TRUE(r.summary["sections"]["skipped"].contains("behind_camera"));
   const Json written = LoadJsonFile(JoinPath(out, "summary.json"));
   EXPECT_EQ(written["sections"]["used"].size(), 1u);
-  if (r.report.kept > 0) EXPECT_TRUE(written["speed_m_s"]["median"].is_number());
+  EXPECT_GT(r.report.kept, 0);  // 4 of 4 here (textured water at 1.1 .. 1.4 m/s)
+  EXPECT_TRUE(written["speed_m_s"]["median"].is_number());
   for (const char* f : {"velocities.csv", "lines.png", "stations.geojson"})
     EXPECT_TRUE(FileExists(JoinPath(out, f))) << f;
 }
@@ -458,8 +459,10 @@ TEST(StivStage, NoSectionInTheViewIsAnInputErrorNamingEachAndWritesNothing) {
   const std::string out = JoinPath(dir, "out");
   StivStageOptions o;
   // The video is not read: the lines are checked against the image and the mask first.
+  const std::string not_a_video = JoinPath(dir, "not_read.mp4");
+  WriteFileAtomic(not_a_video, "not a video");
   try {
-    RunStivStageOnSections(StageInputsOf(s, dir, JoinPath(dir, "not_read")), o, sections, out);
+    RunStivStageOnSections(StageInputsOf(s, dir, not_a_video), o, sections, out);
     FAIL() << "no error";
   } catch (const InputError& e) {
     const std::string m = e.what();

@@ -51,18 +51,14 @@ struct Window {
   bool active = false;
 };
 
-// The frame as float with the background removed: the relative difference (frame - background) / background, so
-// that moving texture seen through clear water, which modulates the bed's brightness, loses the static bed pattern
-// that a plain difference keeps (it would pull the correlation peak towards zero over a textured bed).
+// The frame as float with the background removed; invalid cells 0.
 cv::Mat Enhanced(const cv::Mat& frame, const cv::Mat& background) {
   cv::Mat f;
   frame.convertTo(f, CV_32F);
   if (!background.empty()) {
     cv::Mat b;
     background.convertTo(b, CV_32F);
-    cv::max(b, 8.0, b);  // dark cells: no division blow-up
     f -= b;
-    cv::divide(f, b, f, 100.0);  // percent of the background
   }
   return f;
 }
@@ -165,14 +161,8 @@ Peak FindPeak(const cv::Mat& c, int margin) {
 // (ensemble) or returns per-window peaks (`peaks`, pairs mode); `counts` counts the windows that had texture.
 class Correlator {
  public:
-  // `equal_windows`: the search area is the window itself, shifted by the prediction (circular correlation of
-  // two W x W windows, peak searched within +-margin: the refinement pass, where the residual displacement is
-  // small); otherwise the window is correlated inside a search area W + 2 margin (the predictor pass).
-  Correlator(int window, int margin, bool equal_windows) : W_(window), M_(margin), equal_(equal_windows) {
-    N_ = cv::getOptimalDFTSize(equal_ ? W_ : W_ + 2 * M_);
-  }
+  Correlator(int window, int margin) : W_(window), M_(margin) { N_ = cv::getOptimalDFTSize(W_ + 2 * M_); }
   int dft_size() const { return N_; }
-  int margin() const { return M_; }
 
   // Normalised cross-spectrum of one window (CCS packed, N x N); false when either side has no texture.
   bool Spectrum(const cv::Mat& a, const cv::Mat& b, const cv::Mat& valid, const Window& w,
@@ -182,21 +172,13 @@ class Correlator {
     pb.create(N_, N_, CV_32F);
     pa.setTo(0);
     pb.setTo(0);
-    if (equal_) {
-      if (PlaceNormalized(a, valid, cv::Rect(w.x0, w.y0, W_, W_), pa, 0, 0) <= 0) return false;
-      if (PlaceNormalized(b, valid, cv::Rect(w.x0 + shift.x(), w.y0 + shift.y(), W_, W_), pb, 0, 0) <= 0) return false;
-      cv::dft(pa, fa, 0, W_);
-      cv::dft(pb, fb, 0, W_);
-      cv::mulSpectrums(fb, fa, *spectrum, 0, true);  // FB * conj(FA): c(d) = sum A(x) B(x + d)
-      return true;
-    }
     const int S = W_ + 2 * M_;
     if (PlaceNormalized(a, valid, cv::Rect(w.x0, w.y0, W_, W_), pa, M_, M_) <= 0) return false;
     if (PlaceNormalized(b, valid, cv::Rect(w.x0 - M_ + shift.x(), w.y0 - M_ + shift.y(), S, S), pb, 0, 0) <= 0)
       return false;
     cv::dft(pa, fa, 0, W_ + M_);
     cv::dft(pb, fb, 0, S);
-    cv::mulSpectrums(fb, fa, *spectrum, 0, true);
+    cv::mulSpectrums(fb, fa, *spectrum, 0, true);  // FB * conj(FA): c(d) = sum A(x) B(x + d)
     // b was normalised over the whole SA: rescale so that a perfect match gives 1 (the IA-sized part of a
     // uniform-energy SA carries W^2 / S^2 of its energy).
     *spectrum *= double(S) / W_;
@@ -205,7 +187,6 @@ class Correlator {
 
  private:
   int W_, M_, N_;
-  bool equal_;
 };
 
 // Normalised median test over the 3x3 neighbours (Westerweel & Scarano 2005). `d` per window (NaN = none).
@@ -273,7 +254,7 @@ void LspivOptions::Check() const {
   RM_CHECK_OPTION(window_px >= 8 && window_px <= 512, "window_px", window_px);
   RM_CHECK_OPTION(overlap >= 0 && overlap <= 0.9, "overlap", overlap);
   RM_CHECK_OPTION(search_margin_px >= 1 && search_margin_px <= 4 * window_px, "search_margin_px", search_margin_px);
-  RM_CHECK_OPTION(refine_margin_px >= 1 && refine_margin_px <= window_px / 4, "refine_margin_px", refine_margin_px);
+  RM_CHECK_OPTION(refine_margin_px >= 1 && refine_margin_px <= window_px, "refine_margin_px", refine_margin_px);
   RM_CHECK_OPTION(frame_step >= 0, "frame_step", frame_step);
   RM_CHECK_OPTION(target_displacement_px > 0, "target_displacement_px", target_displacement_px);
   RM_CHECK_OPTION(max_frame_step >= 1, "max_frame_step", max_frame_step);
@@ -352,7 +333,7 @@ Eigen::Vector2d CorrelateWindows(const cv::Mat& a, const cv::Mat& b, double* pea
   Window w;
   w.x0 = M;
   w.y0 = M;
-  const Correlator corr(W, M, false);
+  const Correlator corr(W, M);
   cv::Mat s, plane;
   const cv::Mat left = img(cv::Rect(0, 0, b.cols, b.rows)).clone(), right = img(cv::Rect(b.cols, 0, b.cols, b.rows)).clone();
   if (!corr.Spectrum(left, right, valid(cv::Rect(0, 0, b.cols, b.rows)), w, Eigen::Vector2i::Zero(), &s))
@@ -556,10 +537,10 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   };
   // Runs one ensemble pass over `pairs` (first frame index of each pair) with a per-window shift; returns the
   // peaks (displacement per pair, cells) and the number of contributing pairs per window.
-  auto ensemble_pass = [&](const std::vector<size_t>& pairs, int step, int margin, bool equal_windows,
+  auto ensemble_pass = [&](const std::vector<size_t>& pairs, int step, int margin,
                            const std::vector<Eigen::Vector2i>& shift, const std::vector<bool>& use,
                            std::vector<int>* contributing) {
-    const Correlator corr(W, margin, equal_windows);
+    const Correlator corr(W, margin);
     const int N = corr.dft_size();
     released = 0;
     std::vector<cv::Mat> accum(windows.size());
@@ -614,7 +595,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   std::vector<bool> use1(windows.size(), true);
   if (active > 400)
     for (size_t i = 0; i < windows.size(); ++i) use1[i] = (i % gc) % 2 == 0 && (i / gc) % 2 == 0;
-  const std::vector<Peak> p1 = ensemble_pass(pairs1, 1, options.search_margin_px, false, no_shift, use1, &contributing);
+  const std::vector<Peak> p1 = ensemble_pass(pairs1, 1, options.search_margin_px, no_shift, use1, &contributing);
   std::vector<Eigen::Vector2d> pred(windows.size(), Eigen::Vector2d(kNaN, kNaN));
   for (size_t i = 0; i < windows.size(); ++i)
     if (p1[i].ok && p1[i].ratio >= options.min_peak_ratio) pred[i] = p1[i].d;
@@ -670,7 +651,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   std::vector<int> npairs(windows.size(), 0);
   if (options.mode == "ensemble") {
     const std::vector<Peak> p2 =
-        ensemble_pass(pairs, step, margin2, true, shift, std::vector<bool>(windows.size(), true), &npairs);
+        ensemble_pass(pairs, step, margin2, shift, std::vector<bool>(windows.size(), true), &npairs);
     for (size_t i = 0; i < windows.size(); ++i)
       if (p2[i].ok) {
         disp[i] = p2[i].d + shift[i].cast<double>();
@@ -681,7 +662,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
     // Per-pair vectors, each checked by its peak ratio, then the median per window.
     std::vector<std::vector<Eigen::Vector3d>> per(windows.size());  // dx, dy, ratio
     std::vector<std::vector<double>> cvals(windows.size());
-    const Correlator corr(W, margin2, true);
+    const Correlator corr(W, margin2);
     released = 0;
     for (size_t k : pairs) {
       const cv::Mat& a = enhanced_frame(k);

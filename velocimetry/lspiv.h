@@ -10,8 +10,8 @@
 // size; the peak of the correlation plane is the displacement. Two passes (window shift, Scarano & Riethmuller):
 // pass 1 on a subset of the pairs at step 1 with a wide search margin gives a predictor per window (validated,
 // outliers replaced by the median of their neighbours); `frame_step` 0 then picks the step that moves the
-// texture by about `target_displacement_px`; pass 2 on every pair shifts the second window by the predicted
-// displacement (window offset) and correlates two equal windows, the peak searched within `refine_margin_px`.
+// texture by about `target_displacement_px`; pass 2 on every pair shifts the search area by the predicted
+// displacement (window offset) and searches `refine_margin_px` around it.
 // `ensemble`: the cross-spectra of all pairs are summed and transformed back once per window (ensemble
 // correlation, Meinhart et al. 2000: weak texture, short renewal); `pairs`: one vector per window and pair,
 // validated, then the per-window median over the pairs (time averaging).
@@ -44,7 +44,7 @@ struct LspivOptions {
   int window_px = 32;                   // interrogation area (ortho cells)
   double overlap = 0.5;                 // of neighbouring windows (0 .. 0.9)
   int search_margin_px = 16;            // pass 1: the search area extends the window by this on each side
-  int refine_margin_px = 4;             // pass 2: peak searched within this of the prediction (<= window / 4)
+  int refine_margin_px = 4;             // pass 2: the search area extends the shifted window by this on each side
   int frame_step = 0;                   // frames between the two images of a pair; 0: automatic (target displacement)
   double target_displacement_px = 6;    // frame_step 0: the step moving the median texture by about this
   int max_frame_step = 12;              // frame_step 0: at most this

@@ -171,7 +171,7 @@ void DescribeOptions(OptionGroup g, PtvStageOptions& o) {
 }
 
 void DescribeOptions(OptionGroup g, OrthoOptions& o) {
-  g.Add("cell_size_m", &o.cell_size_m, "ortho grid spacing on the water, m (0: the water pixels' 90th-percentile footprint)");
+  g.Add("cell_size_m", &o.cell_size_m, "ortho grid spacing on the water, m (0: the water pixels' median footprint)");
   g.Add("max_incidence_deg", &o.max_incidence_deg, "water pixels whose ray is flatter to the normal are left out, deg");
   g.Add("max_cells", &o.max_cells, "a larger ortho grid is an input error (memory guard)");
   g.Add("bounds", &o.bounds, "ortho extent x_min, y_min, x_max, y_max in world (default: the mask's footprint)");
@@ -183,7 +183,7 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
   g.Add("window_px", &o.window_px, "interrogation area, ortho cells").Flag("window");
   g.Add("overlap", &o.overlap, "overlap of neighbouring windows (0 .. 0.9)");
   g.Add("search_margin_px", &o.search_margin_px, "pass 1: search area beyond the window on each side, cells");
-  g.Add("refine_margin_px", &o.refine_margin_px, "pass 2: peak searched within this of the predicted displacement, cells (<= window / 4)");
+  g.Add("refine_margin_px", &o.refine_margin_px, "pass 2: margin around the predicted displacement, cells");
   g.Add("frame_step", &o.frame_step, "frames between the two images of a pair (0: automatic)");
   g.Add("target_displacement_px", &o.target_displacement_px, "automatic frame step: texture displacement aimed at, cells");
   g.Add("max_frame_step", &o.max_frame_step, "automatic frame step: at most this");

@@ -95,7 +95,7 @@ Orthorectifier::Orthorectifier(const Camera& camera, const Rigid3d& cam_from_wor
                  options.bounds[1], options.bounds[2], options.bounds[3]);
   }
   OrthoGrid& g = report_.grid;
-  g.cell_size_m = options.cell_size_m > 0 ? options.cell_size_m : report_.footprint_p90_m;
+  g.cell_size_m = options.cell_size_m > 0 ? options.cell_size_m : report_.footprint_median_m;
   g.z = water_level_m;
   g.x_min = std::floor(lo.x() / g.cell_size_m) * g.cell_size_m;
   g.y_max = std::ceil(hi.y() / g.cell_size_m) * g.cell_size_m;

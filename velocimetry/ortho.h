@@ -3,9 +3,9 @@
 // A north-up grid on the water plane Z = water level (row 0 = north edge, column 0 = west edge) covers the
 // water pixels of the search mask whose rays meet the plane steeper than `max_incidence_deg`. Each cell keeps
 // the frame pixel (original, distorted) its centre projects to: one cv::remap per frame does the resampling.
-// The default cell size is the 90th percentile of the water pixels' ground footprint: 90 % of the water is
-// sampled at least that finely, so the grid keeps what the image resolves without inventing detail at the near
-// bank (an oblique view's footprint varies 3-fold; a finer grid costs LSPIV time without adding information). Cells
+// The default cell size is the median ground footprint of the water pixels (the image's own sampling). A coarser
+// grid is faster but less accurate: on the texture-only virtual river the 90th-percentile footprint (1.7 instead of
+// 0.94 cm) gave LSPIV a 5.3 % median speed error instead of 2.8 % (docs/velocimetry.md). Cells
 // outside the image, outside the mask or behind the camera are invalid (0 in the frames, 0 in `valid()`).
 //
 // Moving camera: co-registered frames (ref_from_frame homography in undistorted pixels, as PTV uses) map each
@@ -26,7 +26,7 @@
 namespace rivermetry {
 
 struct OrthoOptions {
-  double cell_size_m = 0;             // grid spacing on the water; 0: the water pixels' 90th-percentile ground footprint
+  double cell_size_m = 0;             // grid spacing on the water; 0: the median ground footprint of the water pixels
   double max_incidence_deg = 80;      // water pixels whose ray is flatter to the plane's normal are left out
   int64_t max_cells = 16'000'000;     // a larger grid is an InputError that says its size and what to change
   std::vector<double> bounds;         // optional [x_min, y_min, x_max, y_max] in world (default: the mask's footprint)

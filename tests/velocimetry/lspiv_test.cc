@@ -104,9 +104,10 @@ TEST(Ortho, GridCellsProjectToTheirPixels) {
   const cv::Mat mask(s.camera.height, s.camera.width, CV_8U, cv::Scalar(255));
   const Orthorectifier o(s.camera, s.pose, s.level, mask, OrthoOptions{});
   const OrthoGrid& g = o.grid();
-  // Default cell = the 90th percentile of the water pixels' footprint, coarser than the median.
-  EXPECT_DOUBLE_EQ(g.cell_size_m, o.report().footprint_p90_m);
-  EXPECT_GT(g.cell_size_m, o.report().footprint_median_m);
+  // Default cell = the median footprint of the water pixels: between the near and far footprints.
+  EXPECT_DOUBLE_EQ(g.cell_size_m, o.report().footprint_median_m);
+  EXPECT_GT(g.cell_size_m, o.report().footprint_p10_m);
+  EXPECT_LT(g.cell_size_m, o.report().footprint_p90_m);
   // A frame whose pixel value encodes x (and another y) rectifies to the cells' exact projections.
   cv::Mat fx(s.camera.height, s.camera.width, CV_32F), fy(s.camera.height, s.camera.width, CV_32F);
   for (int y = 0; y < fx.rows; ++y)

@@ -15,10 +15,13 @@
 
 #include "core/config.h"
 #include "tests/test_util.h"
+#include "velocimetry/lspiv.h"
+#include "velocimetry/ortho.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/pyorc_config.h"
 #include "velocimetry/resection.h"
 #include "velocimetry/search_mask.h"
+#include "velocimetry/stiv.h"
 
 namespace rivermetry {
 namespace {
@@ -144,6 +147,303 @@ TEST(Geul, PtvOnTheRealVideo) {
   EXPECT_NEAR(ratio, 1.0, 0.25);
   EXPECT_LT(ddir, 20.0);
   WritePtvOutputs(::rivermetry::testing::TempDir("geul_ptv"), o.ToJson(), r, cfg.crs, Json::object());
+}
+
+}  // namespace
+}  // namespace rivermetry
+
+// ---- LSPIV and STIV on the Geul clip, against PTV and OpenCV's dense optical flow.
+namespace rivermetry {
+namespace {
+
+// The clip's camera, pose (resection from the 6 GCPs) and water mask (pyorc's bbox), as PtvOnTheRealVideo.
+PtvInputs GeulInputs(const PyorcCameraConfig& cfg) {
+  PtvInputs in;
+  in.camera = cfg.camera;
+  in.cam_from_world = ResectCamera(cfg.camera, cfg.gcps).cam_from_world;
+  in.water_plane_in_world = Plane::Horizontal(cfg.water_level_m);
+  SearchMaskOptions mo;
+  mo.water_level_m = cfg.water_level_m;
+  in.search_mask = MaskFromWaterPolygon(cfg.camera, in.cam_from_world, cfg.bbox_polygon, mo);
+  return in;
+}
+
+// LSPIV options for a 10-frame, 10 fps clip (each differs from the default for that reason):
+LspivOptions GeulLspivOptions(const std::string& video) {
+  LspivOptions o;
+  o.frames.path = video;
+  // The ripples decorrelate within one or two frames (PTV: 193 tracks end after one step) and move ~0.2 m/s,
+  // i.e. 2 cm = several ortho cells per frame at 10 fps: consecutive frames (the automatic step aims at 6 cells
+  // and may take 2-3 frames, leaving fewer and more decorrelated pairs).
+  o.frame_step = 1;
+  // Only 9 pairs exist: the predictor uses all of them (default 20 spread over a long clip).
+  o.predictor_pairs = 9;
+  return o;
+}
+
+struct GeulRun {
+  PyorcCameraConfig cfg;
+  PtvInputs in;
+  LspivOptions options;
+  LspivResult lspiv;
+};
+
+// LSPIV is run once for the tests below.
+const GeulRun& GeulLspiv(const std::string& shared_data_dir) {
+  static GeulRun* run = nullptr;
+  if (!run) {
+    run = new GeulRun;
+    run->cfg = ReadPyorcCameraConfig(shared_data_dir + "/geul/dk_cam_config.json");
+    run->in = GeulInputs(run->cfg);
+    run->options = GeulLspivOptions(shared_data_dir + "/geul/dk_control.mp4");
+    run->lspiv = RunLspiv(run->in, run->options);
+  }
+  return *run;
+}
+
+std::vector<const LspivVector*> Kept(const LspivResult& r) {
+  std::vector<const LspivVector*> k;
+  for (const LspivVector& v : r.vectors)
+    if (v.status == "kept") k.push_back(&v);
+  return k;
+}
+
+double AngleDiffDeg(double a, double b) { return std::abs(std::remainder(a - b, 360.0)); }
+
+TEST(Geul, LspivOnTheRealVideoAgainstDenseFlowAndPtv) {
+  RM_REQUIRE_SHARED_DATA("geul");
+  const GeulRun& g = GeulLspiv(shared_data_dir);
+  const LspivResult& r = g.lspiv;
+  const LspivReport& rep = r.report;
+  const std::vector<const LspivVector*> kept = Kept(r);
+  std::cout << "geul LSPIV: " << rep.frames.frames_delivered << " frames, ortho " << rep.ortho.grid.cols << "x"
+            << rep.ortho.grid.rows << " cells of " << rep.ortho.grid.cell_size_m * 1000 << " mm, step "
+            << rep.frame_step << ", " << rep.pairs_used << " pairs, background " << rep.background_removed << ", "
+            << rep.windows << " windows, " << rep.vectors_kept << " kept (rejected:";
+  for (const auto& [k, n] : rep.rejected_by) std::cout << " " << k << " " << n;
+  std::cout << "), speed median " << rep.speed_median_m_s << " m/s (p10 " << rep.speed_p10_m_s << ", p90 "
+            << rep.speed_p90_m_s << "), main direction " << rep.main_direction_deg << " deg, predictor "
+            << rep.predictor_median_px << " px/frame, texture contrast " << rep.texture_contrast << "\n";
+  const std::string out = ::rivermetry::testing::TempDir("geul_lspiv");
+  WriteLspivOutputs(out, OptionsToJson(g.options), r, g.in.camera, g.in.cam_from_world, g.cfg.crs, Json::object());
+  std::cout << "geul LSPIV pictures: " << out << "/vectors_frame.png\n";
+  ASSERT_FALSE(kept.empty());
+
+  // Independent reference: OpenCV's Farneback dense flow between consecutive ORTHORECTIFIED frames (the same
+  // grid as LSPIV, raw frames: no background removed), averaged over the 9 pairs, then the median flow over each
+  // kept LSPIV window's water cells.
+  const Orthorectifier ortho(g.in.camera, g.in.cam_from_world, g.cfg.water_level_m, g.in.search_mask,
+                             g.options.ortho);
+  ASSERT_EQ(ortho.grid().cols, r.grid.cols);
+  ASSERT_EQ(ortho.grid().rows, r.grid.rows);
+  std::vector<cv::Mat> orthos;
+  {
+    cv::VideoCapture cap(g.options.frames.path);
+    cv::Mat f, grey, o;
+    while (cap.read(f)) {
+      cv::cvtColor(f, grey, cv::COLOR_BGR2GRAY);
+      ortho.Rectify(grey, &o);
+      orthos.push_back(o.clone());
+    }
+  }
+  ASSERT_EQ(orthos.size(), 10u);
+  // The same frames with their per-cell temporal median removed (static bed, banks, glare), computed here.
+  std::vector<cv::Mat> moving(orthos.size());
+  {
+    cv::Mat median(orthos[0].size(), CV_8U);
+    std::vector<uint8_t> px(orthos.size());
+    for (int y = 0; y < median.rows; ++y)
+      for (int x = 0; x < median.cols; ++x) {
+        for (size_t k = 0; k < orthos.size(); ++k) px[k] = orthos[k].at<uint8_t>(y, x);
+        std::nth_element(px.begin(), px.begin() + px.size() / 2, px.end());
+        median.at<uint8_t>(y, x) = px[px.size() / 2];
+      }
+    for (size_t k = 0; k < orthos.size(); ++k) {
+      cv::Mat d;
+      cv::subtract(orthos[k], median, d, cv::noArray(), CV_16S);
+      d.convertTo(moving[k], CV_8U, 2.0, 128.0);  // contrast x2 around mid-grey
+    }
+  }
+  auto mean_flow_of = [](const std::vector<cv::Mat>& f) {
+    cv::Mat mean = cv::Mat::zeros(f[0].size(), CV_32FC2);
+    for (size_t i = 0; i + 1 < f.size(); ++i) {
+      cv::Mat flow;
+      cv::calcOpticalFlowFarneback(f[i], f[i + 1], flow, 0.5, 4, 21, 5, 7, 1.5, 0);
+      mean += flow / double(f.size() - 1);
+    }
+    return mean;
+  };
+  const cv::Mat flow_raw = mean_flow_of(orthos), flow_moving = mean_flow_of(moving);
+  const double dt = 1.0 / rep.frames.effective_frame_rate_hz, cell = r.grid.cell_size_m;
+  const int half = g.options.window_px / 2;
+  std::vector<double> dense_speed, lspiv_speed, ratio, ddir;
+  std::vector<double> raw_speed, raw_ratio, raw_ddir;
+  // Across the channel: each kept vector's position along the line joining the bbox's long sides' middles.
+  const std::vector<Eigen::Vector2d>& bb = g.cfg.bbox_polygon;
+  const Eigen::Vector2d west = 0.5 * (bb[0] + bb[1]), east = 0.5 * (bb[3] + bb[2]);
+  std::vector<double> across_speed[3];
+  for (const LspivVector* v : kept) {
+    const double f = (v->position_in_world.head<2>() - west).dot(east - west) / (east - west).squaredNorm();
+    across_speed[std::clamp(int(f * 3), 0, 2)].push_back(v->speed_m_s);
+  }
+  for (const LspivVector* v : kept) {
+    const Eigen::Vector2d c = r.grid.CellOf(v->position_in_world.head<2>());
+    // Median flow (cells per frame, x east, y south) over the window's water cells -> east, north m/s.
+    auto window_velocity = [&](const cv::Mat& flow, Eigen::Vector2d* vel) {
+      std::vector<double> fx, fy;
+      for (int y = int(c.y()) - half; y < int(c.y()) + half; ++y)
+        for (int x = int(c.x()) - half; x < int(c.x()) + half; ++x) {
+          if (x < 0 || y < 0 || x >= r.grid.cols || y >= r.grid.rows || !ortho.valid().at<uint8_t>(y, x)) continue;
+          const cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
+          fx.push_back(f[0]);
+          fy.push_back(f[1]);
+        }
+      if (fx.empty()) return false;
+      *vel = Eigen::Vector2d(Median(fx) * cell / dt, -Median(fy) * cell / dt);
+      return true;
+    };
+    Eigen::Vector2d vel, vel_raw;
+    if (!window_velocity(flow_moving, &vel) || !window_velocity(flow_raw, &vel_raw)) continue;
+    dense_speed.push_back(vel.norm());
+    lspiv_speed.push_back(v->speed_m_s);
+    ratio.push_back(v->speed_m_s / vel.norm());
+    ddir.push_back(AngleDiffDeg(v->direction_deg, std::atan2(vel.x(), vel.y()) * 180 / kPi));
+    raw_speed.push_back(vel_raw.norm());
+    raw_ratio.push_back(v->speed_m_s / vel_raw.norm());
+    raw_ddir.push_back(AngleDiffDeg(v->direction_deg, std::atan2(vel_raw.x(), vel_raw.y()) * 180 / kPi));
+  }
+  ASSERT_FALSE(dense_speed.empty());
+  const double farneback_median = Median(dense_speed), lspiv_median = Median(lspiv_speed);
+  const double farneback_raw_median = Median(raw_speed);
+  std::cout << "geul Farneback on the ortho frames at " << ratio.size() << " kept LSPIV windows: background removed: "
+            << "median speed " << farneback_median << " m/s vs LSPIV " << lspiv_median
+            << " m/s, per-window ratio LSPIV/Farneback median " << Median(ratio) << ", direction difference median "
+            << Median(ddir) << " deg; raw frames: median speed " << farneback_raw_median << " m/s, ratio median "
+            << Median(raw_ratio) << ", direction difference median " << Median(raw_ddir) << " deg\n";
+  std::cout << "geul LSPIV across the channel (west / middle / east third of the bbox):";
+  for (const auto& a : across_speed)
+    std::cout << " " << a.size() << " vectors, median " << (a.empty() ? -1 : Median(a)) << " m/s;";
+  std::cout << "\n";
+
+  // PTV's kept tracks on the same clip (PtvOnTheRealVideo's options).
+  PtvOptions po;
+  po.frames.path = g.options.frames.path;
+  po.tracker.template_size_px = 21;
+  po.tracker.search_margin_px = 10;
+  po.tracker.min_score = 0.4;
+  po.tracker.template_update = "previous";
+  po.background = "off";
+  const PtvResult ptv = RunPtv(g.in, po);
+  std::vector<double> ptv_dir;
+  for (const TrackVelocity& v : ptv.velocities)
+    if (v.rejected_by.empty()) ptv_dir.push_back(v.direction_deg);
+  std::vector<double> lspiv_dir;
+  for (const LspivVector* v : kept) lspiv_dir.push_back(v->direction_deg);
+  std::cout << "geul PTV: " << ptv.report.tracks_kept << " kept tracks, median speed " << ptv.report.speed_median_m_s
+            << " m/s, main direction " << ptv.report.main_direction_deg << " deg; LSPIV/PTV median speed "
+            << lspiv_median / ptv.report.speed_median_m_s << "\n";
+
+  // Measured (docs/velocimetry.md, "Geul (real video)"): 1112 of 6142 windows kept; LSPIV median 0.264 m/s,
+  // Farneback on the background-removed ortho frames 0.244 m/s (ratio 1.08; per window 1.04, direction 20.9 deg
+  // apart), on the raw ortho frames 0.211 m/s (the static bed texture there pulls the flow towards zero); PTV's
+  // 10 kept tracks 0.207 m/s (1.28), main directions 14.8 vs 9.3 deg. Asserted with margins, so that a
+  // regression (a lost field, a georeferencing or scale error, a direction flip) fails.
+  EXPECT_EQ(rep.frames.frames_delivered, 10);
+  EXPECT_EQ(rep.frame_step, 1);
+  EXPECT_GE(rep.vectors_kept, 900);  // the water of the bbox, minus banks, glare and the smooth centre
+  EXPECT_NEAR(lspiv_median / farneback_median, 1.0, 0.2);
+  EXPECT_LT(Median(ddir), 30.0);
+  // PTV: only 10 tracks, the long-lived (slower, raw-frame) ripples; a wider margin.
+  ASSERT_GE(ptv.report.tracks_kept, 5);
+  EXPECT_NEAR(lspiv_median / ptv.report.speed_median_m_s, 1.0, 0.4);
+  EXPECT_LT(AngleDiffDeg(rep.main_direction_deg, ptv.report.main_direction_deg), 15.0);
+  // Faster in the western and middle thirds than near the eastern bank (0.34 / 0.27 / 0.23 m/s measured).
+  ASSERT_FALSE(across_speed[1].empty());
+  ASSERT_FALSE(across_speed[2].empty());
+  EXPECT_GT(Median(across_speed[1]), Median(across_speed[2]));
+}
+
+}  // namespace
+}  // namespace rivermetry
+
+namespace rivermetry {
+namespace {
+
+// STIV at stations across pyorc's bbox, lines along LSPIV's main direction, against LSPIV's velocity component
+// along each line (median of the kept vectors within 0.5 m of the station).
+TEST(Geul, StivOnTheRealVideoAgainstLspiv) {
+  RM_REQUIRE_SHARED_DATA("geul");
+  const GeulRun& g = GeulLspiv(shared_data_dir);
+  const std::vector<const LspivVector*> kept = Kept(g.lspiv);
+  ASSERT_FALSE(kept.empty());
+  const std::vector<Eigen::Vector2d>& bb = g.cfg.bbox_polygon;  // upstream-left, downstream-left, ... (pyorc)
+  ASSERT_EQ(bb.size(), 4u);
+  // The section line joins the middles of the two long sides (bank to bank), trimmed to its central 80 %.
+  const Eigen::Vector2d a = 0.5 * (bb[0] + bb[1]), b = 0.5 * (bb[3] + bb[2]);
+  StivOptions o;
+  o.section_line = {a.x() + 0.1 * (b - a).x(), a.y() + 0.1 * (b - a).y(), a.x() + 0.9 * (b - a).x(),
+                    a.y() + 0.9 * (b - a).y()};
+  o.stations = 12;
+  o.flow_azimuth_deg = std::fmod(g.lspiv.report.main_direction_deg + 360.0, 360.0);
+  o.line_length_m = 2.0;
+  o.min_frames = 8;  // the clip has 10 frames (default 20 for a long clip)
+  // A 10-row STI: the structure tensor leaves a border of ceil(2 sigma) + 1 rows on each side and needs more
+  // than 2 border + 2 rows; at the default sigma 1.5 px that is 11 rows, so every line came out low_coherence
+  // (coherence 0). sigma 0.5 px keeps 6 interior rows.
+  o.smoothing_px = 0.5;
+  // Keep the stations whose line lies in the image and the water mask (the bbox reaches beyond the frame's
+  // near edge): RunStiv refuses a line outside them, as it should.
+  std::vector<StivLine> lines;
+  for (const StivLine& l : PlaceStivLines(o)) {
+    int inside = 0, n = 0;
+    for (double f = 0; f <= 1.0; f += 0.01, ++n) {
+      const Eigen::Vector2d xy = l.start_in_world + f * (l.end_in_world - l.start_in_world);
+      const Eigen::Vector3d pc = g.in.cam_from_world.Apply({xy.x(), xy.y(), g.cfg.water_level_m});
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d px = g.in.camera.Project(pc);
+      if (!g.in.camera.IsInImage(px, 1)) continue;
+      inside += g.in.search_mask.at<uint8_t>(int(px.y()), int(px.x())) != 0;
+    }
+    if (inside >= 0.97 * n) lines.push_back(l);
+  }
+  std::cout << "geul STIV: " << lines.size() << " of " << o.stations << " stations inside the image and mask\n";
+  ASSERT_GE(lines.size(), 6u);
+  FrameSourceOptions fo;
+  fo.path = g.options.frames.path;
+  const StivResult r = RunStiv(g.in, lines, o, fo, false, CoregistrationOptions());
+  std::vector<double> rel;
+  for (const StivLineResult& l : r.lines) {
+    std::vector<double> along;
+    for (const LspivVector* v : kept)
+      if ((v->position_in_world.head<2>() - l.center_in_world.head<2>()).norm() < 0.5)
+        along.push_back(v->velocity_m_s.dot(l.line.Direction()));
+    const double lspiv_along = along.empty() ? std::nan("") : Median(along);
+    std::cout << "  station " << l.line.id << " (" << l.line.station_m << " m): " << l.status << ", along "
+              << l.along_m_s << " m/s, coherence " << l.orientation.coherence << ", texture std " << l.texture_std
+              << ", frames " << l.frames_used << ", spacing " << l.spacing_m * 1000 << " mm x " << l.samples
+              << ", level " << l.orientation.column_factor << "/" << l.orientation.row_factor << " | LSPIV along " << lspiv_along << " m/s (" << along.size()
+              << " vectors)\n";
+    if (l.status == "kept" && !along.empty()) rel.push_back(std::abs(l.along_m_s - lspiv_along) / std::abs(lspiv_along));
+  }
+  std::cout << "geul STIV: " << r.report.kept << " kept of " << r.report.lines << ", compared at " << rel.size()
+            << " stations: |STIV - LSPIV| / LSPIV median " << (rel.empty() ? -1 : Median(rel)) << "\n";
+  // Measured: a 1 s clip gives 10-row STIs, and the ripples decorrelate within 1-2 frames, so the STIs hold no
+  // streak orientation (coherence 0.13-0.47 on the water): 10 of 12 lines are low_coherence; the 2 kept lie on
+  // the eastern edge (texture std 9-12, 0-1 LSPIV vector near them) and their speeds flip sign between `fft`
+  // and `tensor` (not a measurement). STIV needs a longer clip here. What is asserted: every line ran on 10
+  // frames, and where LSPIV has a field (>= 5 vectors near the station) STIV either refuses the line or agrees
+  // with LSPIV's component along it within 50 % (a wrong velocity passing the quality gate fails this).
+  ASSERT_EQ(r.lines.size(), lines.size());
+  for (const StivLineResult& l : r.lines) {
+    EXPECT_EQ(l.frames_used, 10) << "station " << l.line.id;
+    std::vector<double> along;
+    for (const LspivVector* v : kept)
+      if ((v->position_in_world.head<2>() - l.center_in_world.head<2>()).norm() < 0.5)
+        along.push_back(v->velocity_m_s.dot(l.line.Direction()));
+    if (along.size() < 5 || l.status != "kept") continue;
+    EXPECT_NEAR(l.along_m_s / Median(along), 1.0, 0.5) << "station " << l.line.id;
+  }
+  WriteStivOutputs(::rivermetry::testing::TempDir("geul_stiv"), OptionsToJson(o), r, g.cfg.crs, Json::object());
 }
 
 }  // namespace

@@ -60,9 +60,8 @@ TEST(Geul, ResectionFromSixGcpsWithTheGivenIntrinsics) {
 namespace rivermetry {
 namespace {
 
-TEST(Geul, PtvOnTheRealVideo) {
-  RM_REQUIRE_SHARED_DATA("geul");
-  const PyorcCameraConfig cfg = ReadPyorcCameraConfig(shared_data_dir + "/geul/dk_cam_config.json");
+// The clip's camera, pose (resection from the 6 GCPs) and water mask (pyorc's bbox).
+PtvInputs GeulInputs(const PyorcCameraConfig& cfg) {
   PtvInputs in;
   in.camera = cfg.camera;
   in.cam_from_world = ResectCamera(cfg.camera, cfg.gcps).cam_from_world;
@@ -70,18 +69,45 @@ TEST(Geul, PtvOnTheRealVideo) {
   SearchMaskOptions mo;
   mo.water_level_m = cfg.water_level_m;
   in.search_mask = MaskFromWaterPolygon(cfg.camera, in.cam_from_world, cfg.bbox_polygon, mo);
+  return in;
+}
+
+struct GeulPtvRun {
+  PtvInputs in;
   PtvOptions o;
-  o.frames.path = shared_data_dir + "/geul/dk_control.mp4";
-  // Rippled shallow water at 10 fps changes quickly: a larger template, a wider search and a lower
-  // score threshold than the paper's defaults (which keep ~1 track on this 1 s clip).
-  o.tracker.template_size_px = 21;
-  o.tracker.search_margin_px = 10;
-  o.tracker.min_score = 0.4;
-  // The surface pattern itself is tracked here (no floating particles): it changes frame to frame, so
-  // templates follow it (paper style), and a 10-frame median is no static background.
-  o.tracker.template_update = "previous";
-  o.background = "off";
-  const PtvResult r = RunPtv(in, o);
+  PtvResult r;
+};
+
+// PTV on the clip, run once for the tests of this file (it takes most of their time).
+const GeulPtvRun& GeulPtv(const std::string& shared_data_dir) {
+  static GeulPtvRun* run = nullptr;
+  if (!run) {
+    run = new GeulPtvRun;
+    const PyorcCameraConfig cfg = ReadPyorcCameraConfig(shared_data_dir + "/geul/dk_cam_config.json");
+    run->in = GeulInputs(cfg);
+    PtvOptions& o = run->o;
+    o.frames.path = shared_data_dir + "/geul/dk_control.mp4";
+    // Rippled shallow water at 10 fps changes quickly: a larger template, a wider search and a lower
+    // score threshold than the paper's defaults (which keep ~1 track on this 1 s clip).
+    o.tracker.template_size_px = 21;
+    o.tracker.search_margin_px = 10;
+    o.tracker.min_score = 0.4;
+    // The surface pattern itself is tracked here (no floating particles): it changes frame to frame, so
+    // templates follow it (paper style), and a 10-frame median is no static background.
+    o.tracker.template_update = "previous";
+    o.background = "off";
+    run->r = RunPtv(run->in, o);
+  }
+  return *run;
+}
+
+TEST(Geul, PtvOnTheRealVideo) {
+  RM_REQUIRE_SHARED_DATA("geul");
+  const PyorcCameraConfig cfg = ReadPyorcCameraConfig(shared_data_dir + "/geul/dk_cam_config.json");
+  const GeulPtvRun& run = GeulPtv(shared_data_dir);
+  const PtvInputs& in = run.in;
+  const PtvOptions& o = run.o;
+  const PtvResult& r = run.r;
   const PtvReport& rep = r.report;
   std::cout << "geul PTV: " << rep.frames.frames_delivered << " frames, " << rep.tracks_total << " tracks, "
             << rep.tracks_kept << " kept, speed median " << rep.speed_median_m_s << " m/s (p10 " << rep.speed_p10_m_s
@@ -155,18 +181,6 @@ TEST(Geul, PtvOnTheRealVideo) {
 // ---- LSPIV and STIV on the Geul clip, against PTV and OpenCV's dense optical flow.
 namespace rivermetry {
 namespace {
-
-// The clip's camera, pose (resection from the 6 GCPs) and water mask (pyorc's bbox), as PtvOnTheRealVideo.
-PtvInputs GeulInputs(const PyorcCameraConfig& cfg) {
-  PtvInputs in;
-  in.camera = cfg.camera;
-  in.cam_from_world = ResectCamera(cfg.camera, cfg.gcps).cam_from_world;
-  in.water_plane_in_world = Plane::Horizontal(cfg.water_level_m);
-  SearchMaskOptions mo;
-  mo.water_level_m = cfg.water_level_m;
-  in.search_mask = MaskFromWaterPolygon(cfg.camera, in.cam_from_world, cfg.bbox_polygon, mo);
-  return in;
-}
 
 // LSPIV options for a 10-frame, 10 fps clip (each differs from the default for that reason):
 LspivOptions GeulLspivOptions(const std::string& video) {
@@ -325,20 +339,8 @@ TEST(Geul, LspivOnTheRealVideoAgainstDenseFlowAndPtv) {
     std::cout << " " << a.size() << " vectors, median " << (a.empty() ? -1 : Median(a)) << " m/s;";
   std::cout << "\n";
 
-  // PTV's kept tracks on the same clip (PtvOnTheRealVideo's options).
-  PtvOptions po;
-  po.frames.path = g.options.frames.path;
-  po.tracker.template_size_px = 21;
-  po.tracker.search_margin_px = 10;
-  po.tracker.min_score = 0.4;
-  po.tracker.template_update = "previous";
-  po.background = "off";
-  const PtvResult ptv = RunPtv(g.in, po);
-  std::vector<double> ptv_dir;
-  for (const TrackVelocity& v : ptv.velocities)
-    if (v.rejected_by.empty()) ptv_dir.push_back(v.direction_deg);
-  std::vector<double> lspiv_dir;
-  for (const LspivVector* v : kept) lspiv_dir.push_back(v->direction_deg);
+  // PTV's kept tracks on the same clip (PtvOnTheRealVideo's run).
+  const PtvResult& ptv = GeulPtv(shared_data_dir).r;
   std::cout << "geul PTV: " << ptv.report.tracks_kept << " kept tracks, median speed " << ptv.report.speed_median_m_s
             << " m/s, main direction " << ptv.report.main_direction_deg << " deg; LSPIV/PTV median speed "
             << lspiv_median / ptv.report.speed_median_m_s << "\n";

@@ -25,6 +25,7 @@
 #include "simulation/scene.h"
 #include "simulation/survey.h"
 #include "simulation/video.h"
+#include "testing/virtual_river_mesh.h"
 #include "velocimetry/frame_source.h"
 #include "velocimetry/lspiv.h"
 #include "velocimetry/ortho.h"
@@ -34,24 +35,6 @@ using namespace rivermetry;
 
 namespace {
 
-// Bed/bank mesh of the scene around the reach (0.25 m grid) for the search mask (as the virtual-river tests).
-TriangleMesh BedMesh(const VirtualRiver& river) {
-  TriangleMesh m;
-  const int ns = 241, nn = 81;
-  for (int j = 0; j < nn; ++j)
-    for (int i = 0; i < ns; ++i) {
-      const double s = -10 + 0.25 * i, n = -10 + 0.25 * j;
-      const Eigen::Vector2d en = river.FromRiver(s, n);
-      m.vertices.emplace_back(en.x(), en.y(), river.BedElevation(en.x(), en.y()));
-    }
-  for (int j = 0; j + 1 < nn; ++j)
-    for (int i = 0; i + 1 < ns; ++i) {
-      const int a = j * ns + i;
-      m.faces.emplace_back(a, a + 1, a + ns + 1);
-      m.faces.emplace_back(a, a + ns + 1, a + ns);
-    }
-  return m;
-}
 
 double PeakRssMiB() {
   struct rusage u;
@@ -125,7 +108,7 @@ int main(int argc, char** argv) {
   SearchMaskOptions mo;
   mo.water_level_m = river.WaterLevel();
   mo.erode_px = 3;
-  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, BedMesh(river), mo);
+  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, testing::VirtualRiverBedMesh(river), mo);
   {
     // The orthorectification alone: the grid's construction (once per video) and one remap per frame.
     Timer t;

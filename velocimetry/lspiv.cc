@@ -807,7 +807,7 @@ void WriteLspivOutputs(const std::string& dir, const Json& effective_options, co
                       std::to_string(v.pairs), F(v.valid_fraction, 3), v.status});
     }
     WriteCsv(JoinPath(dir, "velocities.csv"),
-             {"id", "X", "Y", "Z", "vx_m_s", "vy_m_s", "speed_m_s", "direction_deg", "col", "row", "dx_px", "dy_px",
+             {"track_id", "X", "Y", "Z", "vx_m_s", "vy_m_s", "speed_m_s", "direction_deg", "col", "row", "dx_px", "dy_px",
               "peak_ratio", "correlation", "pairs", "water_fraction", "status"},
              rows);
   }

@@ -136,7 +136,7 @@ void RequireVectors(const LspivReport& report);
 // 2 margin), by FFT correlation with a Gaussian sub-pixel fit; peak ratio and normalised correlation out.
 Eigen::Vector2d CorrelateWindows(const cv::Mat& a, const cv::Mat& b, double* peak_ratio, double* correlation);
 
-// Writes velocities.csv (the velocimetry contract: id,X,Y,Z,vx_m_s,vy_m_s,speed_m_s,direction_deg, LSPIV
+// Writes velocities.csv (the velocimetry contract: track_id (the window),X,Y,Z,vx_m_s,vy_m_s,speed_m_s,direction_deg, LSPIV
 // columns, status), velocity_grid.tif (bands vx_m_s, vy_m_s, speed_m_s, peak_ratio; nodata where rejected),
 // vectors.geojson (points with their velocity, `crs` e.g. "EPSG:32633"), ortho_first.tif (+ .png with the
 // vectors), vectors_frame.png (the vectors over the first frame), summary.json (report + `extra`) and

@@ -5,7 +5,7 @@
 // the frame pixel (original, distorted) its centre projects to: one cv::remap per frame does the resampling.
 // The default cell size is the median ground footprint of the water pixels (the image's own sampling). A coarser
 // grid is faster but less accurate: on the texture-only virtual river the 90th-percentile footprint (1.7 instead of
-// 0.94 cm) gave LSPIV a 5.3 % median speed error instead of 2.8 % (docs/velocimetry.md). Cells
+// 0.94 cm) gave LSPIV a 5.3 % median speed error instead of 2.9 % (docs/velocimetry.md). Cells
 // outside the image, outside the mask or behind the camera are invalid (0 in the frames, 0 in `valid()`).
 //
 // Moving camera: co-registered frames (ref_from_frame homography in undistorted pixels, as PTV uses) map each

@@ -52,6 +52,12 @@ void StivOptions::Check() const {
   RM_CHECK_OPTION(min_frames >= 8 && min_frames <= max_sti_frames, "min_frames", min_frames);
   RM_CHECK_OPTION(method == "tensor" || method == "fft", "method", method);
   RM_CHECK_OPTION(smoothing_px >= 0 && smoothing_px <= 10, "smoothing_px", smoothing_px);
+  // The structure tensor leaves a border of ceil(2 sigma) + 1 rows: a shorter STI has no coherence to measure.
+  const int border = std::max(2, int(std::ceil(2 * smoothing_px)) + 1);
+  if (min_frames < 2 * border + 3)
+    ThrowInput("option min_frames = {} is too few for smoothing_px = {}: the orientation needs at least {} frames "
+               "(raise min_frames or lower smoothing_px)",
+               min_frames, smoothing_px, 2 * border + 3);
   RM_CHECK_OPTION(min_coherence >= 0 && min_coherence < 1, "min_coherence", min_coherence);
   RM_CHECK_OPTION(min_texture_std >= 0 && std::isfinite(min_texture_std), "min_texture_std", min_texture_std);
   RM_CHECK_OPTION(max_saturated_fraction >= 0 && max_saturated_fraction <= 1, "max_saturated_fraction",

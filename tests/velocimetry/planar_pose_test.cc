@@ -21,6 +21,7 @@
 #include "simulation/survey.h"
 #include "simulation/video.h"
 #include "synthetic.h"
+#include "testing/virtual_river_mesh.h"
 #include "tests/test_util.h"
 #include "tests/velocimetry/speed_errors.h"
 #include "velocimetry/planar_pose.h"
@@ -303,23 +304,7 @@ class VirtualRiverPlanarPose : public ::testing::Test {
     }
     return gcps;
   }
-  static TriangleMesh BedMesh() {
-    TriangleMesh m;
-    const int ns = 241, nn = 81;
-    for (int j = 0; j < nn; ++j)
-      for (int i = 0; i < ns; ++i) {
-        const double st = -10 + 0.25 * i, n = -10 + 0.25 * j;
-        const Eigen::Vector2d en = river_->FromRiver(st, n);
-        m.vertices.emplace_back(en.x(), en.y(), river_->BedElevation(en.x(), en.y()));
-      }
-    for (int j = 0; j + 1 < nn; ++j)
-      for (int i = 0; i + 1 < ns; ++i) {
-        const int a = j * ns + i;
-        m.faces.emplace_back(a, a + 1, a + ns + 1);
-        m.faces.emplace_back(a, a + ns + 1, a + ns);
-      }
-    return m;
-  }
+  static TriangleMesh BedMesh() { return testing::VirtualRiverBedMesh(*river_); }
   static PtvResult Run(const Camera& camera, const Rigid3d& cam_from_world, const cv::Mat& mask) {
     PtvInputs in;
     in.camera = camera;

@@ -23,6 +23,7 @@
 #include "simulation/survey.h"
 #include "simulation/video.h"
 #include "testing/discharge_synthetic.h"
+#include "testing/virtual_river_mesh.h"
 #include "tests/test_util.h"
 #include "tests/velocimetry/speed_errors.h"
 #include "velocimetry/lspiv.h"
@@ -40,23 +41,6 @@ bool LongTests() {
   return v != nullptr && std::string(v) == "1";
 }
 
-// Bed/bank mesh of the scene around the reach (0.25 m grid) for the search masks.
-TriangleMesh BedMesh(const VirtualRiver& river) {
-  TriangleMesh m;
-  const int ns = 241, nn = 81;
-  for (int j = 0; j < nn; ++j)
-    for (int i = 0; i < ns; ++i) {
-      const Eigen::Vector2d en = river.FromRiver(-10 + 0.25 * i, -10 + 0.25 * j);
-      m.vertices.emplace_back(en.x(), en.y(), river.BedElevation(en.x(), en.y()));
-    }
-  for (int j = 0; j + 1 < nn; ++j)
-    for (int i = 0; i + 1 < ns; ++i) {
-      const int a = j * ns + i;
-      m.faces.emplace_back(a, a + 1, a + ns + 1);
-      m.faces.emplace_back(a, a + ns + 1, a + ns);
-    }
-  return m;
-}
 
 struct VideoSet {
   std::string dir;
@@ -101,7 +85,7 @@ PtvInputs FixedInputs(const VirtualRiver& river, const VideoSet& s) {
   SearchMaskOptions mo;
   mo.water_level_m = river.WaterLevel();
   mo.erode_px = 3;
-  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, BedMesh(river), mo);
+  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, testing::VirtualRiverBedMesh(river), mo);
   return in;
 }
 
@@ -222,7 +206,7 @@ TEST_F(TextureRiver, LspivFixedBankCamera) {
             << " vs " << truth.discharge_m3s << " (" << q_err * 100 << " %), 95 % [" << q.uncertainty.p025_m3s << ", "
             << q.uncertainty.p975_m3s << "]; " << r.report.frames_per_second << " frames/s\n";
   EXPECT_GT(e.n, 100);
-  EXPECT_LT(e.median, 0.03);  // issue 22's target; measured 2.8 %
+  EXPECT_LT(e.median, 0.03);  // issue 22's target; measured 2.9 %
   // Issue 22 asks p90 <= 8 %: NOT reached. Measured 18 %: the slow shallow water at the far bank comes out 15 %
   // low (the static imprint of the short clip's median background pulls its peaks towards zero). Asserted at the
   // level reached so that a regression fails.
@@ -298,7 +282,7 @@ TEST(TextureRiverLong, LspivHoveringUavWithCoregistration) {
   SearchMaskOptions mo;
   mo.water_level_m = river.WaterLevel();
   mo.erode_px = 3;
-  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, BedMesh(river), mo);
+  in.search_mask = MaskFromMesh(view.camera, in.cam_from_world, testing::VirtualRiverBedMesh(river), mo);
   LspivOptions o;
   o.frames.path = s.dir + "/video_uav.mp4";
   o.coregister = true;

@@ -13,6 +13,7 @@
 #include "simulation/survey.h"
 #include "simulation/video.h"
 #include "tests/test_util.h"
+#include "testing/virtual_river_mesh.h"
 #include "tests/velocimetry/speed_errors.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/ptv_io.h"
@@ -37,24 +38,7 @@ class VirtualRiverPtv : public ::testing::Test {
     delete report_;
     delete dir_;
   }
-  // Bed/bank mesh of the scene around the reach (0.25 m grid) for the search mask.
-  static TriangleMesh BedMesh() {
-    TriangleMesh m;
-    const int ns = 241, nn = 81;
-    for (int j = 0; j < nn; ++j)
-      for (int i = 0; i < ns; ++i) {
-        const double s = -10 + 0.25 * i, n = -10 + 0.25 * j;
-        const Eigen::Vector2d en = river_->FromRiver(s, n);
-        m.vertices.emplace_back(en.x(), en.y(), river_->BedElevation(en.x(), en.y()));
-      }
-    for (int j = 0; j + 1 < nn; ++j)
-      for (int i = 0; i + 1 < ns; ++i) {
-        const int a = j * ns + i;
-        m.faces.emplace_back(a, a + 1, a + ns + 1);
-        m.faces.emplace_back(a, a + ns + 1, a + ns);
-      }
-    return m;
-  }
+  static TriangleMesh BedMesh() { return testing::VirtualRiverBedMesh(*river_); }
   using Errors = testing::SpeedErrors;
   static Errors RunFixedView(const VideoReport& videos, const std::string& dir, const std::string& label);
   static Errors Evaluate(const PtvResult& r) {

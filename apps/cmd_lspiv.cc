@@ -29,9 +29,9 @@ void SetupLspiv(CLI::App* sub) {
   OptionFlags flags(sub, a->table);
   sub->callback([a]() {
     const LspivStageResult r = RunLspivStage(a->in, a->options, a->out);
-    std::cout << fmt::format("lspiv: {} frames, step {}, {} of {} windows kept; speed median {:.3f} m/s (p10 {:.3f}, "
+    std::cout << fmt::format("lspiv: {} frames, step {}, {} of {} water windows kept; speed median {:.3f} m/s (p10 {:.3f}, "
                              "p90 {:.3f}); wrote {}\n",
-                             r.report.frames_used, r.report.frame_step, r.report.vectors_kept, r.report.windows,
+                             r.report.frames_used, r.report.frame_step, r.report.vectors_kept, r.report.windows_water,
                              r.report.speed_median_m_s, r.report.speed_p10_m_s, r.report.speed_p90_m_s, a->out);
   });
 }

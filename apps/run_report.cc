@@ -339,9 +339,9 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
     const Json vs = s["velocimetry"]["videos"].value(vid.name, Json());
     if (vid.method == "lspiv") {
       v.paragraphs.push_back(fmt::format(
-          "Video '{}' (LSPIV on the frames orthorectified onto the water plane): {} of {} windows kept, frame step {}, "
+          "Video '{}' (LSPIV on the frames orthorectified onto the water plane): {} of {} water windows kept, frame step {}, "
           "{} frame pairs; median speed {} m/s (p10 {}, p90 {}).",
-          vid.name, F(At(vs, "vectors_kept"), 0), F(At(vs, "windows"), 0), F(At(vs, "pairs.frame_step"), 0),
+          vid.name, F(At(vs, "vectors_kept"), 0), F(At(vs, "water_windows"), 0), F(At(vs, "pairs.frame_step"), 0),
           F(At(vs, "pairs.used"), 0), F(At(vs, "speed_m_s.median")), F(At(vs, "speed_m_s.p10")),
           F(At(vs, "speed_m_s.p90"))));
       v.figures.push_back({JoinPath(d, "vectors_frame.png"), "LSPIV vectors over the first frame (" + vid.name + ")"});

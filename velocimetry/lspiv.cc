@@ -302,6 +302,7 @@ Json LspivReport::ToJson() const {
   j["background_removed"] = background_removed;
   j["texture"] = {{"contrast_grey", texture_contrast}, {"cells_saturated", cells_saturated}};
   j["windows"] = windows;
+  j["water_windows"] = windows_water;
   j["vectors_kept"] = vectors_kept;
   j["rejected_by"] = rejected_by;
   j["predictor_median_px_per_frame"] = predictor_median_px;
@@ -517,6 +518,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
     }
   rep.windows = int(windows.size());
   const int active = int(std::count_if(windows.begin(), windows.end(), [](const Window& w) { return w.active; }));
+  rep.windows_water = active;
   if (active == 0)
     ThrowInput("lspiv: no {}-cell window is at least {:.0f} % water in the {} x {} ortho (cell {:.4f} m): use a smaller "
                "window_px or a finer ortho.cell_size_m",

@@ -95,7 +95,7 @@ struct LspivReport {
   int64_t pairs_total = 0, pairs_used = 0, pairs_irregular_interval = 0;
   double pair_interval_s = 0;           // median time between the two images of a pair
   bool background_removed = false;
-  int windows = 0, vectors_kept = 0;
+  int windows = 0, windows_water = 0, vectors_kept = 0;  // all windows; those over the water; kept
   std::map<std::string, int64_t> rejected_by;
   double predictor_median_px = 0;       // pass 1 median displacement per frame
   double displacement_median_px = 0;    // pass 2 median displacement per pair (kept vectors)

@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <future>
 #include <memory>
-#include <numeric>
+#include <mutex>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>

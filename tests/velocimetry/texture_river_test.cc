@@ -4,8 +4,8 @@
 // bank camera with its pose from a resection of the GCP pixels (0.3 px noise). Truth: VirtualRiver::SurfaceVelocity
 // at each vector, the true section's discharge.
 //
-// Opt-in (RIVERMETRY_LONG_TESTS=1): the 1920x1080 clips take ~1.5 CPU s per frame to render, several CPU minutes per
-// suite, more than the CI budget allows. docs/velocimetry.md gives the figures measured with them.
+// TextureRiverShortClip runs always (a 1.6 s clip). The 4 s clips and the UAV are opt-in (RIVERMETRY_LONG_TESTS=1):
+// ~1.5 CPU s per frame to render, several CPU minutes per suite, more than the CI budget allows.
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -54,8 +54,12 @@ struct VideoSet {
 
 // Renders the texture-only clips of the views named in `names` (fixed, uav).
 VideoSet Render(const VirtualRiver& river, double renewal_s, double duration_s, const std::vector<std::string>& names,
-                const std::string& label) {
+                const std::string& label, double scale = 1.0) {
   SurveyOptions so = SurveyPreset("texture");
+  // scale < 1: the same view at a lower resolution (same field of view: width, height and focal scaled).
+  so.video_width = int(std::lround(so.video_width * scale));
+  so.video_height = int(std::lround(so.video_height * scale));
+  so.video_focal_px *= scale;
   so.video.duration_s = duration_s;
   so.video.texture.renewal_s = renewal_s;
   std::vector<VideoViewOptions> views;
@@ -268,6 +272,36 @@ TEST_F(TextureRiver, PtvKeepsFewTracksOnTextureOnlyWater) {
             << e.median * 100 << " %\n";
   // What issue 22 says of this water: PTV keeps almost no track (measured 8 of 4,158).
   EXPECT_LT(e.n, 0.02 * r.report.tracks_total);
+}
+
+// Always run (CI, ~1 min): the fixed view at full resolution but only 1.6 s (40 frames), renewal 0.8 s, so that
+// LSPIV on texture-only water is checked on every run, not only with RIVERMETRY_LONG_TESTS. (At half resolution,
+// 960x540, the texture falls below the pixel footprint: measured median 7.5 %, 12 % of the width covered.)
+TEST(TextureRiverShortClip, LspivFixedBankCamera) {
+  const VirtualRiver river{SceneOptions{}};
+  const VideoSet s = Render(river, 0.8, 1.6, {"fixed"}, "texture_river_short");  // 1920x1080
+  const PtvInputs in = FixedInputs(river, s);
+  LspivOptions o;
+  o.frames.path = s.dir + "/video_fixed.mp4";
+  const LspivResult r = RunLspiv(in, o);
+  const auto kept = Kept(r);
+  const FieldErrors e = Evaluate(river, kept);
+  const SectionLine line = SectionInView(river, in);
+  const double coverage = WidthCoverage(river, line, kept, r.grid_step_px * r.grid.cell_size_m);
+  const discharge::DischargeReport q = DischargeFrom(river, line, kept);
+  const double truth = river.TrueSection(line).discharge_m3s;
+  std::cout << "texture fixed LSPIV, 1.6 s: " << e.n << " kept, speed error median " << e.median * 100 << " %, p90 "
+            << e.p90 * 100 << " %; width covered " << coverage * 100 << " %; Q " << q.discharge_m3s << " vs " << truth
+            << ", 95 % [" << q.uncertainty.p025_m3s << ", " << q.uncertainty.p975_m3s << "]\n";
+  // Measured: 4,206 kept, median 3.6 %, p90 20 %, 79 % of the width, Q −2.1 % with the truth inside the interval
+  // (the 4 s clip of the opt-in test reaches 2.9 % / 18 % / 87 %). Asserted at the level reached.
+  EXPECT_GT(e.n, 3000);
+  EXPECT_LT(e.median, 0.045);
+  EXPECT_LT(e.p90, 0.25);
+  EXPECT_GT(coverage, 0.75);
+  EXPECT_LT(std::abs(q.discharge_m3s - truth) / truth, 0.05);
+  EXPECT_LE(q.uncertainty.p025_m3s, truth);
+  EXPECT_GE(q.uncertainty.p975_m3s, truth);
 }
 
 TEST(TextureRiverLong, LspivHoveringUavWithCoregistration) {

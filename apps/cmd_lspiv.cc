@@ -17,22 +17,12 @@ namespace rivermetry {
 namespace {
 
 void SetupLspiv(CLI::App* sub) {
-  struct Args {
-    PtvStageInputs in;
-    LspivStageOptions options;
-    OptionTable table;
-    std::string out;
-  };
-  auto a = std::make_shared<Args>();
-  AddVideoInputFlags(sub, &a->in, &a->out);
-  DescribeOptions(a->table.Root(), a->options);
-  OptionFlags flags(sub, a->table);
-  sub->callback([a]() {
-    const LspivStageResult r = RunLspivStage(a->in, a->options, a->out);
+  SetupVideoStageCommand<LspivStageOptions>(sub, [](const PtvStageInputs& in, const LspivStageOptions& o, const std::string& out) {
+    const LspivStageResult r = RunLspivStage(in, o, out);
     std::cout << fmt::format("lspiv: {} frames, step {}, {} of {} water windows kept; speed median {:.3f} m/s (p10 {:.3f}, "
                              "p90 {:.3f}); wrote {}\n",
                              r.report.frames_used, r.report.frame_step, r.report.vectors_kept, r.report.windows_water,
-                             r.report.speed_median_m_s, r.report.speed_p10_m_s, r.report.speed_p90_m_s, a->out);
+                             r.report.speed_median_m_s, r.report.speed_p10_m_s, r.report.speed_p90_m_s, out);
   });
 }
 

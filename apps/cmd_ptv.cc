@@ -17,22 +17,12 @@ namespace rivermetry {
 namespace {
 
 void SetupPtv(CLI::App* sub) {
-  struct Args {
-    PtvStageInputs in;
-    PtvStageOptions options;
-    OptionTable table;
-    std::string out;
-  };
-  auto a = std::make_shared<Args>();
-  AddVideoInputFlags(sub, &a->in, &a->out);
-  DescribeOptions(a->table.Root(), a->options);
-  OptionFlags flags(sub, a->table);
-  sub->callback([a]() {
-    const PtvStageResult r = RunPtvStage(a->in, a->options, a->out);
+  SetupVideoStageCommand<PtvStageOptions>(sub, [](const PtvStageInputs& in, const PtvStageOptions& o, const std::string& out) {
+    const PtvStageResult r = RunPtvStage(in, o, out);
     std::cout << fmt::format("ptv: {} frames, {} tracks, {} kept; speed median {:.3f} m/s (p10 {:.3f}, p90 {:.3f}); "
                              "wrote {}\n",
                              r.report.frames.frames_delivered, r.report.tracks_total, r.report.tracks_kept,
-                             r.report.speed_median_m_s, r.report.speed_p10_m_s, r.report.speed_p90_m_s, a->out);
+                             r.report.speed_median_m_s, r.report.speed_p10_m_s, r.report.speed_p90_m_s, out);
   });
 }
 

@@ -16,23 +16,13 @@ namespace rivermetry {
 namespace {
 
 void SetupStiv(CLI::App* sub) {
-  struct Args {
-    PtvStageInputs in;
-    StivStageOptions options;
-    OptionTable table;
-    std::string out;
-  };
-  auto a = std::make_shared<Args>();
-  AddVideoInputFlags(sub, &a->in, &a->out);
-  DescribeOptions(a->table.Root(), a->options);
-  OptionFlags flags(sub, a->table);
-  sub->callback([a]() {
-    const StivStageResult r = RunStivStage(a->in, a->options, a->out);
+  SetupVideoStageCommand<StivStageOptions>(sub, [](const PtvStageInputs& in, const StivStageOptions& o, const std::string& out) {
+    const StivStageResult r = RunStivStage(in, o, out);
     std::string counts;
     for (const auto& [k, v] : r.report.status_counts) counts += fmt::format(" {}={}", k, v);
     std::cout << fmt::format("stiv: {} frames, {} lines, {} with a velocity (status:{}); {:.1f} frames/s; wrote {}\n",
                              r.report.frames.frames_delivered, r.report.lines, r.report.kept, counts,
-                             r.report.frames_per_second, a->out);
+                             r.report.frames_per_second, out);
   });
 }
 

@@ -2,7 +2,13 @@
 // mask, CRS — bound to one PtvStageInputs (velocimetry/ptv_stage.h), so the three commands stay one command line.
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <string>
+
+#include "apps/option_flags.h"
+#include "core/options.h"
+#include "velocimetry/ptv_stage.h"
 
 namespace CLI {
 class App;
@@ -10,9 +16,26 @@ class App;
 
 namespace rivermetry {
 
-struct PtvStageInputs;
-
 // Adds --video (required), --out (required) and the camera, pose, water-level, mask and CRS flags.
 void AddVideoInputFlags(CLI::App* sub, PtvStageInputs* inputs, std::string* out_dir);
+
+// A video subcommand: the input flags, the flags of `StageOptions`' registration, and a callback that runs
+// `run(inputs, options, out_dir)` (the stage call and its one-line summary on stdout).
+template <typename StageOptions>
+void SetupVideoStageCommand(
+    CLI::App* sub,
+    std::function<void(const PtvStageInputs&, const StageOptions&, const std::string&)> run) {
+  struct Args {
+    PtvStageInputs in;
+    StageOptions options;
+    OptionTable table;
+    std::string out;
+  };
+  auto a = std::make_shared<Args>();
+  AddVideoInputFlags(sub, &a->in, &a->out);
+  DescribeOptions(a->table.Root(), a->options);
+  OptionFlags flags(sub, a->table);
+  sub->callback([a, run]() { run(a->in, a->options, a->out); });
+}
 
 }  // namespace rivermetry

@@ -16,26 +16,13 @@
 
 #include "core/file_util.h"
 #include "core/log.h"
+#include "simulation/render.h"  // LookAt
 #include "velocimetry/frame_source.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/search_mask.h"
 
 using namespace rivermetry;
 
-namespace {
-
-Rigid3d LookAt(const Eigen::Vector3d& c, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - c).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d R;
-  R.row(0) = x;
-  R.row(1) = y;
-  R.row(2) = z;
-  return Rigid3d::FromMatrix(R, -R * c);
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   const double seconds = argc > 1 ? std::atof(argv[1]) : 8.0;

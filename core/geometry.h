@@ -4,10 +4,13 @@
 // cam_from_world.Inverse().translation.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 namespace rivermetry {
@@ -97,5 +100,23 @@ bool TriangulateRays(const std::vector<Ray>& rays, Eigen::Vector3d* point, doubl
 
 // Angle in radians between two rays' directions (for triangulation-angle checks).
 double RayAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+
+// Principal axes (columns, by descending extent) and extents (standard deviations along them) of a point set:
+// the collinearity and coplanarity gates of the resection and the planar pose. `axes` may be null.
+template <int D>
+void PrincipalAxes(const std::vector<Eigen::Matrix<double, D, 1>>& pts, Eigen::Matrix<double, D, 1>* extents,
+                   Eigen::Matrix<double, D, D>* axes = nullptr) {
+  Eigen::Matrix<double, D, 1> mean = Eigen::Matrix<double, D, 1>::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= double(pts.size());
+  Eigen::Matrix<double, D, D> cov = Eigen::Matrix<double, D, D>::Zero();
+  for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
+  cov /= double(pts.size());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, D, D>> es(cov);  // ascending eigenvalues
+  for (int k = 0; k < D; ++k) {
+    (*extents)(k) = std::sqrt(std::max(0.0, es.eigenvalues()(D - 1 - k)));
+    if (axes) axes->col(k) = es.eigenvectors().col(D - 1 - k);
+  }
+}
 
 }  // namespace rivermetry

@@ -37,23 +37,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Principal axes (columns, by descending extent) and extents (standard deviations) of a point set.
-template <int D>
-void PrincipalAxes(const std::vector<Eigen::Matrix<double, D, 1>>& pts, Eigen::Matrix<double, D, 1>* extents,
-                   Eigen::Matrix<double, D, D>* axes) {
-  Eigen::Matrix<double, D, 1> mean = Eigen::Matrix<double, D, 1>::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= double(pts.size());
-  Eigen::Matrix<double, D, D> cov = Eigen::Matrix<double, D, D>::Zero();
-  for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
-  cov /= double(pts.size());
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, D, D>> es(cov);  // ascending eigenvalues
-  for (int k = 0; k < D; ++k) {
-    (*extents)(k) = std::sqrt(std::max(0.0, es.eigenvalues()(D - 1 - k)));
-    axes->col(k) = es.eigenvectors().col(D - 1 - k);
-  }
-}
-
 // The lens as far as it is fixed: everything but the focal (and k1 when estimated).
 struct Lens {
   double cx = 0, cy = 0, aspect = 1, skew_ratio = 0;  // fy = aspect f, skew = skew_ratio f

@@ -39,16 +39,9 @@ namespace {
 // Principal extents (standard deviations along the principal axes, descending) of a point set.
 template <int D>
 Eigen::Matrix<double, D, 1> PrincipalExtents(const std::vector<Eigen::Matrix<double, D, 1>>& pts) {
-  Eigen::Matrix<double, D, 1> mean = Eigen::Matrix<double, D, 1>::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= double(pts.size());
-  Eigen::Matrix<double, D, D> cov = Eigen::Matrix<double, D, D>::Zero();
-  for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
-  cov /= double(pts.size());
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, D, D>> es(cov);
-  Eigen::Matrix<double, D, 1> ev = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-  std::sort(ev.data(), ev.data() + D, std::greater<double>());
-  return ev;
+  Eigen::Matrix<double, D, 1> e;
+  PrincipalAxes<D>(pts, &e);
+  return e;
 }
 
 struct ReprojectionCost {

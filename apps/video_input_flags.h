@@ -6,13 +6,11 @@
 #include <memory>
 #include <string>
 
+#include <CLI/CLI.hpp>
+
 #include "apps/option_flags.h"
 #include "core/options.h"
 #include "velocimetry/ptv_stage.h"
-
-namespace CLI {
-class App;
-}
 
 namespace rivermetry {
 

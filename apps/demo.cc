@@ -175,7 +175,7 @@ DemoResult RunDemo(const std::string& out_dir, const std::string& preset, uint64
   d.project_file = WriteVirtualRiverProject(d.survey_dir, run_dir);
   const Project p = ReadProject(d.project_file);
   RunResult r = RunProject(p, {});
-  r.summary["velocities_csv"] = JoinPath(p.output_dir, "ptv/velocities_all.csv");
+  r.summary["velocities_csv"] = JoinPath(p.output_dir, "velocimetry/velocities_all.csv");
   d.comparison = CompareWithTruth(d.survey_dir, r.summary, &d.comparison_text);
   r.summary["truth_comparison"] = d.comparison;
   WriteJsonFile(r.summary_json, r.summary);

@@ -11,7 +11,7 @@
 namespace rivermetry {
 
 struct ProjectVideo {
-  std::string name;              // used for the output folder ptv/<name>
+  std::string name;              // used for the output folder velocimetry/<name>
   std::string file;              // video file (or a folder of frames)
   std::string camera;            // intrinsics (OpenCV YAML / interior orientation / COLMAP line); optional with
                                  // intrinsics = estimate (then its lens is kept and its focal the fallback)

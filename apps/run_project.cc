@@ -101,7 +101,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
   Pipeline pipe(p.output_dir);
   const std::string sfm_dir = pipe.StageDir("sfm"), wl_dir = pipe.StageDir("water_level"),
                     refr_dir = pipe.StageDir("refraction"), surf_dir = pipe.StageDir("surface"),
-                    sec_dir = pipe.StageDir("sections"), ptv_dir = pipe.StageDir("ptv"),
+                    sec_dir = pipe.StageDir("sections"), vel_dir = pipe.StageDir("velocimetry"),
                     dis_dir = pipe.StageDir("discharge");
   const std::vector<ProfileLine> lines = ReadSectionLines(p.sections);
   if (lines.empty()) ThrowInput("{}: no section lines", p.sections);
@@ -186,7 +186,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    RunSectionStage(in, StageOptionsOf<SectionStageOptions>(p, p.sections_options, "sections"), ctx.dir);
                    ctx.summary = LoadJsonFile(JoinPath(ctx.dir, "sections.json"));
                  }});
-  // ---- ptv
+  // ---- velocimetry (each video with its method: ptv, lspiv or stiv)
   {
     std::vector<std::string> inputs;
     for (const auto& v : p.videos)
@@ -202,12 +202,12 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
       options["methods"][v.name] = v.method;
       options["intrinsics"][v.name] = v.intrinsics;
     }
-    // STIV without lines of its own lays them on the sections' wetted parts: the ptv stage then needs the
+    // STIV without lines of its own lays them on the sections' wetted parts: the velocimetry stage then needs the
     // sections stage's profiles.
     const bool stiv_on_sections = AnyVideoOf(p, "stiv") && !StivBlockGivesLines(StivStageOptionsOf(p));
     std::vector<std::string> depends = {"surface", "water_level"};
     if (stiv_on_sections) depends.push_back("sections");
-    pipe.AddStage({"ptv", depends, inputs, options,
+    pipe.AddStage({"velocimetry", depends, inputs, options,
                    [&p, &lines, surf_dir, wl_dir, sec_dir, stiv_on_sections](StageContext& ctx) {
                      const PtvStageOptions o = PtvStageOptionsOf(p);
                      const LspivStageOptions lo = StageOptionsOf<LspivStageOptions>(p, p.lspiv, "lspiv");
@@ -266,8 +266,8 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
   }
   // ---- discharge: every section with a profile, through the discharge stage's multi-section call
   // (discharge/<section>/ and discharge_summary.json / .csv)
-  pipe.AddStage({"discharge", {"sections", "ptv", "water_level"}, {}, YamlToJson(p.discharge),
-                 [&p, &lines, sec_dir, ptv_dir, wl_dir](StageContext& ctx) {
+  pipe.AddStage({"discharge", {"sections", "velocimetry", "water_level"}, {}, YamlToJson(p.discharge),
+                 [&p, &lines, sec_dir, vel_dir, wl_dir](StageContext& ctx) {
                    const auto o = discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
                    const Json sections = LoadJsonFile(JoinPath(sec_dir, "sections.json"));
                    std::vector<std::string> profiles, names;
@@ -288,7 +288,7 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    if (profiles.empty())
                      ThrowProcessing("discharge: the sections stage produced no profile (see sections/sections.json)");
                    discharge::DischargeStageInputs in;
-                   in.tracks_csv = JoinPath(ptv_dir, "velocities_all.csv");
+                   in.tracks_csv = JoinPath(vel_dir, "velocities_all.csv");
                    in.water_level_json = JoinPath(wl_dir, "water_level.json");
                    discharge::SectionsSummary s;
                    try {

@@ -7,7 +7,7 @@
 //   surface      corrected cloud                -> surface/dem.tif, surface/mesh.ply
 //   sections     mesh + section lines + level   -> sections/<id>_profile.csv, sections/sections.json
 //   ptv          each video (+ mesh for the mask, level for the water plane)
-//                                               -> ptv/<video>/velocities.csv, tracks, pictures
+//                                               -> velocimetry/<video>/velocities.csv, tracks, pictures
 //   discharge    each section profile + all tracks + level
 //                                               -> discharge/<id>/discharge.json, stations.csv
 //   report       everything above               -> report/report.html, report/summary.json

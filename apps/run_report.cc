@@ -42,7 +42,7 @@ Json At(const Json& j, const std::string& dotted) {
 void PlanView(const std::string& out_dir, const std::string& svg_path) {
   SvgPlot plot("Plan view: surface velocities (x 5 s), section lines", "easting (m)", "northing (m)");
   plot.SetEqualAspect(true);
-  const std::string vel = JoinPath(out_dir, "ptv/velocities_all.csv");
+  const std::string vel = JoinPath(out_dir, "velocimetry/velocities_all.csv");
   if (FileExists(vel)) {
     const CsvTable t = CsvTable::Read(vel);
     const int x = t.Find("X"), y = t.Find("Y"), vx = t.Find("vx_m_s"), vy = t.Find("vy_m_s");
@@ -164,11 +164,11 @@ Json BuildRunSummary(const Project& p, const std::vector<StageOutcome>& stages) 
   // Velocimetry.
   Json vids = Json::object();
   for (const auto& v : p.videos) {
-    const Json r = LoadIf(JoinPath(out, "ptv/" + v.name + "/summary.json"));
+    const Json r = LoadIf(JoinPath(out, "velocimetry/" + v.name + "/summary.json"));
     vids[v.name] = r.is_null() ? Json() : r;
   }
   s["velocimetry"]["videos"] = vids;
-  const std::string vel = JoinPath(out, "ptv/velocities_all.csv");
+  const std::string vel = JoinPath(out, "velocimetry/velocities_all.csv");
   if (FileExists(vel)) {
     const CsvTable t = CsvTable::Read(vel);
     const int sp = t.Find("speed_m_s"), st = t.Find("status");
@@ -335,7 +335,7 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   ReportSection v;
   v.title = "Surface velocities";
   for (const auto& vid : p.videos) {
-    const std::string d = JoinPath(out, "ptv/" + vid.name);
+    const std::string d = JoinPath(out, "velocimetry/" + vid.name);
     const Json vs = s["velocimetry"]["videos"].value(vid.name, Json());
     if (vid.method == "lspiv") {
       v.paragraphs.push_back(fmt::format(
@@ -392,7 +392,7 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   o.title = "Software and options";
   o.paragraphs.push_back(std::string("rivermetry ") + RIVERMETRY_VERSION + "; every stage's effective options follow.");
   std::string all;
-  for (const char* st_name : {"sfm", "water_level", "refraction", "surface", "sections", "ptv", "discharge"}) {
+  for (const char* st_name : {"sfm", "water_level", "refraction", "surface", "sections", "velocimetry", "discharge"}) {
     const Json j = LoadIf(JoinPath(JoinPath(out, st_name), "options.json"));
     if (!j.is_null()) all += std::string("== ") + st_name + "\n" + j.dump(2) + "\n";
   }

@@ -1,7 +1,7 @@
 # rivermetry project file: `rivermetry run project.yaml`
 #
 # Paths are relative to this file. Each stage writes into its own folder of project.output_dir
-# (sfm/, water_level/, refraction/, surface/, sections/, ptv/<video>/, discharge/<section>/, report/).
+# (sfm/, water_level/, refraction/, surface/, sections/, velocimetry/<video>/, discharge/<section>/, report/).
 # A stage whose inputs and options did not change since its last complete run is skipped; an interrupted
 # run resumes at the stage that did not finish; `--only STAGE --force` re-runs one stage.
 # Unknown keys are errors (they are almost always typos). Every option block is optional: defaults
@@ -26,7 +26,7 @@ inputs:
   # water_level_std_m: 0.01              # ... with its standard uncertainty
   sections: sections.geojson             # GeoJSON LineStrings (property "name") or CSV name,x0,y0,x1,y1
   videos:                                # one or more river videos
-    - name: bridge                       # output folder ptv/bridge
+    - name: bridge                       # output folder velocimetry/bridge
       file: video_bridge.mp4
       camera: cameras/bridge_camera.yaml # intrinsics of the video camera
       gcp_observations: bridge_gcps.csv  # GCP pixels in the first frame (spatial resection)

@@ -42,7 +42,7 @@ class EndToEnd : public ::testing::Test {
     GenerateSurvey(o, *dir_ + "/survey");
     project_file_ = new std::string(WriteVirtualRiverProject(*dir_ + "/survey", *dir_ + "/run"));
     first_ = new RunResult(RunProject(ReadProject(*project_file_), {}));
-    first_->summary["velocities_csv"] = *dir_ + "/run/ptv/velocities_all.csv";
+    first_->summary["velocities_csv"] = *dir_ + "/run/velocimetry/velocities_all.csv";
     comparison_ = new Json(CompareWithTruth(*dir_ + "/survey", first_->summary, &text_));
     std::cout << text_;
   }
@@ -79,7 +79,7 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
   for (const auto& s : first_->stages) EXPECT_FALSE(s.skipped) << s.name;
   for (const char* f : {"sfm/cameras.json", "sfm/dense.ply", "water_level/water_level.json",
                         "refraction/refraction_cloud.ply", "surface/dem.tif", "surface/mesh.ply", "sections/sections.json",
-                        "ptv/velocities_all.csv", "report/report.html", "report/summary.json"})
+                        "velocimetry/velocities_all.csv", "report/report.html", "report/summary.json"})
     EXPECT_TRUE(FileExists(*dir_ + "/run/" + f)) << f;
   // The report says what each correcting stage did.
   const std::string html = ReadFileToString(*dir_ + "/run/report/report.html");

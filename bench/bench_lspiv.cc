@@ -5,6 +5,7 @@
 // VirtualRiver::SurfaceVelocity.
 //
 //   bench_lspiv [seconds=6] [workdir=/tmp/rivermetry_bench_lspiv] [--mode ensemble|pairs|both|ortho]
+//               [--pair-stride N]   (LspivOptions::pair_stride; default: the options' default)
 //
 // Rendering costs ~1.5 CPU s per frame: the clip is cached in <workdir>/clip_<key>/ (key: the render options)
 // and reused on reruns.
@@ -13,7 +14,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -36,6 +36,13 @@ using namespace rivermetry;
 namespace {
 
 
+// CPU seconds of the process (all threads).
+double CpuSeconds() {
+  struct rusage u;
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 double PeakRssMiB() {
   struct rusage u;
   getrusage(RUSAGE_SELF, &u);
@@ -48,11 +55,14 @@ int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // each figure as soon as it is measured
   double seconds = 6.0;
   std::string dir = "/tmp/rivermetry_bench_lspiv", mode = "both";
+  int pair_stride = LspivOptions().pair_stride;
   std::vector<std::string> pos;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--mode" && i + 1 < argc)
       mode = argv[++i];
+    else if (a == "--pair-stride" && i + 1 < argc)
+      pair_stride = std::atoi(argv[++i]);
     else
       pos.push_back(a);
   }
@@ -92,14 +102,14 @@ int main(int argc, char** argv) {
     FrameSourceOptions o;
     o.path = video;
     Timer t;
-    const std::clock_t c0 = std::clock();
+    const double c0 = CpuSeconds();
     FrameSource src(o);
     Frame f;
     int n = 0;
     while (src.Next(&f)) ++n;
     const double s = t.Seconds();
     std::printf("decode + grey only : %6.1f frames/s wall (%d frames, %.2f s; CPU %.1f ms/frame)\n", n / s, n, s,
-                1e3 * double(std::clock() - c0) / CLOCKS_PER_SEC / n);
+                1e3 * (CpuSeconds() - c0) / n);
   }
   PtvInputs in;
   in.camera = view.camera;
@@ -120,11 +130,21 @@ int main(int argc, char** argv) {
     Frame f;
     src.Next(&f);
     cv::Mat out;
-    Timer t2;
     const int reps = 20;
+    Timer t2;
+    double c0 = CpuSeconds();
     for (int i = 0; i < reps; ++i) ortho.Rectify(f.gray, &out);
-    std::printf("ortho alone        : grid %dx%d, construction %.2f s, remap %.1f ms/frame wall\n", ortho.grid().cols,
-                ortho.grid().rows, build_s, 1e3 * t2.Seconds() / reps);
+    const double full_ms = 1e3 * t2.Seconds() / reps, full_cpu_ms = 1e3 * (CpuSeconds() - c0) / reps;
+    Timer t3;
+    c0 = CpuSeconds();
+    for (int i = 0; i < reps; ++i) ortho.RectifyWater(f.gray, &out);
+    const double water_ms = 1e3 * t3.Seconds() / reps, water_cpu_ms = 1e3 * (CpuSeconds() - c0) / reps;
+    std::printf("ortho alone        : grid %dx%d (%.2f M cells, %.2f M water, %.2f M in the water spans), construction "
+                "%.2f s; remap of the whole grid %.1f ms/frame wall (CPU %.1f ms), of the water spans %.1f ms/frame "
+                "wall (CPU %.1f ms)\n",
+                ortho.grid().cols, ortho.grid().rows, 1e-6 * ortho.grid().cols * ortho.grid().rows,
+                1e-6 * ortho.report().cells_valid, 1e-6 * ortho.water_span_cells(), build_s, full_ms, full_cpu_ms,
+                water_ms, water_cpu_ms);
   }
   std::vector<std::string> modes = mode == "both"    ? std::vector<std::string>{"ensemble", "pairs"}
                                   : mode == "ortho" ? std::vector<std::string>{}
@@ -133,10 +153,11 @@ int main(int argc, char** argv) {
     LspivOptions o;  // the defaults
     o.frames.path = video;
     o.mode = m;
+    o.pair_stride = pair_stride;
     Timer t;
-    const std::clock_t c0 = std::clock();
+    const double c0 = CpuSeconds();
     const LspivResult r = RunLspiv(in, o);
-    const double s = t.Seconds(), cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+    const double s = t.Seconds(), cpu = CpuSeconds() - c0;
     const LspivReport& rep = r.report;
     const double n = double(rep.frames.frames_delivered);
     std::vector<double> e;
@@ -146,15 +167,23 @@ int main(int argc, char** argv) {
         if (truth.norm() > 1e-3) e.push_back((v.velocity_m_s - truth).norm() / truth.norm());
       }
     std::sort(e.begin(), e.end());
-    std::printf("%-8s: %6.1f frames/s whole chain wall (%.0f frames, %.2f s; CPU %.1f ms/frame all threads); "
-                "report: frames (decode) %.2f s, ortho %.2f s, correlation %.2f s, total %.2f s, %.1f frames/s\n",
-                m.c_str(), n / s, n, s, 1e3 * cpu / n, rep.seconds_frames, rep.seconds_ortho,
-                rep.seconds_correlation, rep.seconds_total, rep.frames_per_second);
-    std::printf("          ortho grid %dx%d cells of %.1f mm (%lld water cells), %d windows of %d px, %d kept, step %d, "
-                "%lld pairs; frames memory %lld MB | |rel. vector error| median %.2f %%, p90 %.2f %% (%zu vectors)\n",
+    // Window-pairs correlated: pass 1 (predictor_pairs at step 1 on a quarter of the windows when there are more
+    // than 400) and pass 2 (every water window, pairs_used).
+    const double pass1 = double(std::min<int64_t>(o.predictor_pairs, rep.frames_used - 1)) *
+                         (rep.windows_water > 400 ? 0.25 : 1.0) * rep.windows_water;
+    const double window_pairs = pass1 + double(rep.pairs_used) * rep.windows_water;
+    std::printf("%-8s: %6.1f frames/s whole chain wall (%.0f frames, %.2f s; CPU %.1f ms/frame all threads, %.2f cores "
+                "busy); report: frames (decode + ortho) %.2f s, of which ortho %.2f s (%.1f ms/frame), correlation "
+                "%.2f s (%.1f us wall per water window and pair, %.0f k window-pairs), total %.2f s, %.1f frames/s\n",
+                m.c_str(), n / s, n, s, 1e3 * cpu / n, cpu / s, rep.seconds_frames, rep.seconds_ortho,
+                1e3 * rep.seconds_ortho / n, rep.seconds_correlation, 1e6 * rep.seconds_correlation / window_pairs,
+                1e-3 * window_pairs, rep.seconds_total, rep.frames_per_second);
+    std::printf("          ortho grid %dx%d cells of %.1f mm (%lld water cells), %d windows of %d px (%d water), %d "
+                "kept, step %d, pair stride %d, %lld pairs; frames memory %lld MB | |rel. vector error| median %.2f %%, "
+                "p90 %.2f %% (%zu vectors)\n",
                 rep.ortho.grid.cols, rep.ortho.grid.rows, 1e3 * rep.ortho.grid.cell_size_m,
-                (long long)rep.ortho.cells_valid, rep.windows, o.window_px, rep.vectors_kept, rep.frame_step,
-                (long long)rep.pairs_used, (long long)rep.peak_memory_frames_mb,
+                (long long)rep.ortho.cells_valid, rep.windows, o.window_px, rep.windows_water, rep.vectors_kept,
+                rep.frame_step, o.pair_stride, (long long)rep.pairs_used, (long long)rep.peak_memory_frames_mb,
                 e.empty() ? -1.0 : 100 * e[e.size() / 2], e.empty() ? -1.0 : 100 * e[e.size() * 9 / 10], e.size());
   }
   std::printf("peak memory (VmHWM / ru_maxrss): %.0f MiB / %.0f MiB (includes the renderer's when it ran)\n",

@@ -3,10 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <exception>
 #include <memory>
 #include <mutex>
+#include <thread>
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -155,38 +160,141 @@ Peak FindPeak(const cv::Mat& c, int margin) {
   return p;
 }
 
-// Correlation of every active window between two frames: IA of `a` at the window, SA of `b` shifted by
-// `shift` (cells, per window) with `margin` cells on each side. Adds the normalised cross-spectra to `accum`
-// (ensemble) or returns per-window peaks (`peaks`, pairs mode); `counts` counts the windows that had texture.
+// FFT correlation of interrogation windows, CCS-packed real spectra (N x N floats, N = the DFT size of the search
+// area). OpenCV's DFT plans (cv::hal::DFT2D) are made once per thread and DFT size, not once per window, and the
+// zero-padded input buffers stay zero outside the part a window writes (no setTo per window).
+//   a: interrogation area (IA, W x W at the window) at (M, M); b: search area (SA, W + 2M, shifted) at (0, 0).
+//   cross = FB * conj(FA): c(d) = sum A(x) B(x + d), the peak within |d| <= M.
 class Correlator {
  public:
   Correlator(int window, int margin) : W_(window), M_(margin) { N_ = cv::getOptimalDFTSize(W_ + 2 * M_); }
   int dft_size() const { return N_; }
+  int floats() const { return N_ * N_; }
 
-  // Normalised cross-spectrum of one window (CCS packed, N x N); false when either side has no texture.
-  bool Spectrum(const cv::Mat& a, const cv::Mat& b, const cv::Mat& valid, const Window& w,
-                const Eigen::Vector2i& shift, cv::Mat* spectrum) const {
-    thread_local cv::Mat pa, pb, fa, fb;
-    pa.create(N_, N_, CV_32F);
-    pb.create(N_, N_, CV_32F);
-    pa.setTo(0);
-    pb.setTo(0);
-    const int S = W_ + 2 * M_;
-    if (PlaceNormalized(a, valid, cv::Rect(w.x0, w.y0, W_, W_), pa, M_, M_) <= 0) return false;
-    if (PlaceNormalized(b, valid, cv::Rect(w.x0 - M_ + shift.x(), w.y0 - M_ + shift.y(), S, S), pb, 0, 0) <= 0)
-      return false;
-    cv::dft(pa, fa, 0, W_ + M_);
-    cv::dft(pb, fb, 0, S);
-    cv::mulSpectrums(fb, fa, *spectrum, 0, true);  // FB * conj(FA): c(d) = sum A(x) B(x + d)
-    // b was normalised over the whole SA: rescale so that a perfect match gives 1 (the IA-sized part of a
-    // uniform-energy SA carries W^2 / S^2 of its energy).
-    *spectrum *= double(S) / W_;
+  // The IA spectrum of window `w` of frame `a` into `out` (N x N floats); false when it has no texture.
+  bool WindowSpectrum(const cv::Mat& a, const cv::Mat& valid, const Window& w, float* out) const {
+    Buffers& t = Local();
+    if (PlaceNormalized(a, valid, Rect(cv::Rect(w.x0, w.y0, W_, W_), a, t.pa, M_, M_), t.pa, M_, M_) <= 0) return false;
+    t.forward_a->apply(t.pa.data, t.pa.step, reinterpret_cast<uchar*>(out), sizeof(float) * N_);
     return true;
+  }
+  // The SA spectrum of window `w` of frame `b`, shifted by `shift` cells; false when it has no texture.
+  bool SearchSpectrum(const cv::Mat& b, const cv::Mat& valid, const Window& w, const Eigen::Vector2i& shift,
+                      float* out) const {
+    Buffers& t = Local();
+    const int S = W_ + 2 * M_;
+    const cv::Rect r(w.x0 - M_ + shift.x(), w.y0 - M_ + shift.y(), S, S);
+    if (PlaceNormalized(b, valid, Rect(r, b, t.pb, 0, 0), t.pb, 0, 0) <= 0) return false;
+    t.forward_b->apply(t.pb.data, t.pb.step, reinterpret_cast<uchar*>(out), sizeof(float) * N_);
+    return true;
+  }
+  // FB * conj(FA) (CCS) into `cross`.
+  void Cross(const float* fb, const float* fa, cv::Mat* cross) const {
+    cv::mulSpectrums(cv::Mat(N_, N_, CV_32F, const_cast<float*>(fb)), cv::Mat(N_, N_, CV_32F, const_cast<float*>(fa)),
+                     *cross, 0, true);
+  }
+  // The correlation plane of a cross-spectrum summed over `count` pairs: b was normalised over the whole SA, so
+  // the plane is scaled by S / W (the IA-sized part of a uniform-energy SA carries W^2 / S^2 of its energy) and
+  // divided by the count: a perfect match gives 1.
+  void Plane(const cv::Mat& cross, int count, cv::Mat* plane) const {
+    Buffers& t = Local();
+    plane->create(N_, N_, CV_32F);
+    t.inverse->apply(cross.data, cross.step, plane->data, plane->step);
+    *plane *= double(W_ + 2 * M_) / W_ / std::max(1, count);
   }
 
  private:
+  struct Buffers {
+    int n = 0, w = 0, m = 0;
+    cv::Mat pa, pb;  // zero-padded inputs
+    cv::Ptr<cv::hal::DFT2D> forward_a, forward_b, inverse;
+  };
+  // This thread's buffers and plans for this DFT size.
+  Buffers& Local() const {
+    thread_local Buffers t;
+    if (t.n != N_ || t.w != W_ || t.m != M_) {
+      t.n = N_, t.w = W_, t.m = M_;
+      t.pa = cv::Mat::zeros(N_, N_, CV_32F);
+      t.pb = cv::Mat::zeros(N_, N_, CV_32F);
+      t.forward_a = cv::hal::DFT2D::create(N_, N_, CV_32F, 1, 1, 0, W_ + M_);
+      t.forward_b = cv::hal::DFT2D::create(N_, N_, CV_32F, 1, 1, 0, W_ + 2 * M_);
+      t.inverse = cv::hal::DFT2D::create(N_, N_, CV_32F, 1, 1, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE, 0);
+    }
+    return t;
+  }
+  // `r` unchanged; when it reaches outside the image, the part of `buf` it is placed on is cleared first (a
+  // clipped copy does not overwrite all of it). Outside that part `buf` is never written: it stays zero.
+  static const cv::Rect& Rect(const cv::Rect& r, const cv::Mat& img, cv::Mat& buf, int ox, int oy) {
+    if ((r & cv::Rect(0, 0, img.cols, img.rows)) != r) buf(cv::Rect(ox, oy, r.width, r.height)).setTo(0);
+    return r;
+  }
   int W_, M_, N_;
 };
+
+// The correlation of `pairs` (first frame of each pair; the second is `step` frames later) over the windows
+// `ids`, frame by frame: each frame's spectra are computed once, when it is reached — the IA spectra of a first
+// frame are kept until its second arrives, the SA spectra of a second frame are used at once — in parallel
+// over the windows (cv::parallel_for_). `frame(k)` gives frame k's enhanced image (called once per frame, in
+// increasing order); `on_pair(slot, cross)` gets the cross-spectrum of window ids[slot] for every pair where
+// both sides have texture (windows in parallel; one window's pairs in order).
+template <class FrameOf, class OnPair>
+void CorrelatePairs(const Correlator& corr, const std::vector<Window>& windows, const std::vector<int>& ids,
+                    const cv::Mat& valid, const std::vector<size_t>& pairs, int step,
+                    const std::vector<Eigen::Vector2i>& shift, FrameOf frame, OnPair on_pair) {
+  std::map<size_t, bool> is_first;  // frame -> first of a pair
+  std::map<size_t, bool> is_second;
+  for (size_t k : pairs) is_first[k] = true, is_second[k + step] = true;
+  std::vector<size_t> order;
+  for (const auto& [k, f] : is_first) order.push_back(k);
+  for (const auto& [k, f] : is_second) order.push_back(k);
+  std::sort(order.begin(), order.end());
+  order.erase(std::unique(order.begin(), order.end()), order.end());
+  const size_t nf = size_t(corr.floats());
+  struct Pending {
+    std::unique_ptr<float[]> spectra;  // ids.size() x N x N
+    std::vector<uint8_t> ok;
+  };
+  std::map<size_t, Pending> pending;  // IA spectra of first frames waiting for their second
+  // Spectra buffers of pairs done, reused (a fresh 40 MB buffer per frame costed more in page faults and
+  // zeroing than the DFTs written into it).
+  std::vector<std::unique_ptr<float[]>> spare;
+  for (size_t k : order) {
+    const cv::Mat& img = frame(k);
+    Pending* first = is_first.count(k) ? &pending[k] : nullptr;
+    const Pending* partner = nullptr;
+    if (is_second.count(k)) {
+      const auto it = pending.find(k - step);
+      RM_CHECK(it != pending.end());  // the first frame of a pair comes before its second
+      partner = &it->second;
+    }
+    if (first) {
+      if (!spare.empty()) {
+        first->spectra = std::move(spare.back());
+        spare.pop_back();
+      } else {
+        first->spectra.reset(new float[ids.size() * nf]);  // written before it is read (ok[s])
+      }
+      first->ok.assign(ids.size(), 0);
+    }
+    cv::parallel_for_(cv::Range(0, int(ids.size())), [&](const cv::Range& range) {
+      std::vector<float> fb(nf);
+      cv::Mat cross;
+      for (int s = range.start; s < range.end; ++s) {
+        const Window& w = windows[size_t(ids[s])];
+        if (first) first->ok[s] = corr.WindowSpectrum(img, valid, w, first->spectra.get() + s * nf);
+        if (partner && partner->ok[s] && corr.SearchSpectrum(img, valid, w, shift[size_t(ids[s])], fb.data())) {
+          corr.Cross(fb.data(), partner->spectra.get() + s * nf, &cross);
+          on_pair(s, cross);
+        }
+      }
+    });
+    if (partner) {
+      const auto it = pending.find(k - step);
+      spare.push_back(std::move(it->second.spectra));
+      pending.erase(it);
+    }
+  }
+}
 
 // Normalised median test over the 3x3 neighbours (Westerweel & Scarano 2005). `d` per window (NaN = none).
 std::vector<bool> MedianTest(const std::vector<Eigen::Vector2d>& d, int cols, int rows, double threshold, double eps) {
@@ -258,6 +366,7 @@ void LspivOptions::Check() const {
   RM_CHECK_OPTION(target_displacement_px > 0, "target_displacement_px", target_displacement_px);
   RM_CHECK_OPTION(max_frame_step >= 1, "max_frame_step", max_frame_step);
   RM_CHECK_OPTION(predictor_pairs >= 2, "predictor_pairs", predictor_pairs);
+  RM_CHECK_OPTION(pair_stride >= 0, "pair_stride", pair_stride);
   if (mode != "ensemble" && mode != "pairs") ThrowInput("option mode: '{}' (expected ensemble or pairs)", mode);
   RM_CHECK_OPTION(min_valid_fraction > 0 && min_valid_fraction <= 1, "min_valid_fraction", min_valid_fraction);
   if (background != "auto" && background != "on" && background != "off")
@@ -334,11 +443,15 @@ Eigen::Vector2d CorrelateWindows(const cv::Mat& a, const cv::Mat& b, double* pea
   w.x0 = M;
   w.y0 = M;
   const Correlator corr(W, M);
-  cv::Mat s, plane;
   const cv::Mat left = img(cv::Rect(0, 0, b.cols, b.rows)).clone(), right = img(cv::Rect(b.cols, 0, b.cols, b.rows)).clone();
-  if (!corr.Spectrum(left, right, valid(cv::Rect(0, 0, b.cols, b.rows)), w, Eigen::Vector2i::Zero(), &s))
+  const cv::Mat v = valid(cv::Rect(0, 0, b.cols, b.rows));
+  std::vector<float> fa(size_t(corr.floats())), fb(size_t(corr.floats()));
+  if (!corr.WindowSpectrum(left, v, w, fa.data()) ||
+      !corr.SearchSpectrum(right, v, w, Eigen::Vector2i::Zero(), fb.data()))
     ThrowProcessing("CorrelateWindows: a window has no texture");
-  cv::dft(s, plane, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+  cv::Mat cross, plane;
+  corr.Cross(fb.data(), fa.data(), &cross);
+  corr.Plane(cross, 1, &plane);
   const Peak p = FindPeak(plane, M);
   if (peak_ratio) *peak_ratio = p.ratio;
   if (correlation) *correlation = p.value;
@@ -401,39 +514,90 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
                     "frames");
   const auto t_frames = std::chrono::steady_clock::now();
   int64_t delivered = 0;
-  while (source.Next(&frame)) {
-    ++delivered;
-    progress.Update(delivered);
-    if (int64_t(frames.size()) >= max_frames_memory) {
-      ++rep.frames_dropped_memory;
-      continue;
+  // Decoding runs in its own thread, at most kAhead frames ahead of the orthorectification (this thread).
+  constexpr size_t kAhead = 4;
+  std::mutex queue_mutex;
+  std::condition_variable queue_cv;
+  std::deque<Frame> queue;
+  bool decoded_all = false, stop_decoding = false;
+  std::exception_ptr decode_error;
+  std::thread decoder([&] {
+    try {
+      Frame f;
+      while (source.Next(&f)) {
+        std::unique_lock<std::mutex> lock(queue_mutex);
+        queue_cv.wait(lock, [&] { return queue.size() < kAhead || stop_decoding; });
+        if (stop_decoding) break;
+        queue.push_back(std::move(f));
+        f = Frame();
+        queue_cv.notify_all();
+      }
+    } catch (...) {
+      decode_error = std::current_exception();
     }
-    OrthoFrame of;
-    of.index = frame.index;
-    of.time_s = frame.time_s;
-    const auto t0 = std::chrono::steady_clock::now();
-    if (!inputs.cam_from_world_per_frame.empty()) {
-      const auto it = inputs.cam_from_world_per_frame.find(frame.index);
-      if (it == inputs.cam_from_world_per_frame.end()) {
-        ++rep.frames_unregistered;
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    decoded_all = true;
+    queue_cv.notify_all();
+  });
+  auto next_frame = [&](Frame* f) {
+    std::unique_lock<std::mutex> lock(queue_mutex);
+    queue_cv.wait(lock, [&] { return !queue.empty() || decoded_all; });
+    if (queue.empty()) return false;
+    *f = std::move(queue.front());
+    queue.pop_front();
+    queue_cv.notify_all();
+    return true;
+  };
+  auto join_decoder = [&] {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      stop_decoding = true;
+      queue_cv.notify_all();
+    }
+    if (decoder.joinable()) decoder.join();
+  };
+  try {
+    while (next_frame(&frame)) {
+      ++delivered;
+      progress.Update(delivered);
+      if (int64_t(frames.size()) >= max_frames_memory) {
+        ++rep.frames_dropped_memory;
         continue;
       }
-      ortho.RectifyWithPose(frame.gray, it->second, &of.image);
-    } else if (options.coregister) {
-      if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray,
-                                                           inputs.search_mask);
-      const CoregistrationFrame cf = coreg->Register(frame.index, frame.gray);
-      if (!cf.ok) {
-        ++rep.frames_unregistered;
-        continue;
+      OrthoFrame of;
+      of.index = frame.index;
+      of.time_s = frame.time_s;
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!inputs.cam_from_world_per_frame.empty()) {
+        const auto it = inputs.cam_from_world_per_frame.find(frame.index);
+        if (it == inputs.cam_from_world_per_frame.end()) {
+          ++rep.frames_unregistered;
+          continue;
+        }
+        ortho.RectifyWithPose(frame.gray, it->second, &of.image);
+      } else if (options.coregister) {
+        if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray,
+                                                             inputs.search_mask);
+        const CoregistrationFrame cf = coreg->Register(frame.index, frame.gray);
+        if (!cf.ok) {
+          ++rep.frames_unregistered;
+          continue;
+        }
+        ortho.RectifyRegistered(frame.gray, cf.ref_from_frame, &of.image);
+      } else if (frames.empty()) {
+        ortho.Rectify(frame.gray, &of.image);  // the whole grid: the first ortho frame is a picture too
+      } else {
+        ortho.RectifyWater(frame.gray, &of.image);  // the water only: what the correlation reads
       }
-      ortho.RectifyRegistered(frame.gray, cf.ref_from_frame, &of.image);
-    } else {
-      ortho.Rectify(frame.gray, &of.image);
+      rep.seconds_ortho += Seconds(t0);
+      frames.push_back(std::move(of));
     }
-    rep.seconds_ortho += Seconds(t0);
-    frames.push_back(std::move(of));
+  } catch (...) {
+    join_decoder();
+    throw;
   }
+  join_decoder();
+  if (decode_error) std::rethrow_exception(decode_error);
   progress.Finish();
   rep.seconds_frames = Seconds(t_frames);
   rep.frames = source.report();
@@ -526,49 +690,41 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   // Pair intervals.
   auto interval = [&](size_t k, int step) { return frames[k + step].time_s - frames[k].time_s; };
   const auto t_corr = std::chrono::steady_clock::now();
-  std::vector<cv::Mat> enhanced(frames.size());
+  // A frame with the background removed (once per frame and pass: CorrelatePairs asks for each frame once).
+  cv::Mat enhanced;
   auto enhanced_frame = [&](size_t k) -> const cv::Mat& {
-    if (enhanced[k].empty()) enhanced[k] = Enhanced(frames[k].image, result.background);
-    return enhanced[k];
-  };
-  // Pairs come in increasing order: a frame before the next pair's first is not used again in this pass.
-  size_t released = 0;
-  auto release_before = [&](size_t k) {
-    for (; released < k && released < enhanced.size(); ++released) enhanced[released].release();
+    enhanced.release();  // first: its memory serves the next frame's (no fresh pages to fault in)
+    enhanced = Enhanced(frames[k].image, result.background);
+    return enhanced;
   };
   // Runs one ensemble pass over `pairs` (first frame index of each pair) with a per-window shift; returns the
   // peaks (displacement per pair, cells) and the number of contributing pairs per window.
+  auto used_windows = [&](const std::vector<bool>& use) {
+    std::vector<int> ids;
+    for (size_t i = 0; i < windows.size(); ++i)
+      if (windows[i].active && use[i]) ids.push_back(int(i));
+    return ids;
+  };
   auto ensemble_pass = [&](const std::vector<size_t>& pairs, int step, int margin,
                            const std::vector<Eigen::Vector2i>& shift, const std::vector<bool>& use,
                            std::vector<int>* contributing) {
     const Correlator corr(W, margin);
     const int N = corr.dft_size();
-    released = 0;
-    std::vector<cv::Mat> accum(windows.size());
+    const std::vector<int> ids = used_windows(use);
+    std::vector<cv::Mat> accum(ids.size());
     contributing->assign(windows.size(), 0);
-    for (size_t p = 0; p < pairs.size(); ++p) {
-      const size_t k = pairs[p];
-      const cv::Mat& a = enhanced_frame(k);
-      const cv::Mat& b = enhanced_frame(k + step);
-      cv::parallel_for_(cv::Range(0, int(windows.size())), [&](const cv::Range& range) {
-        cv::Mat s;
-        for (int i = range.start; i < range.end; ++i) {
-          if (!windows[i].active || !use[i]) continue;
-          if (!corr.Spectrum(a, b, valid, windows[i], shift[i], &s)) continue;
-          if (accum[i].empty()) accum[i] = cv::Mat::zeros(N, N, CV_32F);
-          accum[i] += s;
-          ++(*contributing)[i];
-        }
-      });
-      release_before(p + 1 < pairs.size() ? pairs[p + 1] : frames.size());
-    }
+    CorrelatePairs(corr, windows, ids, valid, pairs, step, shift, enhanced_frame, [&](int s, const cv::Mat& cross) {
+      if (accum[s].empty()) accum[s] = cv::Mat::zeros(N, N, CV_32F);
+      accum[s] += cross;
+      ++(*contributing)[size_t(ids[s])];
+    });
     std::vector<Peak> peaks(windows.size());
-    cv::parallel_for_(cv::Range(0, int(windows.size())), [&](const cv::Range& range) {
-      for (int i = range.start; i < range.end; ++i) {
-        if (accum[i].empty()) continue;
-        cv::Mat plane;
-        cv::dft(accum[i], plane, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
-        plane /= std::max(1, (*contributing)[i]);
+    cv::parallel_for_(cv::Range(0, int(ids.size())), [&](const cv::Range& range) {
+      cv::Mat plane;
+      for (int s = range.start; s < range.end; ++s) {
+        if (accum[s].empty()) continue;
+        const size_t i = size_t(ids[s]);
+        corr.Plane(accum[s], (*contributing)[i], &plane);
         peaks[i] = FindPeak(plane, margin);
       }
     });
@@ -637,11 +793,12 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   const double dt = Quantile(intervals, 0.5);
   rep.pair_interval_s = dt;
   std::vector<size_t> pairs;
-  for (size_t k = 0; k + step < frames.size(); ++k) {
+  const size_t stride = size_t(options.pair_stride > 0 ? options.pair_stride : step);
+  for (size_t k = 0; k + step < frames.size(); k += stride) {
+    ++rep.pairs_total;
     if (std::abs(interval(k, step) - dt) <= 0.02 * dt) pairs.push_back(k);
     else ++rep.pairs_irregular_interval;
   }
-  rep.pairs_total = int64_t(intervals.size());
   rep.pairs_used = int64_t(pairs.size());
   std::vector<Eigen::Vector2i> shift(windows.size());
   for (size_t i = 0; i < windows.size(); ++i)
@@ -664,24 +821,16 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
     std::vector<std::vector<Eigen::Vector3d>> per(windows.size());  // dx, dy, ratio
     std::vector<std::vector<double>> cvals(windows.size());
     const Correlator corr(W, margin2);
-    released = 0;
-    for (size_t k : pairs) {
-      const cv::Mat& a = enhanced_frame(k);
-      const cv::Mat& b = enhanced_frame(k + step);
-      cv::parallel_for_(cv::Range(0, int(windows.size())), [&](const cv::Range& range) {
-        cv::Mat s;
-        for (int i = range.start; i < range.end; ++i) {
-          if (!windows[i].active || !corr.Spectrum(a, b, valid, windows[i], shift[i], &s)) continue;
-          cv::Mat plane;
-          cv::dft(s, plane, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
-          const Peak pk = FindPeak(plane, margin2);
-          if (!pk.ok || pk.ratio < options.min_peak_ratio) continue;
-          per[i].emplace_back(pk.d.x() + shift[i].x(), pk.d.y() + shift[i].y(), pk.ratio);
-          cvals[i].push_back(pk.value);
-        }
-      });
-      release_before(k + 1);
-    }
+    const std::vector<int> ids = used_windows(std::vector<bool>(windows.size(), true));
+    CorrelatePairs(corr, windows, ids, valid, pairs, step, shift, enhanced_frame, [&](int s, const cv::Mat& cross) {
+      thread_local cv::Mat plane;
+      const size_t i = size_t(ids[s]);
+      corr.Plane(cross, 1, &plane);
+      const Peak pk = FindPeak(plane, margin2);
+      if (!pk.ok || pk.ratio < options.min_peak_ratio) return;
+      per[i].emplace_back(pk.d.x() + shift[i].x(), pk.d.y() + shift[i].y(), pk.ratio);
+      cvals[i].push_back(pk.value);
+    });
     for (size_t i = 0; i < windows.size(); ++i) {
       if (per[i].size() < 3) continue;
       std::vector<double> xs, ys, rs;
@@ -692,7 +841,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
       npairs[i] = int(per[i].size());
     }
   }
-  enhanced.clear();
+  enhanced.release();
   rep.seconds_correlation = Seconds(t_corr);
 
   // ---- vectors and validation

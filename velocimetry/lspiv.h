@@ -49,6 +49,9 @@ struct LspivOptions {
   double target_displacement_px = 6;    // frame_step 0: the step moving the median texture by about this
   int max_frame_step = 12;              // frame_step 0: at most this
   int predictor_pairs = 20;             // pass 1 uses this many pairs spread over the clip
+  // Pass 2 uses every pair_stride-th pair at the frame step (pairs starting at frames 0, s, 2s, ...); 0: the
+  // frame step, so that each frame is the second of one pair and the first of the next.
+  int pair_stride = 1;
   std::string mode = "ensemble";        // ensemble (correlation planes summed over the pairs) or pairs (median of per-pair vectors)
   double min_valid_fraction = 0.7;      // of a window's cells that must be water
   // Background: the per-cell temporal median of `background_frames` ortho frames spread over the clip is

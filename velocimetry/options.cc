@@ -188,6 +188,8 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
   g.Add("target_displacement_px", &o.target_displacement_px, "automatic frame step: texture displacement aimed at, cells");
   g.Add("max_frame_step", &o.max_frame_step, "automatic frame step: at most this");
   g.Add("predictor_pairs", &o.predictor_pairs, "pass 1 (predictor): frame pairs spread over the clip");
+  g.Add("pair_stride", &o.pair_stride,
+        "pass 2: every n-th pair at the frame step (1: every pair; 0: the frame step, each frame in two pairs)");
   g.AddChoice("mode", &o.mode, {"ensemble", "pairs"},
               "ensemble correlation over all pairs, or the median of per-pair vectors");
   g.Add("min_valid_fraction", &o.min_valid_fraction, "water fraction of a window needed");

@@ -144,6 +144,46 @@ Orthorectifier::Orthorectifier(const Camera& camera, const Rigid3d& cam_from_wor
   report_.cells_valid = cv::countNonZero(valid_);
   if (report_.cells_valid == 0) ThrowInput("ortho: no grid cell is water seen by the camera");
   cv::convertMaps(map_x_, map_y_, map_fast_, map_fast_frac_, CV_16SC2);
+  // Water spans: bands of kBand rows, each from its first to its last water column.
+  constexpr int kBand = 8;
+  for (int r0 = 0; r0 < g.rows; r0 += kBand) {
+    const int h = std::min(kBand, g.rows - r0);
+    int c0 = g.cols, c1 = -1;
+    for (int r = r0; r < r0 + h; ++r) {
+      const uint8_t* v = valid_.ptr<uint8_t>(r);
+      for (int c = 0; c < g.cols; ++c)
+        if (v[c]) {
+          c0 = std::min(c0, c);
+          break;
+        }
+      for (int c = g.cols - 1; c >= 0; --c)
+        if (v[c]) {
+          c1 = std::max(c1, c);
+          break;
+        }
+    }
+    if (c1 >= c0) water_spans_.emplace_back(c0, r0, c1 - c0 + 1, h);
+  }
+}
+
+int64_t Orthorectifier::water_span_cells() const {
+  int64_t n = 0;
+  for (const cv::Rect& r : water_spans_) n += r.area();
+  return n;
+}
+
+void Orthorectifier::RectifyWater(const cv::Mat& frame, cv::Mat* ortho) const {
+  const OrthoGrid& g = report_.grid;
+  ortho->create(g.rows, g.cols, frame.type());
+  ortho->setTo(cv::Scalar::all(0));
+  cv::parallel_for_(cv::Range(0, int(water_spans_.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const cv::Rect& r = water_spans_[size_t(i)];
+      cv::Mat out = (*ortho)(r);
+      cv::remap(frame, out, map_fast_(r), map_fast_frac_(r), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+      RM_CHECK(out.data == ortho->ptr(r.y, r.x));  // written in place
+    }
+  });
 }
 
 void Orthorectifier::Remap(const cv::Mat& frame, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat* ortho) const {

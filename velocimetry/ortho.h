@@ -70,6 +70,11 @@ class Orthorectifier {
 
   // The frame (any type cv::remap takes) resampled onto the grid with the reference pose; invalid cells 0.
   void Rectify(const cv::Mat& frame, cv::Mat* ortho) const;
+  // The same over the water only (what LSPIV reads): bands of rows are resampled between their first and last
+  // water cell, the other cells are 0 — on the virtual river's bank camera a third of the grid's cells.
+  void RectifyWater(const cv::Mat& frame, cv::Mat* ortho) const;
+  // Cells RectifyWater resamples.
+  int64_t water_span_cells() const;
   // A co-registered frame: ref_from_frame maps the frame's undistorted pixels to the reference's.
   void RectifyRegistered(const cv::Mat& frame, const Eigen::Matrix3d& ref_from_frame, cv::Mat* ortho) const;
   // A frame with its own pose.
@@ -87,6 +92,7 @@ class Orthorectifier {
   cv::Mat map_x_, map_y_;             // CV_32F frame pixel per cell (reference pose)
   cv::Mat map_fast_, map_fast_frac_;  // the same as fixed-point maps (cv::convertMaps) for the fixed camera
   cv::Mat ref_undistorted_;           // CV_64FC2: undistorted reference pixel per cell (co-registered frames)
+  std::vector<cv::Rect> water_spans_;  // per band of rows: from its first to its last water cell
 };
 
 }  // namespace rivermetry

@@ -101,6 +101,7 @@ ptv:                                     # particle tracking (defaults: Eltner e
 #   window_px: 32                        # interrogation area, ortho cells
 #   overlap: 0.5                         # of neighbouring windows
 #   frame_step: 0                        # frames between the two images of a pair (0: automatic)
+#   pair_stride: 0                       # pass 2: a pair every n frames (0: the frame step; 1: every pair, 3-4x the CPU)
 #   mode: ensemble                       # ensemble (correlation planes summed) or pairs (median of per-pair vectors)
 #   ortho:
 #     cell_size_m: 0                     # ortho grid spacing on the water (0: the water pixels' median footprint)

@@ -8,6 +8,7 @@
 #include <exception>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -241,22 +242,16 @@ template <class FrameOf, class OnPair>
 void CorrelatePairs(const Correlator& corr, const std::vector<Window>& windows, const std::vector<int>& ids,
                     const cv::Mat& valid, const std::vector<size_t>& pairs, int step,
                     const std::vector<Eigen::Vector2i>& shift, FrameOf frame, OnPair on_pair) {
-  std::map<size_t, bool> is_first;  // frame -> first of a pair
-  std::map<size_t, bool> is_second;
-  for (size_t k : pairs) is_first[k] = true, is_second[k + step] = true;
-  std::vector<size_t> order;
-  for (const auto& [k, f] : is_first) order.push_back(k);
-  for (const auto& [k, f] : is_second) order.push_back(k);
-  std::sort(order.begin(), order.end());
-  order.erase(std::unique(order.begin(), order.end()), order.end());
+  std::set<size_t> is_first, is_second, order;  // frames first of a pair, second of a pair, either
+  for (size_t k : pairs) is_first.insert(k), is_second.insert(k + step), order.insert(k), order.insert(k + step);
   const size_t nf = size_t(corr.floats());
   struct Pending {
     std::unique_ptr<float[]> spectra;  // ids.size() x N x N
     std::vector<uint8_t> ok;
   };
   std::map<size_t, Pending> pending;  // IA spectra of first frames waiting for their second
-  // Spectra buffers of pairs done, reused (a fresh 40 MB buffer per frame costed more in page faults and
-  // zeroing than the DFTs written into it).
+  // Spectra buffers of pairs done, reused (a fresh 45 MB buffer per frame cost more in page faults and zeroing
+  // than the DFTs written into it).
   std::vector<std::unique_ptr<float[]>> spare;
   for (size_t k : order) {
     const cv::Mat& img = frame(k);

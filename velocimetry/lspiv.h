@@ -10,8 +10,9 @@
 // size; the peak of the correlation plane is the displacement. Two passes (window shift, Scarano & Riethmuller):
 // pass 1 on a subset of the pairs at step 1 with a wide search margin gives a predictor per window (validated,
 // outliers replaced by the median of their neighbours); `frame_step` 0 then picks the step that moves the
-// texture by about `target_displacement_px`; pass 2 on every pair shifts the search area by the predicted
-// displacement (window offset) and searches `refine_margin_px` around it.
+// texture by about `target_displacement_px`; pass 2 (the pairs at that step starting every `pair_stride`
+// frames) shifts the search area by the predicted displacement (window offset) and searches `refine_margin_px`
+// around it. Each frame's window spectra are computed once per pass (velocimetry/lspiv.cc, CorrelatePairs).
 // `ensemble`: the cross-spectra of all pairs are summed and transformed back once per window (ensemble
 // correlation, Meinhart et al. 2000: weak texture, short renewal); `pairs`: one vector per window and pair,
 // validated, then the per-window median over the pairs (time averaging).
@@ -51,7 +52,7 @@ struct LspivOptions {
   int predictor_pairs = 20;             // pass 1 uses this many pairs spread over the clip
   // Pass 2 uses every pair_stride-th pair at the frame step (pairs starting at frames 0, s, 2s, ...); 0: the
   // frame step, so that each frame is the second of one pair and the first of the next.
-  int pair_stride = 1;
+  int pair_stride = 0;
   std::string mode = "ensemble";        // ensemble (correlation planes summed over the pairs) or pairs (median of per-pair vectors)
   double min_valid_fraction = 0.7;      // of a window's cells that must be water
   // Background: the per-cell temporal median of `background_frames` ortho frames spread over the clip is

@@ -255,8 +255,11 @@ struct LevelEstimate {
 
 // Structure tensor summed over the image (away from the border): total least squares streak orientation.
 LevelEstimate TensorSlope(const cv::Mat& img, double sigma) {
-  cv::Mat sm = img;
+  // A new matrix: Decimate returns the STI itself at level (1, 1), which an in-place blur would change for the
+  // caller (and for every later estimate).
+  cv::Mat sm;
   if (sigma > 0) cv::GaussianBlur(img, sm, cv::Size(0, 0), sigma, sigma, cv::BORDER_REFLECT);
+  else sm = img;
   cv::Mat gx, gy;
   cv::Scharr(sm, gx, CV_32F, 1, 0);
   cv::Scharr(sm, gy, CV_32F, 0, 1);

@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   in.cam_from_world = pose;
   in.water_plane_in_world = Plane::Horizontal(0);
   in.search_mask = mask;
-  for (const std::string method : {"fft", "tensor"}) {
+  for (const std::string method : {"xcorr", "fft", "tensor"}) {
     StivOptions o;
     o.method = method;
     o.section_line = {0, 1, 0, 13};

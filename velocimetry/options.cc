@@ -249,11 +249,14 @@ void DescribeOptions(OptionGroup g, StivOptions& o) {
   g.Add("min_frames", &o.min_frames, "usable frames needed");
   g.Add("remove_temporal_mean", &o.remove_temporal_mean, "subtract each STI column's mean over time");
   g.Add("remove_row_mean", &o.remove_row_mean, "subtract each STI row's mean (exposure changes)");
-  g.AddChoice("method", &o.method, {"tensor", "fft"},
-              "texture orientation: structure tensor, or the 2-D FFT spectrum's principal direction")
+  g.AddChoice("method", &o.method, {"xcorr", "tensor", "fft"},
+              "streak slope: lag cross-correlation of the STI rows, structure tensor, or the 2-D FFT spectrum's "
+              "principal direction")
       .Flag("stiv-method");
   g.Add("smoothing_px", &o.smoothing_px, "Gaussian sigma on the STI before gradients, STI pixels");
-  g.Add("min_coherence", &o.min_coherence, "structure-tensor coherence below this: low_coherence");
+  g.Add("min_coherence", &o.min_coherence, "fft, tensor: structure-tensor coherence below this: low_coherence");
+  g.Add("min_correlation", &o.min_correlation,
+        "xcorr: correlation peak of rows one time step apart below this: low_correlation");
   g.Add("min_texture_std", &o.min_texture_std, "grey-level std of the filtered STI below this: no_texture");
   g.Add("max_saturated_fraction", &o.max_saturated_fraction,
         "fraction of samples at <= 2 or >= 253 grey above this: saturated");

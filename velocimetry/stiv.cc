@@ -50,7 +50,7 @@ void StivOptions::Check() const {
   RM_CHECK_OPTION(max_incidence_deg > 0 && max_incidence_deg < 90, "max_incidence_deg", max_incidence_deg);
   RM_CHECK_OPTION(max_sti_frames >= 2 * kMinLevelSize && max_sti_frames <= 100000, "max_sti_frames", max_sti_frames);
   RM_CHECK_OPTION(min_frames >= 8 && min_frames <= max_sti_frames, "min_frames", min_frames);
-  RM_CHECK_OPTION(method == "tensor" || method == "fft", "method", method);
+  RM_CHECK_OPTION(method == "tensor" || method == "fft" || method == "xcorr", "method", method);
   RM_CHECK_OPTION(smoothing_px >= 0 && smoothing_px <= 10, "smoothing_px", smoothing_px);
   // The structure tensor leaves a border of ceil(2 sigma) + 1 rows: a shorter STI has no coherence to measure.
   const int border = std::max(2, int(std::ceil(2 * smoothing_px)) + 1);
@@ -59,6 +59,7 @@ void StivOptions::Check() const {
                "(raise min_frames or lower smoothing_px)",
                min_frames, smoothing_px, 2 * border + 3);
   RM_CHECK_OPTION(min_coherence >= 0 && min_coherence < 1, "min_coherence", min_coherence);
+  RM_CHECK_OPTION(min_correlation >= 0 && min_correlation < 1, "min_correlation", min_correlation);
   RM_CHECK_OPTION(min_texture_std >= 0 && std::isfinite(min_texture_std), "min_texture_std", min_texture_std);
   RM_CHECK_OPTION(max_saturated_fraction >= 0 && max_saturated_fraction <= 1, "max_saturated_fraction",
                   max_saturated_fraction);
@@ -325,6 +326,147 @@ LevelEstimate FftSlope(const cv::Mat& img) {
   return e;
 }
 
+// Lag cross-correlation of the STI's rows (the streaks' displacement per time lag): C_tau(d) = sum over rows t
+// and columns x of I(t, x) I(t + tau, x + d) (FFT of the zero-padded rows), normalised by the energies of the
+// overlapping parts (so that a pure translation scores 1 at d = p tau). Unlike the orientation of the whole STI (tensor, fft), the position
+// of this peak does not move when the texture's amplitude changes over time (renewal: patches fading in and
+// out): a fading patch is a short, wide blob whose outline looks like a flat streak (too fast) to an
+// orientation estimator, while its displacement from one row to the next stays exactly p.
+class LagCorrelations {
+ public:
+  explicit LagCorrelations(const cv::Mat& sti) : n_(sti.cols), T_(sti.rows), m_(cv::getOptimalDFTSize(2 * sti.cols)) {
+    cv::Mat padded = cv::Mat::zeros(T_, m_, CV_32F);
+    sti.copyTo(padded(cv::Rect(0, 0, n_, T_)));
+    cv::dft(padded, spec_, cv::DFT_ROWS | cv::DFT_COMPLEX_OUTPUT);
+    cv::multiply(sti, sti, sq_);
+    // Column energies of rows [0, T - tau) and [tau, T), updated lag by lag.
+    e0_.assign(n_, 0.0);
+    for (int t = 0; t < T_; ++t)
+      for (int x = 0; x < n_; ++x) e0_[x] += sq_.at<float>(t, x);
+    e1_ = e0_;
+  }
+  int cols() const { return n_; }
+  // c[d + cols - 1] for d in (-cols, cols); lags are computed in increasing order, once each.
+  const std::vector<float>& Lag(int tau) {
+    while (int(c_.size()) < tau) Next();
+    return c_[tau - 1];
+  }
+  double At(int tau, double d) {  // linear between integer d; -1 outside
+    const std::vector<float>& c = Lag(tau);
+    const double x = d + n_ - 1;
+    if (!(x >= 0 && x <= 2.0 * n_ - 2)) return -1;
+    const int i = std::min(int(x), 2 * n_ - 3);
+    const double w = x - i;
+    return (1 - w) * c[i] + w * c[i + 1];
+  }
+
+ private:
+  void Next() {
+    const int tau = int(c_.size()) + 1;
+    cv::Mat cross = cv::Mat::zeros(1, m_, CV_32FC2), corr;
+    auto* acc = cross.ptr<cv::Vec2f>();
+    for (int t = 0; t + tau < T_; ++t) {
+      const auto* a = spec_.ptr<cv::Vec2f>(t);
+      const auto* b = spec_.ptr<cv::Vec2f>(t + tau);
+      for (int k = 0; k < m_; ++k) {  // conj(a) * b
+        acc[k][0] += a[k][0] * b[k][0] + a[k][1] * b[k][1];
+        acc[k][1] += a[k][0] * b[k][1] - a[k][1] * b[k][0];
+      }
+    }
+    cv::dft(cross, corr, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
+    const float* last = sq_.ptr<float>(T_ - tau);
+    const float* first = sq_.ptr<float>(tau - 1);
+    for (int x = 0; x < n_; ++x) e0_[x] -= last[x], e1_[x] -= first[x];
+    std::vector<double> p0(n_ + 1, 0.0), p1(n_ + 1, 0.0);  // prefix sums over columns
+    for (int x = 0; x < n_; ++x) p0[x + 1] = p0[x] + e0_[x], p1[x + 1] = p1[x] + e1_[x];
+    std::vector<float> c(2 * n_ - 1, 0.0f);
+    const float* cr = corr.ptr<float>();
+    for (int d = -(n_ - 1); d <= n_ - 1; ++d) {
+      // Row t's columns [max(0, -d), min(n, n - d)) meet row t + tau's columns shifted by d.
+      const int x0 = std::max(0, -d), x1 = std::min(n_, n_ - d);
+      const double ea = p0[x1] - p0[x0], eb = p1[x1 + d] - p1[x0 + d];
+      const double v = cr[d >= 0 ? d : m_ + d];
+      c[d + n_ - 1] = ea > 0 && eb > 0 ? float(v / std::sqrt(ea * eb)) : 0.0f;
+    }
+    c_.push_back(std::move(c));
+  }
+  int n_, T_, m_;
+  cv::Mat spec_, sq_;
+  std::vector<double> e0_, e1_;
+  std::vector<std::vector<float>> c_;
+};
+
+// Streak slope p (columns per row) from the lag correlations: p0 maximising the correlation summed over the
+// first lags along d = p tau (every slope in the speed limits is tried: no aliasing, no first guess), then
+// each lag's peak near the running p tau refined to a fraction of a column (Gaussian through three points),
+// over the lags whose peak stays above kMinLagCorrelation (the texture decorrelates: renewal), and p = the fit
+// of d = p tau + c weighted by peak height (through the origin, weights x tau^2, with fewer than three lags).
+constexpr double kMinLagCorrelation = 0.2;
+constexpr double kXcorrHighPassPx = 8.0;
+
+LevelEstimate XcorrSlope(const cv::Mat& sti, double p_max, double* lag1_peak, int* lags_used) {
+  LevelEstimate e;
+  *lag1_peak = 0;
+  *lags_used = 0;
+  const int n = sti.cols;
+  // The overlap of two rows keeps at least half a line; the lags cover at most a third of the clip.
+  const int max_lag = std::max(1, std::min(sti.rows / 3, 64));
+  // Spatial high-pass along the line (a Gaussian of kXcorrHighPassPx columns subtracted): broad patches (foam)
+  // fade in and out as a whole and give a broad, unreliable peak; a few of them fill a line.
+  cv::Mat low;
+  cv::GaussianBlur(sti, low, cv::Size(0, 1), kXcorrHighPassPx, 0, cv::BORDER_REFLECT);
+  const cv::Mat src = sti - low;
+  LagCorrelations lc(src);
+  const double d_max = 0.5 * n;
+  p_max = std::min(p_max, d_max);
+  const int coarse_lags = std::min(max_lag, 4);
+  double best = -1e300, p0 = 0;
+  const double step = 0.25 / coarse_lags;
+  for (double p = -p_max; p <= p_max; p += step) {
+    double sum = 0;
+    for (int tau = 1; tau <= coarse_lags; ++tau) sum += lc.At(tau, p * tau);
+    if (sum > best) best = sum, p0 = p;
+  }
+  double num = 0, den = 0, p = p0;
+  double sw = 0, st = 0, sd = 0, stt = 0, std_ = 0;  // weighted sums for the fit with an offset
+  for (int tau = 1; tau <= max_lag; ++tau) {
+    if (std::abs(p * tau) > d_max) break;
+    const std::vector<float>& c = lc.Lag(tau);
+    // Climb to the local maximum from the prediction.
+    int i = int(std::lround(p * tau)) + n - 1;
+    i = std::clamp(i, 1, 2 * n - 3);
+    for (int it = 0; it < 2 * n; ++it) {
+      if (i > 1 && c[i - 1] > c[i]) --i;
+      else if (i < 2 * n - 3 && c[i + 1] > c[i]) ++i;
+      else break;
+    }
+    const double y0 = c[i - 1], y1 = c[i], y2 = c[i + 1];
+    if (tau == 1) *lag1_peak = y1;
+    if (y1 < kMinLagCorrelation) break;
+    double off = 0;
+    if (y0 > 0 && y2 > 0) {  // Gaussian peak through three points
+      const double l0 = std::log(y0), l1 = std::log(y1), l2 = std::log(y2);
+      const double den2 = l0 - 2 * l1 + l2;
+      if (den2 < 0) off = 0.5 * (l0 - l2) / den2;
+    } else {
+      const double den2 = y0 - 2 * y1 + y2;
+      if (den2 < 0) off = 0.5 * (y0 - y2) / den2;
+    }
+    const double d = i - (n - 1) + std::clamp(off, -0.5, 0.5);
+    num += y1 * tau * d;
+    den += y1 * tau * double(tau);
+    p = num / den;
+    ++*lags_used;
+    sw += y1, st += y1 * tau, sd += y1 * d, stt += y1 * tau * double(tau), std_ += y1 * tau * d;
+  }
+  // With three lags or more, d = p tau + c: the offset c takes up the pull of what does not move (compression
+  // blocks, the fixed sampling of the pixels) on the peaks of the short lags, which would bias p towards 0.
+  const double det = sw * stt - st * st;
+  if (*lags_used >= 3 && det > 0) e.slope = (sw * std_ - st * sd) / det;
+  else e.slope = den > 0 ? num / den : p0;
+  return e;
+}
+
 int PowerOfTwoAtLeast(double x, int cap) {
   int a = 1;
   while (a < cap && a < x) a *= 2;
@@ -362,6 +504,10 @@ StiOrientation EstimateStiOrientation(const cv::Mat& sti, double dt_s, double ds
     const LevelEstimate f = FftSlope(Decimate(sti, a, b));
     r.concentration = f.concentration;
     slope_full = f.slope * a / b;
+  } else if (o.method == "xcorr") {
+    const LevelEstimate x = XcorrSlope(sti, o.max_speed_m_s * dt_s / ds_m, &r.correlation, &r.lags);
+    slope_full = x.slope;
+    r.column_factor = r.row_factor = 1;
   }
   r.slope_px = slope_full;
   r.speed_m_s = slope_full * ds_m / dt_s;
@@ -598,7 +744,9 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
       r.velocity_m_s = r.along_m_s * d;
       r.speed_m_s = std::abs(r.along_m_s);
       r.direction_deg = Azimuth(r.velocity_m_s);
-      if (r.orientation.coherence < o.min_coherence) r.status = "low_coherence";
+      if (o.method == "xcorr" && (r.orientation.correlation < o.min_correlation || r.orientation.lags < 3))
+        r.status = "low_correlation";
+      else if (o.method != "xcorr" && r.orientation.coherence < o.min_coherence) r.status = "low_coherence";
       else if (r.speed_m_s < o.min_speed_m_s || r.speed_m_s > o.max_speed_m_s) r.status = "speed_limits";
       else r.status = "kept";
     }
@@ -666,8 +814,11 @@ cv::Mat StiPicture(const StivLineResult& r) {
       cv::line(img, cv::Point2d(x0, 0), cv::Point2d(x0 + p * rows, rows), color, 1, cv::LINE_AA);
     }
   }
-  Label(img, fmt::format("line {}: {} m/s, coherence {:.2f}, {}", r.line.id, F(r.along_m_s, 3),
-                         r.orientation.coherence, r.status),
+  Label(img, r.orientation.lags > 0
+                 ? fmt::format("line {}: {} m/s, correlation {:.2f} over {} lags, {}", r.line.id, F(r.along_m_s, 3),
+                               r.orientation.correlation, r.orientation.lags, r.status)
+                 : fmt::format("line {}: {} m/s, coherence {:.2f}, {}", r.line.id, F(r.along_m_s, 3),
+                               r.orientation.coherence, r.status),
         cv::Point(8, 20), 0.5);
   Label(img, fmt::format("t: {:.2f} s down, s: {:.2f} m across", r.dt_s * r.sti.rows, r.spacing_m * (r.samples - 1)),
         cv::Point(8, 40), 0.45);
@@ -719,6 +870,7 @@ void WriteStivOutputs(const std::string& dir, const Json& effective_options, con
                     F(l.start_in_world.y(), 4), F(l.end_in_world.x(), 4), F(l.end_in_world.y(), 4),
                     V(r.along_m_s, 5), V(r.orientation.coherence, 4),
                     r.orientation.concentration > 0 ? F(r.orientation.concentration, 3) : std::string(""),
+                    r.orientation.lags > 0 ? F(r.orientation.correlation, 4) : std::string(""),
                     V(r.orientation.angle_deg, 3), F(r.texture_std, 3), F(r.saturated_fraction, 4),
                     F(r.spacing_m, 5), std::to_string(r.samples), std::to_string(r.frames_used), F(r.dt_s, 6),
                     std::to_string(r.orientation.column_factor), std::to_string(r.orientation.row_factor), r.status});
@@ -738,6 +890,7 @@ void WriteStivOutputs(const std::string& dir, const Json& effective_options, con
       props["along_m_s"] = r.along_m_s;
       props["direction_deg"] = r.direction_deg;
       props["coherence"] = r.orientation.coherence;
+      if (r.orientation.lags > 0) props["correlation"] = r.orientation.correlation;
     }
     feats.push_back({{"type", "Feature"},
                      {"geometry", {{"type", "Point"}, {"coordinates", {r.center_in_world.x(), r.center_in_world.y(),
@@ -747,7 +900,7 @@ void WriteStivOutputs(const std::string& dir, const Json& effective_options, con
   }
   WriteCsv(JoinPath(dir, "velocities.csv"),
            {"track_id", "X", "Y", "Z", "vx_m_s", "vy_m_s", "speed_m_s", "direction_deg", "station_m", "x0", "y0", "x1",
-            "y1", "along_m_s", "coherence", "concentration", "angle_deg", "texture_std", "saturated_fraction",
+            "y1", "along_m_s", "coherence", "concentration", "correlation", "angle_deg", "texture_std", "saturated_fraction",
             "spacing_m", "samples", "frames", "dt_s", "column_factor", "row_factor", "status"},
            rows);
   Json fc;

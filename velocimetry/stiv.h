@@ -22,14 +22,23 @@
 //           the origin along the gradient direction; the angle maximising the spectrum's radial sum within a
 //           band of wavenumbers (Fujita's 2D-FFT STIV), refined by a parabola; its spectral concentration
 //           (peak over mean of the angular profile) is reported, the tensor's coherence is the quality gate.
+//   xcorr   (default) the streaks' displacement per time lag, on the full-resolution STI high-passed along the
+//           line (8 columns): the rows' cross-correlation at lags 1, 2, ... (FFT, normalised by the overlapping
+//           energies), a slope search over the speed limits (no aliasing, no first guess), each lag's peak
+//           refined (Gaussian fit), then d = p tau + c fitted over the lags whose peak stays above 0.2. Texture
+//           that renews (patches fading in and out) biases the orientation estimators towards flat streaks (too
+//           fast: the fading patch's outline is wider than it lasts) but not the peak positions; the offset c
+//           takes up the pull of static residue (compression, fixed sampling) towards zero on the short lags.
+//           Quality gate: the lag-one peak (min_correlation) and at least three lags.
 //
 // The velocity vector is the signed speed along the line times the line's direction: STIV measures the
 // component of the surface velocity along its line only (lines are laid along the flow: the section normal
 // or a given azimuth).
 //
 // Rejected lines keep their row with a status other than `kept`: `saturated` (too many clipped samples),
-// `no_texture` (grey-level std of the filtered STI below the limit: flat water), `low_coherence` (no
-// dominant streak orientation: noise, decorrelated texture), `speed_limits`, `unregistered` (moving camera:
+// `no_texture` (grey-level std of the filtered STI below the limit: flat water), `low_coherence` (fft,
+// tensor: no dominant streak orientation: noise, decorrelated texture), `low_correlation` (xcorr: rows one
+// time step apart do not match, or the texture decorrelates within three), `speed_limits`, `unregistered` (moving camera:
 // too few frames registered for the line).
 #pragma once
 
@@ -71,9 +80,11 @@ struct StivOptions {
   bool remove_temporal_mean = true;   // subtract each column's mean over time (static glare, bed texture, shading)
   bool remove_row_mean = true;        // subtract each row's mean (exposure changes, flicker)
   // ---- orientation and quality
-  std::string method = "fft";         // fft (2-D FFT spectrum) or tensor (structure tensor)
+  std::string method = "xcorr";       // xcorr (lag cross-correlation of the rows), fft (2-D FFT spectrum) or tensor
+                                      // (structure tensor)
   double smoothing_px = 1.5;          // Gaussian sigma on the STI before gradients, STI pixels
-  double min_coherence = 0.5;         // a line whose STI coherence is below this: low_coherence
+  double min_coherence = 0.5;         // fft, tensor: a line whose STI coherence is below this: low_coherence
+  double min_correlation = 0.4;       // xcorr: lag-one correlation peak below this (or < 3 lags): low_correlation
   double min_texture_std = 2.0;       // grey-level std of the filtered STI below this: no_texture
   double max_saturated_fraction = 0.3;  // more samples at <= 2 or >= 253 grey: saturated
   double min_speed_m_s = 0.0;         // |speed| below this: speed_limits
@@ -105,6 +116,8 @@ struct StiOrientation {
   double speed_m_s = 0;               // signed, along the line (+: towards increasing column)
   double coherence = 0;               // tensor coherence at the level used
   double concentration = 0;           // fft: peak / mean of the angular spectrum profile (0 for tensor)
+  double correlation = 0;             // xcorr: normalised correlation peak of rows one time step apart
+  int lags = 0;                       // xcorr: time lags fitted
   double angle_deg = 0;               // streak angle in the full-resolution STI picture, from the time axis
   int column_factor = 1, row_factor = 1;  // pyramid level used (columns / rows averaged)
 };

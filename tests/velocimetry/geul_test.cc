@@ -430,9 +430,9 @@ TEST(Geul, StivOnTheRealVideoAgainstLspiv) {
   std::cout << "geul STIV: " << r.report.kept << " kept of " << r.report.lines << ", compared at " << rel.size()
             << " stations: |STIV - LSPIV| / LSPIV median " << (rel.empty() ? -1 : Median(rel)) << "\n";
   // Measured: a 1 s clip gives 10-row STIs, and the ripples decorrelate within 1-2 frames, so the STIs hold no
-  // streak orientation (coherence 0.13-0.47 on the water): 10 of 12 lines are low_coherence; the 2 kept lie on
-  // the eastern edge (texture std 9-12, 0-1 LSPIV vector near them) and their speeds flip sign between `fft`
-  // and `tensor` (not a measurement). STIV needs a longer clip here. What is asserted: every line ran on 10
+  // streak orientation: with `xcorr` (default) 10 of 12 lines are low_correlation (at most 3 lags); the 2 kept
+  // lie on the eastern edge (texture std 9-12, 0-2 LSPIV vectors near them) at -0.23 and -0.33 m/s, against
+  // LSPIV's direction; `fft` and `tensor` kept the same 2 with speeds of opposite signs (not a measurement). STIV needs a longer clip here. What is asserted: every line ran on 10
   // frames, and where LSPIV has a field (>= 5 vectors near the station) STIV either refuses the line or agrees
   // with LSPIV's component along it within 50 % (a wrong velocity passing the quality gate fails this).
   ASSERT_EQ(r.lines.size(), lines.size());

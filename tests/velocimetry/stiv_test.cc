@@ -72,7 +72,7 @@ TEST(StivOrientation, SpeedWithinOnePercentFromSlowToFastWithJitteredTimestamps)
   const Texture1D f(3, 0.02);
   const double ds = 0.01;
   // 0.05 m/s moves 0.2 samples per frame (rows averaged), 2.5 m/s ten (columns averaged), either sign.
-  for (const std::string method : {"tensor", "fft"}) {
+  for (const std::string method : {"xcorr", "tensor", "fft"}) {
     StivOptions o;
     o.method = method;
     o.smoothing_px = 1.0;
@@ -84,10 +84,19 @@ TEST(StivOrientation, SpeedWithinOnePercentFromSlowToFastWithJitteredTimestamps)
       FilterSti(&sti, o);
       const StiOrientation e = EstimateStiOrientation(sti, dt, ds, o);
       SCOPED_TRACE(method + " u = " + std::to_string(u));
+      if (getenv("STIV_DEBUG"))
+        fmt::print("{} u {}: {:+.3f} % coherence {:.3f} correlation {:.3f} lags {}\n", method, u,
+                   100 * (e.speed_m_s / u - 1), e.coherence, e.correlation, e.lags);
       // Measured: tensor within 0.5 % everywhere; fft 2.1 % at 0.05 m/s (rows averaged 8 at a time: a short
       // spectrum), within 0.6 % elsewhere.
       EXPECT_NEAR(e.speed_m_s, u, (method == "fft" && std::abs(u) < 0.1 ? 0.03 : 0.01) * std::abs(u));
       EXPECT_GT(e.coherence, 0.8);
+      if (method == "xcorr") {  // the full-resolution STI, rows one step apart match, several lags fitted
+        EXPECT_EQ(e.column_factor, 1);
+        EXPECT_GT(e.correlation, StivOptions().min_correlation);
+        EXPECT_GE(e.lags, 3);
+        continue;
+      }
       const double level_slope = std::abs(e.slope_px) * e.row_factor / e.column_factor;
       EXPECT_LE(level_slope, 1.3);
       if (method == "fft") {
@@ -105,6 +114,8 @@ TEST(StivOrientation, NoiseHasNoOrientation) {
   FilterSti(&sti, o);
   const StiOrientation e = EstimateStiOrientation(sti, 0.04, 0.01, o);
   EXPECT_LT(e.coherence, StivOptions().min_coherence);  // measured 0.32 (a coarse pyramid level: few pixels)
+  EXPECT_EQ(o.method, "xcorr");
+  EXPECT_LT(e.correlation, StivOptions().min_correlation);  // rows of independent noise do not match
 }
 
 TEST(StivResample, LinearInTimeOnUniformGrid) {
@@ -304,7 +315,7 @@ TEST(Stiv, VelocityAtEveryStationWithinOnePercentOfTheTrueField) {
   const RiverScene s;
   const double fps = 25;
   const std::string dir = WriteFrames(s, 250, fps, 3.0, "stiv_frames");
-  for (const std::string method : {"tensor", "fft"}) {
+  for (const std::string method : {"xcorr", "tensor", "fft"}) {
     StivOptions o = SectionOptions(s, 6);
     o.method = method;
     const std::vector<StivLine> lines = PlaceStivLines(o);
@@ -323,10 +334,11 @@ TEST(Stiv, VelocityAtEveryStationWithinOnePercentOfTheTrueField) {
       EXPECT_EQ(l.status, "kept");
       // Speed, sign and direction. Measured: fft within 0.9 %, tensor within 0.9 % but 2.4 % on the farthest line
       // (3 cm ground sampling, texture of 4 cm: the pixel grid shows in the STI's fine gradients).
-      const double tolerance = method == "fft" ? 0.01 : (l.line.id == 6 ? 0.03 : 0.01);
+      const double tolerance = method != "tensor" ? 0.01 : (l.line.id == 6 ? 0.03 : 0.01);
       EXPECT_LT((l.velocity_m_s - truth).norm(), tolerance * truth.norm());
       EXPECT_NEAR(l.direction_deg, 100, 0.5);
       EXPECT_GT(l.orientation.coherence, 0.7);
+      if (method == "xcorr") EXPECT_GT(l.orientation.correlation, 0.8);
       // The samples follow the image's ground sampling: 1.5 cm near the camera, coarser far away.
       EXPECT_GT(l.spacing_m, 0.008);
       EXPECT_LT(l.spacing_m, 0.06);

@@ -115,8 +115,9 @@ ptv:                                     # particle tracking (defaults: Eltner e
 #   stations: 10                         # stations spread evenly on a section
 #   line_length_m: 3.0                   # length of a search line at a station (along the flow)
 #   flow_azimuth_deg: -1                 # direction of the lines, degrees from north (< 0: the section's normal)
-#   method: fft                          # texture orientation: fft (2-D FFT spectrum) or tensor
-#   min_coherence: 0.5                   # lines with a weaker streak orientation are rejected
+#   method: xcorr                        # streak slope: xcorr (lag cross-correlation of the STI rows), fft or tensor
+#   min_correlation: 0.4                 # xcorr: lines whose rows one frame apart match worse are rejected
+#   min_coherence: 0.5                   # fft, tensor: lines with a weaker streak orientation are rejected
 #   max_sti_frames: 1500                 # frames per space-time image at most
 #   frames: {max_frames: -1}              # frames used at most (-1: to the end)
 #   mask: {buffer_m: 0.05}

@@ -372,8 +372,10 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   LogInfo("lspiv: ortho grid {} x {} cells of {:.4f} m ({} water cells; water pixels' footprint {:.4f} .. {:.4f} m)",
           g.cols, g.rows, g.cell_size_m, rep.ortho.cells_valid, rep.ortho.footprint_p10_m, rep.ortho.footprint_p90_m);
 
-  const bool moving = options.coregister || !inputs.cam_from_world_per_frame.empty();
-  rep.background_removed = options.background == "on" || (options.background == "auto" && !moving);
+  // Co-registered frames and frames with their own pose land on the same ortho grid as a fixed camera's: the
+  // static scene (bed through clear water, banks) stays in place there too, so "auto" removes it for every
+  // camera (hovering UAV on the texture-only river: median error 78 % without, the static bed's zero peak).
+  rep.background_removed = options.background != "off";
 
   // ---- frames -> ortho frames in memory
   FrameSource source(options.frames);

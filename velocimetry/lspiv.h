@@ -52,7 +52,8 @@ struct LspivOptions {
   std::string mode = "ensemble";        // ensemble (correlation planes summed over the pairs) or pairs (median of per-pair vectors)
   double min_valid_fraction = 0.7;      // of a window's cells that must be water
   // Background: the per-cell temporal median of `background_frames` ortho frames spread over the clip is
-  // subtracted (static bed texture, banks, reflections). "auto": on for a fixed camera.
+  // subtracted (static bed texture, banks, reflections). "auto" / "on": on for every camera (co-registered
+  // and posed frames are on the ortho grid too, the static scene in place); "off".
   std::string background = "auto";
   int background_frames = 50;
   // Validation.

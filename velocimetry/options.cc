@@ -192,7 +192,7 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
               "ensemble correlation over all pairs, or the median of per-pair vectors");
   g.Add("min_valid_fraction", &o.min_valid_fraction, "water fraction of a window needed");
   g.AddChoice("background", &o.background, {"auto", "on", "off"},
-              "temporal median background removal (auto: on for a fixed camera)");
+              "temporal median background removal (auto: on for every camera, co-registered frames too)");
   g.Add("background_frames", &o.background_frames, "frames in the background median (spread over the clip)");
   g.Add("min_peak_ratio", &o.min_peak_ratio, "validation: primary / secondary correlation peak at least");
   g.Add("min_correlation", &o.min_correlation, "validation: normalised correlation at the peak at least");

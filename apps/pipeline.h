@@ -19,8 +19,9 @@
 namespace rivermetry {
 
 // Part of every stage key (see above). History: 1 = up to session 2; 2 = dense matching with a plane prior
-// and same-direction partners, refraction preferring near-vertical rays.
-constexpr int kResultsRevision = 2;
+// and same-direction partners, refraction preferring near-vertical rays; 3 = LSPIV: background removed for
+// co-registered cameras too, per-window frame step, zero displacement left out of shifted peak searches.
+constexpr int kResultsRevision = 3;
 
 struct StageContext {
   std::string name;

@@ -101,6 +101,8 @@ ptv:                                     # particle tracking (defaults: Eltner e
 #   window_px: 32                        # interrogation area, ortho cells
 #   overlap: 0.5                         # of neighbouring windows
 #   frame_step: 0                        # frames between the two images of a pair (0: automatic)
+#   per_window_step: true                # ensemble: slow windows get a longer step (up to max_frame_step)
+#   background: auto                     # temporal median background removed: auto / on (every camera), off
 #   mode: ensemble                       # ensemble (correlation planes summed) or pairs (median of per-pair vectors)
 #   ortho:
 #     cell_size_m: 0                     # ortho grid spacing on the water (0: the water pixels' median footprint)

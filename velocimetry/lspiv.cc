@@ -107,22 +107,34 @@ struct Peak {
   bool ok = false;
 };
 
-// Peak of a circular correlation plane (N x N, displacement d at index d mod N) within |d| <= margin.
-Peak FindPeak(const cv::Mat& c, int margin) {
+// Zero total displacement is excluded from the peak search within this many cells (Chebyshev) when the search
+// area was shifted farther than kZeroExcludedCells + 2 cells: what still correlates there is static (a video
+// codec's repeated blocks in slow, faint water, measured 10-35 % low without it), not the flow's texture.
+constexpr int kZeroExcludedCells = 2;
+
+// Peak of a circular correlation plane (N x N, displacement d at index d mod N) within |d| <= margin; `shift`:
+// the search area's offset (zero total displacement lies at d = -shift).
+Peak FindPeak(const cv::Mat& c, int margin, const Eigen::Vector2i& shift = Eigen::Vector2i::Zero()) {
   const int N = c.rows;
   auto at = [&](int dx, int dy) { return c.at<float>((dy + N) % N, (dx + N) % N); };
+  const bool exclude_zero = shift.cwiseAbs().maxCoeff() > kZeroExcludedCells + 2;
+  auto zero_dist = [&](int dx, int dy) { return std::max(std::abs(dx + shift.x()), std::abs(dy + shift.y())); };
   Peak p;
   int bx = 0, by = 0;
   float best = -1e30f;
   for (int dy = -margin; dy <= margin; ++dy)
     for (int dx = -margin; dx <= margin; ++dx)
-      if (at(dx, dy) > best) best = at(dx, dy), bx = dx, by = dy;
+      if (at(dx, dy) > best && !(exclude_zero && zero_dist(dx, dy) <= kZeroExcludedCells))
+        best = at(dx, dy), bx = dx, by = dy;
   if (!(best > 0)) return p;
+  // A maximum on the border of the excluded zone is the flank of the zero peak, not a peak.
+  if (exclude_zero && zero_dist(bx, by) == kZeroExcludedCells + 1) return p;
   // Secondary peak: the highest local maximum at least 2 cells from the primary.
   float second = 0;
   for (int dy = -margin; dy <= margin; ++dy)
     for (int dx = -margin; dx <= margin; ++dx) {
       if (std::abs(dx - bx) <= 2 && std::abs(dy - by) <= 2) continue;
+      if (exclude_zero && zero_dist(dx, dy) <= kZeroExcludedCells + 1) continue;
       const float v = at(dx, dy);
       if (v <= second) continue;
       bool local_max = true;
@@ -294,6 +306,8 @@ Json LspivReport::ToJson() const {
                          {"failed", coregistration.failed},
                          {"stable_template_error_mean_px", coregistration.template_error_mean_px}};
   j["pairs"] = {{"frame_step", frame_step},
+                {"frame_step_max", frame_step_max},
+                {"windows_longer_step", windows_longer_step},
                 {"total", pairs_total},
                 {"used", pairs_used},
                 {"irregular_interval", pairs_irregular_interval},
@@ -571,7 +585,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
         cv::Mat plane;
         cv::dft(accum[i], plane, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
         plane /= std::max(1, (*contributing)[i]);
-        peaks[i] = FindPeak(plane, margin);
+        peaks[i] = FindPeak(plane, margin, shift[i]);
       }
     });
     return peaks;
@@ -645,22 +659,61 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   }
   rep.pairs_total = int64_t(intervals.size());
   rep.pairs_used = int64_t(pairs.size());
+  // Per-window step (ensemble, per_window_step): a window whose predicted displacement at `step` falls short of
+  // the target gets a longer step (up to max_frame_step), so that slow water moves by about the target too.
+  std::vector<int> wstep(windows.size(), step);
+  if (options.mode == "ensemble" && options.per_window_step && options.frame_step == 0)
+    for (size_t i = 0; i < windows.size(); ++i) {
+      const double d = pred[i].norm();
+      const int want = d > 1e-6 ? int(std::lround(options.target_displacement_px / d)) : options.max_frame_step;
+      wstep[i] = std::clamp(want, step, std::max(step, std::min<int>(options.max_frame_step, int(frames.size()) / 2)));
+    }
+  std::vector<double> wdt(windows.size(), dt);
   std::vector<Eigen::Vector2i> shift(windows.size());
   for (size_t i = 0; i < windows.size(); ++i)
-    shift[i] = Eigen::Vector2i(int(std::lround(pred[i].x() * step)), int(std::lround(pred[i].y() * step)));
+    shift[i] = Eigen::Vector2i(int(std::lround(pred[i].x() * wstep[i])), int(std::lround(pred[i].y() * wstep[i])));
   const int margin2 = options.refine_margin_px;
   std::vector<Eigen::Vector2d> disp(windows.size(), Eigen::Vector2d(kNaN, kNaN));
   std::vector<double> ratio(windows.size(), 0), corr_value(windows.size(), 0);
   std::vector<int> npairs(windows.size(), 0);
   if (options.mode == "ensemble") {
-    const std::vector<Peak> p2 =
-        ensemble_pass(pairs, step, margin2, shift, std::vector<bool>(windows.size(), true), &npairs);
-    for (size_t i = 0; i < windows.size(); ++i)
-      if (p2[i].ok) {
-        disp[i] = p2[i].d + shift[i].cast<double>();
-        ratio[i] = p2[i].ratio;
-        corr_value[i] = p2[i].value;
+    // One ensemble pass per distinct step, over the windows of that step.
+    std::vector<int> steps(wstep);
+    std::sort(steps.begin(), steps.end());
+    steps.erase(std::unique(steps.begin(), steps.end()), steps.end());
+    for (const int s : steps) {
+      std::vector<bool> use(windows.size());
+      for (size_t i = 0; i < windows.size(); ++i) use[i] = wstep[i] == s;
+      std::vector<size_t> pairs_s = pairs;
+      double dt_s = dt;
+      if (s != step) {
+        std::vector<double> iv;
+        for (size_t k = 0; k + s < frames.size(); ++k) iv.push_back(interval(k, s));
+        dt_s = Quantile(iv, 0.5);
+        pairs_s.clear();
+        for (size_t k = 0; k + s < frames.size(); ++k)
+          if (std::abs(interval(k, s) - dt_s) <= 0.02 * dt_s) pairs_s.push_back(k);
+        if (pairs_s.size() < 2) continue;
       }
+      // The predictor's error grows with the step: the search margin too (as its square root: a wider search
+      // only admits more noise peaks of the weaker, longer-step correlation).
+      const int margin_s = s == step ? margin2 : int(std::ceil(margin2 * std::sqrt(double(s) / step)));
+      std::vector<int> np;
+      const std::vector<Peak> p2 = ensemble_pass(pairs_s, s, margin_s, shift, use, &np);
+      for (size_t i = 0; i < windows.size(); ++i)
+        if (use[i]) {
+          npairs[i] = np[i];
+          wdt[i] = dt_s;
+          if (p2[i].ok) {
+            disp[i] = p2[i].d + shift[i].cast<double>();
+            ratio[i] = p2[i].ratio;
+            corr_value[i] = p2[i].value;
+          }
+        }
+      if (s != step)
+        for (size_t i = 0; i < windows.size(); ++i) rep.windows_longer_step += use[i] && windows[i].active;
+      rep.frame_step_max = std::max(rep.frame_step_max, s);
+    }
   } else {
     // Per-pair vectors, each checked by its peak ratio, then the median per window.
     std::vector<std::vector<Eigen::Vector3d>> per(windows.size());  // dx, dy, ratio
@@ -676,7 +729,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
           if (!windows[i].active || !corr.Spectrum(a, b, valid, windows[i], shift[i], &s)) continue;
           cv::Mat plane;
           cv::dft(s, plane, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT | cv::DFT_SCALE);
-          const Peak pk = FindPeak(plane, margin2);
+          const Peak pk = FindPeak(plane, margin2, shift[i]);
           if (!pk.ok || pk.ratio < options.min_peak_ratio) continue;
           per[i].emplace_back(pk.d.x() + shift[i].x(), pk.d.y() + shift[i].y(), pk.ratio);
           cvals[i].push_back(pk.value);
@@ -721,7 +774,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
       continue;
     }
     v.displacement_px = disp[i];
-    v.velocity_m_s = Eigen::Vector2d(disp[i].x(), -disp[i].y()) * g.cell_size_m / dt;
+    v.velocity_m_s = Eigen::Vector2d(disp[i].x(), -disp[i].y()) * g.cell_size_m / wdt[i];
     v.speed_m_s = v.velocity_m_s.norm();
     v.direction_deg = Azimuth(v.velocity_m_s);
     if (v.peak_ratio < options.min_peak_ratio) v.status = "peak_ratio";

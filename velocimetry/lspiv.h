@@ -48,6 +48,12 @@ struct LspivOptions {
   int frame_step = 0;                   // frames between the two images of a pair; 0: automatic (target displacement)
   double target_displacement_px = 6;    // frame_step 0: the step moving the median texture by about this
   int max_frame_step = 12;              // frame_step 0: at most this
+  // Ensemble with frame_step 0: a window predicted slower than the median gets its own longer step (up to
+  // max_frame_step and half the clip), moving its texture by about target_displacement_px too (slow water
+  // measured at a 2-3 cell displacement came out 10-35 % low on H.264 video); velocities use each window's own
+  // pair interval. A window without a peak at its longer step stays without a vector: measured at the common
+  // step instead, it came back with the bias (p90 15 % instead of 8.4 % on the texture-only river).
+  bool per_window_step = true;
   int predictor_pairs = 20;             // pass 1 uses this many pairs spread over the clip
   std::string mode = "ensemble";        // ensemble (correlation planes summed over the pairs) or pairs (median of per-pair vectors)
   double min_valid_fraction = 0.7;      // of a window's cells that must be water
@@ -93,6 +99,8 @@ struct LspivReport {
   CoregistrationSummary coregistration;
   int64_t frames_used = 0, frames_unregistered = 0, frames_dropped_memory = 0;
   int frame_step = 0;
+  int frame_step_max = 0;               // longest per-window step used (per_window_step)
+  int windows_longer_step = 0;          // windows measured at a step longer than frame_step
   int64_t pairs_total = 0, pairs_used = 0, pairs_irregular_interval = 0;
   double pair_interval_s = 0;           // median time between the two images of a pair
   bool background_removed = false;

@@ -187,6 +187,9 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
   g.Add("frame_step", &o.frame_step, "frames between the two images of a pair (0: automatic)");
   g.Add("target_displacement_px", &o.target_displacement_px, "automatic frame step: texture displacement aimed at, cells");
   g.Add("max_frame_step", &o.max_frame_step, "automatic frame step: at most this");
+  g.Add("per_window_step", &o.per_window_step,
+        "ensemble, frame_step 0: slow windows get a longer frame step (up to max_frame_step) reaching "
+        "target_displacement_px");
   g.Add("predictor_pairs", &o.predictor_pairs, "pass 1 (predictor): frame pairs spread over the clip");
   g.AddChoice("mode", &o.mode, {"ensemble", "pairs"},
               "ensemble correlation over all pairs, or the median of per-pair vectors");

@@ -8,13 +8,16 @@
 // ~1.5 CPU s per frame to render, several CPU minutes per suite, more than the CI budget allows.
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <map>
 #include <random>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/csv.h"
+#include "core/file_util.h"
 #include "core/error.h"
 #include "core/stats.h"
 #include "discharge/discharge.h"
@@ -52,9 +55,10 @@ struct VideoSet {
   }
 };
 
-// Renders the texture-only clips of the views named in `names` (fixed, uav).
+// Renders the texture-only clips of the views named in `names` (fixed, uav). `lossless_dir` non-empty: every
+// frame is also written there as a PNG (f_NNNN.png), the same frames before the H.264 encoder.
 VideoSet Render(const VirtualRiver& river, double renewal_s, double duration_s, const std::vector<std::string>& names,
-                const std::string& label, double scale = 1.0) {
+                const std::string& label, double scale = 1.0, const std::string& lossless_dir = "") {
   SurveyOptions so = SurveyPreset("texture");
   // scale < 1: the same view at a lower resolution (same field of view: width, height and focal scaled).
   so.video_width = int(std::lround(so.video_width * scale));
@@ -68,7 +72,14 @@ VideoSet Render(const VirtualRiver& river, double renewal_s, double duration_s, 
   VideoSet s;
   s.dir = testing::TempDir(label);
   const Appearance appearance(river, AppearanceOptions{});
-  s.report = RenderVideos(river, appearance, views, so.video, s.dir);
+  std::function<void(int, int, const cv::Mat&)> keep;
+  if (!lossless_dir.empty()) {
+    EnsureDirectory(lossless_dir);
+    keep = [&](int, int frame, const cv::Mat& bgr) {
+      cv::imwrite(JoinPath(lossless_dir, fmt::format("f_{:04d}.png", frame)), bgr, {cv::IMWRITE_PNG_COMPRESSION, 1});
+    };
+  }
+  s.report = RenderVideos(river, appearance, views, so.video, s.dir, keep);
   return s;
 }
 
@@ -167,6 +178,33 @@ discharge::DischargeReport DischargeFrom(const VirtualRiver& river, const Sectio
                                      {river.WaterLevel(), 0.01}, o);
 }
 
+// The figures issue 22 asks of an LSPIV field on the section in view.
+struct LspivFigures {
+  FieldErrors e;
+  double coverage = 0, q_m3s = 0, q_p025 = 0, q_p975 = 0, q_true = 0, q_err = 1;
+};
+LspivFigures Figures(const VirtualRiver& river, const PtvInputs& in, const LspivResult& r, const std::string& label) {
+  const auto kept = Kept(r);
+  LspivFigures f;
+  f.e = Evaluate(river, kept);
+  const SectionLine line = SectionInView(river, in);
+  f.coverage = WidthCoverage(river, line, kept, r.grid_step_px * r.grid.cell_size_m);
+  const discharge::DischargeReport q = DischargeFrom(river, line, kept);
+  f.q_m3s = q.discharge_m3s;
+  f.q_p025 = q.uncertainty.p025_m3s;
+  f.q_p975 = q.uncertainty.p975_m3s;
+  f.q_true = river.TrueSection(line).discharge_m3s;
+  f.q_err = (f.q_m3s - f.q_true) / f.q_true;
+  std::cout << label << ": ortho " << r.grid.cols << "x" << r.grid.rows << " cells of " << r.grid.cell_size_m
+            << " m, step " << r.report.frame_step << " (up to " << r.report.frame_step_max << " for "
+            << r.report.windows_longer_step << " slow windows), " << f.e.n << " of " << r.report.windows_water
+            << " water windows kept; speed error median " << f.e.median * 100 << " %, p90 " << f.e.p90 * 100
+            << " % (vector " << f.e.vector_median * 100 << " %); section " << line.id << " width covered "
+            << f.coverage * 100 << " %; Q " << f.q_m3s << " vs " << f.q_true << " (" << f.q_err * 100 << " %), 95 % ["
+            << f.q_p025 << ", " << f.q_p975 << "]; " << r.report.frames_per_second << " frames/s\n";
+  return f;
+}
+
 class TextureRiver : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -175,50 +213,64 @@ class TextureRiver : public ::testing::Test {
   static void SetUpTestSuite() {
     if (!LongTests()) return;
     river_ = new VirtualRiver(SceneOptions{});
-    fixed_ = new VideoSet(Render(*river_, 0.8, 4.0, {"fixed"}, "texture_river_fixed"));
+    const std::string dir = testing::TempDir("texture_river_fixed_lossless");
+    fixed_ = new VideoSet(Render(*river_, 0.8, 4.0, {"fixed"}, "texture_river_fixed", 1.0, dir));
+    lossless_ = new std::string(dir);
     inputs_ = new PtvInputs(FixedInputs(*river_, *fixed_));
   }
   static void TearDownTestSuite() {
     delete river_;
     delete fixed_;
     delete inputs_;
+    if (lossless_) std::filesystem::remove_all(*lossless_);  // ~300 MB of PNGs
+    delete lossless_;
   }
   static std::string Video() { return fixed_->dir + "/video_fixed.mp4"; }
   static VirtualRiver* river_;
   static VideoSet* fixed_;
   static PtvInputs* inputs_;
+  static std::string* lossless_;  // the same frames as PNGs, before the encoder
 };
 VirtualRiver* TextureRiver::river_ = nullptr;
 VideoSet* TextureRiver::fixed_ = nullptr;
 PtvInputs* TextureRiver::inputs_ = nullptr;
+std::string* TextureRiver::lossless_ = nullptr;
 
 TEST_F(TextureRiver, LspivFixedBankCamera) {
   LspivOptions o;
   o.frames.path = Video();
   const LspivResult r = RunLspiv(*inputs_, o);
-  const auto kept = Kept(r);
-  const FieldErrors e = Evaluate(*river_, kept);
-  const SectionLine line = SectionInView(*river_, *inputs_);
-  const double coverage = WidthCoverage(*river_, line, kept, r.grid_step_px * r.grid.cell_size_m);
-  const discharge::DischargeReport q = DischargeFrom(*river_, line, kept);
-  const SectionTruth truth = river_->TrueSection(line);
-  const double q_err = (q.discharge_m3s - truth.discharge_m3s) / truth.discharge_m3s;
-  std::cout << "texture fixed LSPIV: ortho " << r.grid.cols << "x" << r.grid.rows << " cells of " << r.grid.cell_size_m
-            << " m, step " << r.report.frame_step << ", " << e.n << " of " << r.report.windows << " windows kept; speed "
-            << "error median " << e.median * 100 << " %, p90 " << e.p90 * 100 << " % (vector " << e.vector_median * 100
-            << " %); section " << line.id << " width covered " << coverage * 100 << " %; Q " << q.discharge_m3s
-            << " vs " << truth.discharge_m3s << " (" << q_err * 100 << " %), 95 % [" << q.uncertainty.p025_m3s << ", "
-            << q.uncertainty.p975_m3s << "]; " << r.report.frames_per_second << " frames/s\n";
-  EXPECT_GT(e.n, 100);
-  EXPECT_LT(e.median, 0.03);  // issue 22's target; measured 2.9 %
-  // Issue 22 asks p90 <= 8 %: NOT reached. Measured 18 %: the slow shallow water at the far bank comes out 15 %
-  // low (the static imprint of the short clip's median background pulls its peaks towards zero). Asserted at the
-  // level reached so that a regression fails.
-  EXPECT_LT(e.p90, 0.22);
-  EXPECT_GT(coverage, 0.8);
-  EXPECT_LT(std::abs(q_err), 0.05);
-  EXPECT_LE(q.uncertainty.p025_m3s, truth.discharge_m3s);
-  EXPECT_GE(q.uncertainty.p975_m3s, truth.discharge_m3s);
+  const LspivFigures f = Figures(*river_, *inputs_, r, "texture fixed LSPIV (H.264)");
+  EXPECT_GT(f.e.n, 100);
+  EXPECT_LT(f.e.median, 0.03);  // issue 22's target; measured 2.3 % (2.9 % before the per-window step)
+  // Issue 22 asks p90 <= 8 %: NOT quite reached on the H.264 clip: measured 8.4 % (18 % before slow windows got
+  // their own longer step and the zero-displacement exclusion). What is left is the slow, faint water at the far
+  // bank: the encoder's coding of its texture pulls it towards zero (the same frames before the encoder,
+  // LspivFixedBankCameraLosslessFrames below: 6.1 %; 7.8 % even before these changes), not the median
+  // background (a background that cancels the static scene exactly, each frame minus the frame half the clip
+  // away, left the far-bank bias as it was). Asserted at the level reached.
+  EXPECT_LT(f.e.p90, 0.095);
+  EXPECT_GT(f.coverage, 0.8);
+  EXPECT_LT(std::abs(f.q_err), 0.05);
+  EXPECT_LE(f.q_p025, f.q_true);
+  EXPECT_GE(f.q_p975, f.q_true);
+}
+
+// The same frames as PNGs, before the H.264 encoder: what LSPIV reaches when the codec does not blur the slow
+// water's faint texture. Issue 22's targets are asserted here.
+TEST_F(TextureRiver, LspivFixedBankCameraLosslessFrames) {
+  LspivOptions o;
+  o.frames.path = *lossless_;
+  o.frames.folder_frame_rate_hz = 25;
+  const LspivResult r = RunLspiv(*inputs_, o);
+  const LspivFigures f = Figures(*river_, *inputs_, r, "texture fixed LSPIV (lossless frames)");
+  EXPECT_GT(f.e.n, 100);
+  EXPECT_LT(f.e.median, 0.03);  // measured 1.7 %
+  EXPECT_LT(f.e.p90, 0.08);     // measured 6.1 % (7.8 % before the per-window step)
+  EXPECT_GT(f.coverage, 0.8);   // measured 88 %
+  EXPECT_LT(std::abs(f.q_err), 0.05);  // measured −0.5 %
+  EXPECT_LE(f.q_p025, f.q_true);
+  EXPECT_GE(f.q_p975, f.q_true);
 }
 
 TEST_F(TextureRiver, StivFixedBankCamera) {
@@ -293,12 +345,15 @@ TEST(TextureRiverShortClip, LspivFixedBankCamera) {
   std::cout << "texture fixed LSPIV, 1.6 s: " << e.n << " kept, speed error median " << e.median * 100 << " %, p90 "
             << e.p90 * 100 << " %; width covered " << coverage * 100 << " %; Q " << q.discharge_m3s << " vs " << truth
             << ", 95 % [" << q.uncertainty.p025_m3s << ", " << q.uncertainty.p975_m3s << "]\n";
-  // Measured: 4,206 kept, median 3.6 %, p90 20 %, 79 % of the width, Q −2.1 % with the truth inside the interval
-  // (the 4 s clip of the opt-in test reaches 2.9 % / 18 % / 87 %). Asserted at the level reached.
+  // Measured: 3,303 kept, median 3.0 %, p90 11 %, 73 % of the width, Q −1.4 % with the truth inside the interval
+  // (before the per-window step: 4,206 kept, 3.6 % / 20 % / 79 % / −2.1 %: the slow far-bank windows that now
+  // find no peak at their longer step were kept then, 10-35 % low; measured at the common step after all they
+  // bring that bias back). The 4 s clip of the opt-in test reaches 2.3 % / 8.4 % / 87 %. Asserted at the level
+  // reached.
   EXPECT_GT(e.n, 3000);
-  EXPECT_LT(e.median, 0.045);
-  EXPECT_LT(e.p90, 0.25);
-  EXPECT_GT(coverage, 0.75);
+  EXPECT_LT(e.median, 0.04);
+  EXPECT_LT(e.p90, 0.14);
+  EXPECT_GT(coverage, 0.7);
   EXPECT_LT(std::abs(q.discharge_m3s - truth) / truth, 0.05);
   EXPECT_LE(q.uncertainty.p025_m3s, truth);
   EXPECT_GE(q.uncertainty.p975_m3s, truth);
@@ -325,8 +380,10 @@ TEST(TextureRiverLong, LspivHoveringUavWithCoregistration) {
   std::cout << "texture UAV LSPIV: " << r.report.coregistration.registered << "/" << r.report.coregistration.frames
             << " registered, " << e.n << " kept, speed error median " << e.median * 100 << " %, p90 " << e.p90 * 100
             << " %\n";
-  EXPECT_GT(e.n, 100);
-  EXPECT_LT(e.median, 0.04);
+  // Measured: 1,999 kept, median 2.3 %, p90 7.2 % (before the background was removed for co-registered frames too: median 78 %, the
+  // bed seen through the water correlated at zero displacement).
+  EXPECT_GT(e.n, 1000);
+  EXPECT_LT(e.median, 0.04);  // issue 22's target
 }
 
 }  // namespace

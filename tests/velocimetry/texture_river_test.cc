@@ -386,5 +386,33 @@ TEST(TextureRiverLong, LspivHoveringUavWithCoregistration) {
   EXPECT_LT(e.median, 0.04);  // issue 22's target
 }
 
+// Issue 22: at which renewal time does LSPIV stop working? 1.6 s clips (40 frames) of the fixed view at full
+// resolution, the texture renewed every 0.2 / 0.4 / 0.8 / 1.6 s, default options; figures printed (and in
+// docs/velocimetry.md). Opt-in: four renders.
+TEST(TextureRiverLong, LspivRenewalSweep) {
+  if (!LongTests()) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (renders four 1.6 s 1920x1080 clips)";
+  const VirtualRiver river{SceneOptions{}};
+  std::map<double, LspivFigures> by_renewal;
+  for (const double renewal : {0.2, 0.4, 0.8, 1.6}) {
+    const VideoSet s = Render(river, renewal, 1.6, {"fixed"}, fmt::format("texture_river_renewal_{}", renewal));
+    const PtvInputs in = FixedInputs(river, s);
+    LspivOptions o;
+    o.frames.path = s.dir + "/video_fixed.mp4";
+    try {
+      const LspivResult r = RunLspiv(in, o);
+      by_renewal[renewal] = Figures(river, in, r, fmt::format("LSPIV renewal {} s, 1.6 s clip", renewal));
+    } catch (const ProcessingError& e) {
+      std::cout << "LSPIV renewal " << renewal << " s: " << e.what() << "\n";
+    }
+  }
+  // Measured (median / p90, width covered, Q): 0.2 s 23 % / 54 %, 9 %, -5.0 % (240 windows kept: LSPIV stops
+  // working); 0.4 s 5.1 % / 15 %, 55 %, -2.8 %; 0.8 s 3.0 % / 11 %, 73 %, -1.4 %; 1.6 s 2.5 % / 11 %, 73 %, -1.4 %.
+  // The clip of the always-run test (renewal 0.8 s) must reach its figures here too; slower renewal is easier.
+  ASSERT_TRUE(by_renewal.count(0.8));
+  EXPECT_LT(by_renewal[0.8].e.median, 0.04);
+  ASSERT_TRUE(by_renewal.count(1.6));
+  EXPECT_LT(by_renewal[1.6].e.median, 0.04);
+}
+
 }  // namespace
 }  // namespace rivermetry

@@ -20,8 +20,10 @@ namespace rivermetry {
 
 // Part of every stage key (see above). History: 1 = up to session 2; 2 = dense matching with a plane prior
 // and same-direction partners, refraction preferring near-vertical rays; 3 = LSPIV pass 2 on a pair every
-// frame step (pair_stride 0) instead of every pair; 4 = STIV by row cross-correlation (xcorr) by default.
-constexpr int kResultsRevision = 4;
+// frame step (pair_stride 0) instead of every pair; 4 = STIV by row cross-correlation (xcorr) by default;
+// 5 = LSPIV: background removed for co-registered cameras too, per-window frame step, zero displacement left
+// out of shifted peak searches.
+constexpr int kResultsRevision = 5;
 
 struct StageContext {
   std::string name;

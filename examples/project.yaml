@@ -102,6 +102,8 @@ ptv:                                     # particle tracking (defaults: Eltner e
 #   overlap: 0.5                         # of neighbouring windows
 #   frame_step: 0                        # frames between the two images of a pair (0: automatic)
 #   pair_stride: 0                       # pass 2: a pair every n frames (0: the frame step; 1: every pair, 3-4x the CPU)
+#   per_window_step: true                # ensemble: slow windows get a longer step (up to max_frame_step)
+#   background: auto                     # temporal median background removed: auto / on (every camera), off
 #   mode: ensemble                       # ensemble (correlation planes summed) or pairs (median of per-pair vectors)
 #   ortho:
 #     cell_size_m: 0                     # ortho grid spacing on the water (0: the water pixels' median footprint)

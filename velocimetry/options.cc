@@ -187,6 +187,9 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
   g.Add("frame_step", &o.frame_step, "frames between the two images of a pair (0: automatic)");
   g.Add("target_displacement_px", &o.target_displacement_px, "automatic frame step: texture displacement aimed at, cells");
   g.Add("max_frame_step", &o.max_frame_step, "automatic frame step: at most this");
+  g.Add("per_window_step", &o.per_window_step,
+        "ensemble, frame_step 0: slow windows get a longer frame step (up to max_frame_step) reaching "
+        "target_displacement_px");
   g.Add("predictor_pairs", &o.predictor_pairs, "pass 1 (predictor): frame pairs spread over the clip");
   g.Add("pair_stride", &o.pair_stride,
         "pass 2: every n-th pair at the frame step (1: every pair; 0: the frame step, each frame in two pairs)");
@@ -194,7 +197,7 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
               "ensemble correlation over all pairs, or the median of per-pair vectors");
   g.Add("min_valid_fraction", &o.min_valid_fraction, "water fraction of a window needed");
   g.AddChoice("background", &o.background, {"auto", "on", "off"},
-              "temporal median background removal (auto: on for a fixed camera)");
+              "temporal median background removal (auto: on for every camera, co-registered frames too)");
   g.Add("background_frames", &o.background_frames, "frames in the background median (spread over the clip)");
   g.Add("min_peak_ratio", &o.min_peak_ratio, "validation: primary / secondary correlation peak at least");
   g.Add("min_correlation", &o.min_correlation, "validation: normalised correlation at the peak at least");

@@ -245,14 +245,14 @@ TEST_F(TextureRiver, LspivFixedBankCamera) {
   const LspivResult r = RunLspiv(*inputs_, o);
   const LspivFigures f = Figures(*river_, *inputs_, r, "texture fixed LSPIV (H.264)");
   EXPECT_GT(f.e.n, 100);
-  EXPECT_LT(f.e.median, 0.03);  // issue 22's target; measured 2.3 % (2.9 % before the per-window step)
-  // Issue 22 asks p90 <= 8 %: NOT quite reached on the H.264 clip: measured 8.4 % (18 % before slow windows got
-  // their own longer step and the zero-displacement exclusion). What is left is the slow, faint water at the far
-  // bank: the encoder's coding of its texture pulls it towards zero (the same frames before the encoder,
-  // LspivFixedBankCameraLosslessFrames below: 6.1 %; 7.8 % even before these changes), not the median
-  // background (a background that cancels the static scene exactly, each frame minus the frame half the clip
-  // away, left the far-bank bias as it was). Asserted at the level reached.
-  EXPECT_LT(f.e.p90, 0.095);
+  EXPECT_LT(f.e.median, 0.03);  // issue 22's target; measured 1.9 % (2.9 % before the per-window step)
+  // Issue 22's p90 <= 8 %: measured 7.3 % (18 % before slow windows got their own longer step and the
+  // zero-displacement exclusion; 8.4 % with those but every pair at each step, before pass 2 took a pair per
+  // step). What is left is the slow, faint water at the far bank: the encoder's coding of its texture pulls it
+  // towards zero (the same frames before the encoder, LspivFixedBankCameraLosslessFrames below: 6.1 %), not the
+  // median background (a background that cancels the static scene exactly, each frame minus the frame half the
+  // clip away, left the far-bank bias as it was).
+  EXPECT_LT(f.e.p90, 0.08);
   EXPECT_GT(f.coverage, 0.8);
   EXPECT_LT(std::abs(f.q_err), 0.05);
   EXPECT_LE(f.q_p025, f.q_true);
@@ -366,15 +366,15 @@ TEST(TextureRiverShortClip, LspivFixedBankCamera) {
   std::cout << "texture fixed LSPIV, 1.6 s: " << e.n << " kept, speed error median " << e.median * 100 << " %, p90 "
             << e.p90 * 100 << " %; width covered " << coverage * 100 << " %; Q " << q.discharge_m3s << " vs " << truth
             << ", 95 % [" << q.uncertainty.p025_m3s << ", " << q.uncertainty.p975_m3s << "]\n";
-  // Measured: 3,303 kept, median 3.0 %, p90 11 %, 73 % of the width, Q −1.4 % with the truth inside the interval
+  // Measured: 3,229 kept, median 2.8 %, p90 11 %, 69 % of the width, Q −0.2 % with the truth inside the interval
   // (before the per-window step: 4,206 kept, 3.6 % / 20 % / 79 % / −2.1 %: the slow far-bank windows that now
   // find no peak at their longer step were kept then, 10-35 % low; measured at the common step after all they
-  // bring that bias back). The 4 s clip of the opt-in test reaches 2.3 % / 8.4 % / 87 %. Asserted at the level
-  // reached.
+  // bring that bias back; a pair every common step at the longer steps too gave 71 % for 30 % more CPU). The 4 s
+  // clip of the opt-in test reaches 1.9 % / 7.3 % / 86 %. Asserted at the level reached.
   EXPECT_GT(e.n, 3000);
   EXPECT_LT(e.median, 0.04);
   EXPECT_LT(e.p90, 0.14);
-  EXPECT_GT(coverage, 0.7);
+  EXPECT_GT(coverage, 0.65);
   EXPECT_LT(std::abs(q.discharge_m3s - truth) / truth, 0.05);
   EXPECT_LE(q.uncertainty.p025_m3s, truth);
   EXPECT_GE(q.uncertainty.p975_m3s, truth);

@@ -2,12 +2,14 @@
 // resection, hovering UAV with jitter and co-registration. Truth: the analytic surface velocity field at
 // each track's position, the true camera poses.
 #include <iostream>
+#include <map>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/stats.h"
 #include "simulation/render.h"
 #include "simulation/scene.h"
 #include "simulation/survey.h"
@@ -15,6 +17,7 @@
 #include "tests/test_util.h"
 #include "testing/virtual_river_mesh.h"
 #include "tests/velocimetry/speed_errors.h"
+#include "velocimetry/lspiv.h"
 #include "velocimetry/ptv.h"
 #include "velocimetry/ptv_io.h"
 #include "velocimetry/resection.h"
@@ -40,7 +43,9 @@ class VirtualRiverPtv : public ::testing::Test {
   }
   static TriangleMesh BedMesh() { return testing::VirtualRiverBedMesh(*river_); }
   using Errors = testing::SpeedErrors;
-  static Errors RunFixedView(const VideoReport& videos, const std::string& dir, const std::string& label);
+  // `used` (optional) receives the pose, mask and water plane the run used.
+  static Errors RunFixedView(const VideoReport& videos, const std::string& dir, const std::string& label,
+                             PtvInputs* used = nullptr);
   static Errors Evaluate(const PtvResult& r) {
     return testing::RelativeSpeedErrors(
         r, [](const Eigen::Vector2d& xy) { return river_->SurfaceVelocity(xy.x(), xy.y()); });
@@ -61,7 +66,7 @@ std::string* VirtualRiverPtv::dir_ = nullptr;
 // The fixed bank camera of `videos` (rendered into `dir`): pose by resection from the GCP pixels (0.3 px
 // noise) when the view's GCPs allow it, search mask from the bed mesh, PTV with the default options.
 VirtualRiverPtv::Errors VirtualRiverPtv::RunFixedView(const VideoReport& videos, const std::string& dir,
-                                                     const std::string& label) {
+                                                     const std::string& label, PtvInputs* used) {
   const VideoViewTruth* view = nullptr;
   for (const auto& v : videos.views)
     if (v.name == "fixed") view = &v;
@@ -103,6 +108,7 @@ VirtualRiverPtv::Errors VirtualRiverPtv::RunFixedView(const VideoReport& videos,
             << r.report.frames.frames_delivered << " frames, " << r.report.tracks_total << " tracks, " << e.n
             << " kept; median relative speed error " << e.median * 100 << " %, p90 " << e.p90 * 100 << " %\n";
   WritePtvOutputs(testing::TempDir(label + "_out"), o.ToJson(), r, "EPSG:32633", Json::object());
+  if (used) *used = in;
   return e;
 }
 
@@ -128,10 +134,41 @@ TEST_F(VirtualRiverPtv, FixedObliqueViewFullHd) {
   views.resize(1);  // the fixed view only
   ASSERT_EQ(views.front().name, "fixed");
   const VideoReport videos = RenderVideos(*river_, appearance, views, vo, dir);
-  const Errors e = RunFixedView(videos, dir, "fixed_full_hd");
+  PtvInputs in;
+  const Errors e = RunFixedView(videos, dir, "fixed_full_hd", &in);
   EXPECT_GT(e.n, 300);
   EXPECT_LT(e.median, 0.02);
   EXPECT_LT(e.p90, 0.06);
+
+  // LSPIV on the same particle video, same pose and mask (issue 22: on the particle videos LSPIV is compared
+  // with PTV).
+  LspivOptions lo;
+  lo.frames.path = dir + "/video_fixed.mp4";
+  const LspivResult lr = RunLspiv(in, lo);
+  std::vector<double> err;
+  for (const LspivVector& v : lr.vectors) {
+    if (v.status != "kept") continue;
+    const Eigen::Vector2d t = river_->SurfaceVelocity(v.position_in_world.x(), v.position_in_world.y());
+    if (t.norm() > 1e-6) err.push_back(std::abs(v.velocity_m_s.norm() - t.norm()) / t.norm());
+  }
+  std::map<std::string, int> statuses;
+  for (const LspivVector& v : lr.vectors) ++statuses[v.status];
+  for (const auto& [k, n] : statuses) std::cout << "  LSPIV status " << k << ": " << n << "\n";
+  std::cout << "  LSPIV predictor " << lr.report.predictor_median_px << " cells per frame, frame step " << lr.report.frame_step
+            << ", " << lr.report.pairs_used << " pairs\n";
+  ASSERT_FALSE(err.empty());
+  const double median = Quantile(err, 0.5), p90 = Quantile(err, 0.9);
+  std::cout << "fixed_full_hd LSPIV on the particle video: " << err.size() << " of " << lr.vectors.size()
+            << " windows kept; median relative speed error " << median * 100 << " %, p90 " << p90 * 100
+            << " % (PTV: " << e.median * 100 << " % / " << e.p90 * 100 << " %)\n";
+  // Measured: PTV 1,371 tracks, 0.96 % / 4.8 %; LSPIV keeps only 65 of the 7,044 water windows (median 3.5 %,
+  // p90 20 %): LSPIV is not the method for this video. Its step-1 predictor finds 0.10 cells per frame instead
+  // of ~2: the water between the sparse particles is nearly flat (temporal std 1.2 grey), and what is left after
+  // the background is most likely the encoder's residue, alike in consecutive frames, which correlates at zero
+  // displacement (the cause is not isolated here; docs/velocimetry.md); the automatic step then goes to its maximum (12 frames, 8 pairs) and most windows are
+  // rejected (speed 3,621, no peak 2,569). Asserted at the level reached, so that a change shows.
+  EXPECT_GT(err.size(), 30u);
+  EXPECT_LT(median, 0.06);
 }
 
 TEST_F(VirtualRiverPtv, HoveringUavWithCoregistration) {

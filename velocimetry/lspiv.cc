@@ -42,12 +42,20 @@ double AngleDiffDeg(double a, double b) {
   return d > 180 ? 360 - d : d;
 }
 
-// One stored ortho frame.
+// One stored ortho frame: its water spans only (Orthorectifier::water_spans(), packed one after the other,
+// row-major within each span; every water cell is in a span): a third of the grid's cells on the bank camera.
 struct OrthoFrame {
   int64_t index = 0;
   double time_s = 0;
-  cv::Mat image;  // CV_8U
+  std::unique_ptr<uint8_t[]> cells;  // Orthorectifier::water_span_cells() grey values
 };
+
+// Where each water span starts in an OrthoFrame's cells (one more entry: the total).
+std::vector<int64_t> SpanOffsets(const std::vector<cv::Rect>& spans) {
+  std::vector<int64_t> offset(spans.size() + 1, 0);
+  for (size_t i = 0; i < spans.size(); ++i) offset[i + 1] = offset[i] + spans[i].area();
+  return offset;
+}
 
 // An interrogation window: top-left cell of the IA and its water fraction.
 struct Window {
@@ -56,16 +64,20 @@ struct Window {
   bool active = false;
 };
 
-// The frame as float with the background removed; invalid cells 0.
-cv::Mat Enhanced(const cv::Mat& frame, const cv::Mat& background) {
-  cv::Mat f;
-  frame.convertTo(f, CV_32F);
-  if (!background.empty()) {
-    cv::Mat b;
-    background.convertTo(b, CV_32F);
-    f -= b;
-  }
-  return f;
+// The frame as float with the background removed, over the water spans; `out` (grid-sized CV_32F, reused from
+// frame to frame) is 0 outside them. (Which cells are water is the `valid` mask's business: PlaceNormalized.)
+void Enhanced(const OrthoFrame& frame, const std::vector<cv::Rect>& spans, const std::vector<int64_t>& offset,
+              const cv::Mat& background, cv::Mat* out) {
+  cv::parallel_for_(cv::Range(0, int(spans.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const cv::Rect& r = spans[size_t(i)];
+      const cv::Mat cells(r.height, r.width, CV_8U, frame.cells.get() + offset[size_t(i)]);
+      cv::Mat f = (*out)(r);
+      if (background.empty()) cells.convertTo(f, CV_32F);
+      else cv::subtract(cells, background(r), f, cv::noArray(), CV_32F);  // exact: integers
+      RM_CHECK(f.data == out->ptr(r.y, r.x));  // written in place
+    }
+  });
 }
 
 // Copies the rectangle `r` of `img` (may reach outside) into `out` at (ox, oy), mean removed and scaled to unit
@@ -488,7 +500,11 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
     ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
                source.height(), inputs.camera.width, inputs.camera.height);
-  const double frame_mb = double(g.cols) * g.rows / (1024.0 * 1024.0);
+  // Each frame keeps its water spans only.
+  const std::vector<cv::Rect>& spans = ortho.water_spans();
+  const std::vector<int64_t> span_offset = SpanOffsets(spans);
+  const int64_t frame_cells = span_offset.back();
+  const double frame_mb = double(frame_cells) / (1024.0 * 1024.0);
   const int64_t max_frames_memory = std::max<int64_t>(2, int64_t(options.max_memory_mb / std::max(1e-9, frame_mb)));
   {
     const int64_t expected = source.report().container_frame_count;
@@ -563,13 +579,14 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
       of.index = frame.index;
       of.time_s = frame.time_s;
       const auto t0 = std::chrono::steady_clock::now();
+      cv::Mat whole;  // a whole ortho frame where the water spans are not remapped alone
       if (!inputs.cam_from_world_per_frame.empty()) {
         const auto it = inputs.cam_from_world_per_frame.find(frame.index);
         if (it == inputs.cam_from_world_per_frame.end()) {
           ++rep.frames_unregistered;
           continue;
         }
-        ortho.RectifyWithPose(frame.gray, it->second, &of.image);
+        ortho.RectifyWithPose(frame.gray, it->second, &whole);
       } else if (options.coregister) {
         if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray,
                                                              inputs.search_mask);
@@ -578,11 +595,16 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
           ++rep.frames_unregistered;
           continue;
         }
-        ortho.RectifyRegistered(frame.gray, cf.ref_from_frame, &of.image);
+        ortho.RectifyRegistered(frame.gray, cf.ref_from_frame, &whole);
       } else if (frames.empty()) {
-        ortho.Rectify(frame.gray, &of.image);  // the whole grid: the first ortho frame is a picture too
+        ortho.Rectify(frame.gray, &whole);  // the whole grid: the first ortho frame is a picture too
+      }
+      of.cells.reset(new uint8_t[size_t(frame_cells)]);  // every value written below
+      if (whole.empty()) {
+        ortho.RectifyWaterPacked(frame.gray, of.cells.get());  // the water only: what the correlation reads
       } else {
-        ortho.RectifyWater(frame.gray, &of.image);  // the water only: what the correlation reads
+        ortho.PackWater(whole, of.cells.get());
+        if (frames.empty()) result.first_ortho = whole;
       }
       rep.seconds_ortho += Seconds(t0);
       frames.push_back(std::move(of));
@@ -612,37 +634,42 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   }
   if (frames.size() < 3)
     ThrowInput("{}: only {} usable frame(s); LSPIV needs at least 3", options.frames.path, frames.size());
-  result.first_ortho = frames.front().image.clone();
 
   // ---- background and texture statistics (a sample of frames spread over the clip)
   const cv::Mat& valid = ortho.valid();
   {
     const int n = std::min<int>(options.background_frames, int(frames.size()));
-    std::vector<const cv::Mat*> stack;
-    for (int i = 0; i < n; ++i) stack.push_back(&frames[size_t(i) * (frames.size() - 1) / std::max(1, n - 1)].image);
+    std::vector<const uint8_t*> stack;
+    for (int i = 0; i < n; ++i)
+      stack.push_back(frames[size_t(i) * (frames.size() - 1) / std::max(1, n - 1)].cells.get());
     cv::Mat bg(g.rows, g.cols, CV_8U, cv::Scalar(0));
     std::vector<double> stds;
     int64_t saturated = 0;
     std::mutex m;
-    cv::parallel_for_(cv::Range(0, g.rows), [&](const cv::Range& rr) {
+    // Over the water spans (every water cell is in one; the frames keep only them).
+    cv::parallel_for_(cv::Range(0, int(spans.size())), [&](const cv::Range& rr) {
       std::vector<uint8_t> v(n);
       std::vector<double> local_std;
       int64_t local_sat = 0;
-      for (int r = rr.start; r < rr.end; ++r)
-        for (int c = 0; c < g.cols; c += 1) {
-          if (!valid.at<uint8_t>(r, c)) continue;
-          double s = 0, s2 = 0;
-          int sat = 0;
-          for (int i = 0; i < n; ++i) {
-            v[i] = stack[i]->at<uint8_t>(r, c);
-            s += v[i], s2 += double(v[i]) * v[i];
-            sat += v[i] == 0 || v[i] == 255;
+      for (int k = rr.start; k < rr.end; ++k) {
+        const cv::Rect& span = spans[size_t(k)];
+        for (int r = span.y; r < span.y + span.height; ++r)
+          for (int c = span.x; c < span.x + span.width; ++c) {
+            if (!valid.at<uint8_t>(r, c)) continue;
+            const int64_t at = span_offset[size_t(k)] + int64_t(r - span.y) * span.width + (c - span.x);
+            double s = 0, s2 = 0;
+            int sat = 0;
+            for (int i = 0; i < n; ++i) {
+              v[i] = stack[i][at];
+              s += v[i], s2 += double(v[i]) * v[i];
+              sat += v[i] == 0 || v[i] == 255;
+            }
+            if (2 * sat > n) ++local_sat;
+            if ((r + c) % 4 == 0) local_std.push_back(std::sqrt(std::max(0.0, s2 / n - (s / n) * (s / n))));
+            std::nth_element(v.begin(), v.begin() + n / 2, v.end());
+            bg.at<uint8_t>(r, c) = v[n / 2];
           }
-          if (2 * sat > n) ++local_sat;
-          if ((r + c) % 4 == 0) local_std.push_back(std::sqrt(std::max(0.0, s2 / n - (s / n) * (s / n))));
-          std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-          bg.at<uint8_t>(r, c) = v[n / 2];
-        }
+      }
       std::lock_guard<std::mutex> lock(m);
       stds.insert(stds.end(), local_std.begin(), local_std.end());
       saturated += local_sat;
@@ -686,10 +713,9 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   auto interval = [&](size_t k, int step) { return frames[k + step].time_s - frames[k].time_s; };
   const auto t_corr = std::chrono::steady_clock::now();
   // A frame with the background removed (once per frame and pass: CorrelatePairs asks for each frame once).
-  cv::Mat enhanced;
+  cv::Mat enhanced = cv::Mat::zeros(g.rows, g.cols, CV_32F);  // one buffer for every frame: 0 outside the spans
   auto enhanced_frame = [&](size_t k) -> const cv::Mat& {
-    enhanced.release();  // first: its memory serves the next frame's (no fresh pages to fault in)
-    enhanced = Enhanced(frames[k].image, result.background);
+    Enhanced(frames[k], spans, span_offset, result.background, &enhanced);
     return enhanced;
   };
   // Runs one ensemble pass over `pairs` (first frame index of each pair) with a per-window shift; returns the

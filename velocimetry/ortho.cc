@@ -186,6 +186,29 @@ void Orthorectifier::RectifyWater(const cv::Mat& frame, cv::Mat* ortho) const {
   });
 }
 
+void Orthorectifier::RectifyWaterPacked(const cv::Mat& frame, uint8_t* packed) const {
+  RM_CHECK(frame.type() == CV_8UC1);
+  std::vector<int64_t> offset(water_spans_.size() + 1, 0);
+  for (size_t i = 0; i < water_spans_.size(); ++i) offset[i + 1] = offset[i] + water_spans_[i].area();
+  cv::parallel_for_(cv::Range(0, int(water_spans_.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const cv::Rect& r = water_spans_[size_t(i)];
+      cv::Mat out(r.height, r.width, CV_8U, packed + offset[size_t(i)]);
+      cv::remap(frame, out, map_fast_(r), map_fast_frac_(r), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+      RM_CHECK(out.data == packed + offset[size_t(i)]);  // written in place
+    }
+  });
+}
+
+void Orthorectifier::PackWater(const cv::Mat& ortho, uint8_t* packed) const {
+  RM_CHECK(ortho.type() == CV_8UC1 && ortho.rows == report_.grid.rows && ortho.cols == report_.grid.cols);
+  for (const cv::Rect& r : water_spans_) {
+    cv::Mat out(r.height, r.width, CV_8U, packed);
+    ortho(r).copyTo(out);
+    packed += r.area();
+  }
+}
+
 void Orthorectifier::Remap(const cv::Mat& frame, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat* ortho) const {
   cv::remap(frame, *ortho, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
 }

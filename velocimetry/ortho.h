@@ -75,6 +75,13 @@ class Orthorectifier {
   void RectifyWater(const cv::Mat& frame, cv::Mat* ortho) const;
   // Cells RectifyWater resamples.
   int64_t water_span_cells() const;
+  // Those spans (bands of rows, each from its first to its last water cell; every water cell is in one).
+  const std::vector<cv::Rect>& water_spans() const { return water_spans_; }
+  // The water spans only, packed one after the other (row-major within each span): water_span_cells() values of
+  // the frame's type written to `packed` (what LSPIV keeps of each frame: a third of the grid here).
+  void RectifyWaterPacked(const cv::Mat& frame, uint8_t* packed) const;
+  // The water spans of an ortho frame (grid-sized, CV_8U) packed as RectifyWaterPacked writes them.
+  void PackWater(const cv::Mat& ortho, uint8_t* packed) const;
   // A co-registered frame: ref_from_frame maps the frame's undistorted pixels to the reference's.
   void RectifyRegistered(const cv::Mat& frame, const Eigen::Matrix3d& ref_from_frame, cv::Mat* ortho) const;
   // A frame with its own pose.

@@ -20,8 +20,9 @@ namespace rivermetry {
 
 // Part of every stage key (see above). History: 1 = up to session 2; 2 = dense matching with a plane prior
 // and same-direction partners, refraction preferring near-vertical rays; 3 = LSPIV pass 2 on a pair every
-// frame step (pair_stride 0) instead of every pair; 4 = STIV by row cross-correlation (xcorr) by default.
-constexpr int kResultsRevision = 4;
+// frame step (pair_stride 0) instead of every pair; 4 = STIV by row cross-correlation (xcorr) by default;
+// 5 = LSPIV window overlap 0.25 instead of 0.5 by default.
+constexpr int kResultsRevision = 5;
 
 struct StageContext {
   std::string name;

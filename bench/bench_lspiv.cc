@@ -5,7 +5,8 @@
 // VirtualRiver::SurfaceVelocity.
 //
 //   bench_lspiv [seconds=6] [workdir=/tmp/rivermetry_bench_lspiv] [--mode ensemble|pairs|both|ortho]
-//               [--pair-stride N]   (LspivOptions::pair_stride; default: the options' default)
+//               [--pair-stride N] [--overlap X] [--predictor-pairs N]   (LspivOptions' fields; default: the
+//               options' defaults)
 //
 // Rendering costs ~1.5 CPU s per frame: the clip is cached in <workdir>/clip_<key>/ (key: the render options)
 // and reused on reruns.
@@ -55,7 +56,8 @@ int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // each figure as soon as it is measured
   double seconds = 6.0;
   std::string dir = "/tmp/rivermetry_bench_lspiv", mode = "both";
-  int pair_stride = LspivOptions().pair_stride;
+  int pair_stride = LspivOptions().pair_stride, predictor_pairs = LspivOptions().predictor_pairs;
+  double overlap = LspivOptions().overlap;
   std::vector<std::string> pos;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -63,6 +65,10 @@ int main(int argc, char** argv) {
       mode = argv[++i];
     else if (a == "--pair-stride" && i + 1 < argc)
       pair_stride = std::atoi(argv[++i]);
+    else if (a == "--overlap" && i + 1 < argc)
+      overlap = std::atof(argv[++i]);
+    else if (a == "--predictor-pairs" && i + 1 < argc)
+      predictor_pairs = std::atoi(argv[++i]);
     else
       pos.push_back(a);
   }
@@ -154,6 +160,8 @@ int main(int argc, char** argv) {
     o.frames.path = video;
     o.mode = m;
     o.pair_stride = pair_stride;
+    o.overlap = overlap;
+    o.predictor_pairs = predictor_pairs;
     Timer t;
     const double c0 = CpuSeconds();
     const LspivResult r = RunLspiv(in, o);
@@ -173,17 +181,19 @@ int main(int argc, char** argv) {
                          (rep.windows_water > 400 ? 0.25 : 1.0) * rep.windows_water;
     const double window_pairs = pass1 + double(rep.pairs_used) * rep.windows_water;
     std::printf("%-8s: %6.1f frames/s whole chain wall (%.0f frames, %.2f s; CPU %.1f ms/frame all threads, %.2f cores "
-                "busy); report: frames (decode + ortho) %.2f s, of which ortho %.2f s (%.1f ms/frame), correlation "
-                "%.2f s (%.1f us wall per water window and pair, %.0f k window-pairs), total %.2f s, %.1f frames/s\n",
+                "busy); report (wall): frames (decode + ortho) %.2f s, of which ortho %.2f s (%.1f ms/frame), "
+                "background %.2f s, correlation %.2f s (pass 1 %.2f s; %.1f us per water window and pair, %.0f k "
+                "window-pairs), total %.2f s, %.1f frames/s\n",
                 m.c_str(), n / s, n, s, 1e3 * cpu / n, cpu / s, rep.seconds_frames, rep.seconds_ortho,
-                1e3 * rep.seconds_ortho / n, rep.seconds_correlation, 1e6 * rep.seconds_correlation / window_pairs,
-                1e-3 * window_pairs, rep.seconds_total, rep.frames_per_second);
+                1e3 * rep.seconds_ortho / n, rep.seconds_background, rep.seconds_correlation, rep.seconds_predictor,
+                1e6 * rep.seconds_correlation / window_pairs, 1e-3 * window_pairs, rep.seconds_total,
+                rep.frames_per_second);
     std::printf("          ortho grid %dx%d cells of %.1f mm (%lld water cells), %d windows of %d px (%d water), %d "
-                "kept, step %d, pair stride %d, %lld pairs; frames memory %lld MB | |rel. vector error| median %.2f %%, "
+                "kept, step %d, pair stride %d, overlap %.2f, %lld pairs; frames memory %lld MB | |rel. vector error| median %.2f %%, "
                 "p90 %.2f %% (%zu vectors)\n",
                 rep.ortho.grid.cols, rep.ortho.grid.rows, 1e3 * rep.ortho.grid.cell_size_m,
                 (long long)rep.ortho.cells_valid, rep.windows, o.window_px, rep.windows_water, rep.vectors_kept,
-                rep.frame_step, o.pair_stride, (long long)rep.pairs_used, (long long)rep.peak_memory_frames_mb,
+                rep.frame_step, o.pair_stride, o.overlap, (long long)rep.pairs_used, (long long)rep.peak_memory_frames_mb,
                 e.empty() ? -1.0 : 100 * e[e.size() / 2], e.empty() ? -1.0 : 100 * e[e.size() * 9 / 10], e.size());
   }
   std::printf("peak memory (VmHWM / ru_maxrss): %.0f MiB / %.0f MiB (includes the renderer's when it ran)\n",

@@ -427,7 +427,9 @@ Json LspivReport::ToJson() const {
   j["seconds"] = {{"total", seconds_total},
                   {"frames_and_ortho", seconds_frames},
                   {"ortho", seconds_ortho},
-                  {"correlation", seconds_correlation}};
+                  {"background", seconds_background},
+                  {"correlation", seconds_correlation},
+                  {"predictor", seconds_predictor}};
   j["frames_per_second"] = frames_per_second;
   j["ortho_frames_memory_mb"] = peak_memory_frames_mb;
   j["warnings"] = warnings;
@@ -637,6 +639,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
 
   // ---- background and texture statistics (a sample of frames spread over the clip)
   const cv::Mat& valid = ortho.valid();
+  const auto t_background = std::chrono::steady_clock::now();
   {
     const int n = std::min<int>(options.background_frames, int(frames.size()));
     std::vector<const uint8_t*> stack;
@@ -675,6 +678,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
       saturated += local_sat;
     });
     rep.texture_contrast = stds.empty() ? 0 : Quantile(stds, 0.5);
+    rep.seconds_background = Seconds(t_background);
     rep.cells_saturated = saturated;
     if (rep.background_removed) result.background = bg;
   }
@@ -807,6 +811,8 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
                                        "window: lower frame_step or raise window_px",
                                        step, max_pred * step, W));
   rep.frame_step = step;
+
+  rep.seconds_predictor = Seconds(t_corr);
 
   // ---- pass 2: every pair at `step`, the search area shifted by the prediction
   std::vector<double> intervals;

@@ -43,7 +43,7 @@ struct LspivOptions {
   FrameSourceOptions frames;
   OrthoOptions ortho;
   int window_px = 32;                   // interrogation area (ortho cells)
-  double overlap = 0.5;                 // of neighbouring windows (0 .. 0.9)
+  double overlap = 0.25;                // of neighbouring windows (0 .. 0.9)
   int search_margin_px = 16;            // pass 1: the search area extends the window by this on each side
   int refine_margin_px = 4;             // pass 2: the search area extends the shifted window by this on each side
   int frame_step = 0;                   // frames between the two images of a pair; 0: automatic (target displacement)
@@ -107,7 +107,8 @@ struct LspivReport {
   int64_t cells_saturated = 0;          // water cells at 0 or 255 in more than half of the frames
   double main_direction_deg = 0;
   double speed_median_m_s = 0, speed_p10_m_s = 0, speed_p90_m_s = 0;
-  double seconds_total = 0, seconds_frames = 0, seconds_ortho = 0, seconds_correlation = 0;
+  double seconds_total = 0, seconds_frames = 0, seconds_ortho = 0, seconds_background = 0;
+  double seconds_correlation = 0, seconds_predictor = 0;  // both passes; of which pass 1
   double frames_per_second = 0;
   int64_t peak_memory_frames_mb = 0;
   std::vector<std::string> warnings;

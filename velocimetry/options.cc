@@ -181,7 +181,7 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
   DescribeOptions(g.Sub("frames"), o.frames);
   DescribeOptions(g.Sub("ortho", "ortho-"), o.ortho);
   g.Add("window_px", &o.window_px, "interrogation area, ortho cells").Flag("window");
-  g.Add("overlap", &o.overlap, "overlap of neighbouring windows (0 .. 0.9)");
+  g.Add("overlap", &o.overlap, "overlap of neighbouring windows (0 .. 0.9; vectors every window_px * (1 - overlap) cells)");
   g.Add("search_margin_px", &o.search_margin_px, "pass 1: search area beyond the window on each side, cells");
   g.Add("refine_margin_px", &o.refine_margin_px, "pass 2: margin around the predicted displacement, cells");
   g.Add("frame_step", &o.frame_step, "frames between the two images of a pair (0: automatic)");

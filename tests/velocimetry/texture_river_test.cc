@@ -314,9 +314,10 @@ TEST(TextureRiverShortClip, LspivFixedBankCamera) {
   std::cout << "texture fixed LSPIV, 1.6 s: " << e.n << " kept, speed error median " << e.median * 100 << " %, p90 "
             << e.p90 * 100 << " %; width covered " << coverage * 100 << " %; Q " << q.discharge_m3s << " vs " << truth
             << ", 95 % [" << q.uncertainty.p025_m3s << ", " << q.uncertainty.p975_m3s << "]\n";
-  // Measured: 4,206 kept, median 3.6 %, p90 20 %, 79 % of the width, Q −2.1 % with the truth inside the interval
-  // (the 4 s clip of the opt-in test reaches 2.9 % / 18 % / 87 %). Asserted at the level reached.
-  EXPECT_GT(e.n, 3000);
+  // Measured at the default overlap 0.25: 1,724 kept, median 3.1 %, p90 15 %, 82 % of the width, Q −1.2 % with the
+  // truth inside the interval (overlap 0.5, 2.2 times more windows: 4,145 kept, 3.3 % / 16 %, 78 %, Q −0.2 %).
+  // Asserted at the level reached.
+  EXPECT_GT(e.n, 1400);
   EXPECT_LT(e.median, 0.045);
   EXPECT_LT(e.p90, 0.25);
   EXPECT_GT(coverage, 0.75);

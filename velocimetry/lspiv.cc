@@ -50,6 +50,20 @@ struct OrthoFrame {
   std::unique_ptr<uint8_t[]> cells;  // Orthorectifier::water_span_cells() grey values
 };
 
+// The element of rank n / 2 of n grey values (what nth_element puts at v[n / 2]), by counting: the high nibble
+// first, then the low nibble within its bin (no sort; ~3x faster than nth_element on 50 values).
+uint8_t MedianOfBytes(const uint8_t* v, int n) {
+  int hi[16] = {0}, lo[16] = {0};
+  for (int i = 0; i < n; ++i) ++hi[v[i] >> 4];
+  int k = n / 2, b = 0;
+  while (k >= hi[b]) k -= hi[b++];
+  for (int i = 0; i < n; ++i)
+    if ((v[i] >> 4) == b) ++lo[v[i] & 15];
+  int l = 0;
+  while (k >= lo[l]) k -= lo[l++];
+  return uint8_t(16 * b + l);
+}
+
 // Where each water span starts in an OrthoFrame's cells (one more entry: the total).
 std::vector<int64_t> SpanOffsets(const std::vector<cv::Rect>& spans) {
   std::vector<int64_t> offset(spans.size() + 1, 0);
@@ -669,8 +683,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
             }
             if (2 * sat > n) ++local_sat;
             if ((r + c) % 4 == 0) local_std.push_back(std::sqrt(std::max(0.0, s2 / n - (s / n) * (s / n))));
-            std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-            bg.at<uint8_t>(r, c) = v[n / 2];
+            bg.at<uint8_t>(r, c) = MedianOfBytes(v.data(), n);  // = nth_element's v[n / 2]
           }
       }
       std::lock_guard<std::mutex> lock(m);

@@ -213,10 +213,10 @@ TEST_F(TextureRiver, LspivFixedBankCamera) {
             << " vs " << truth.discharge_m3s << " (" << q_err * 100 << " %), 95 % [" << q.uncertainty.p025_m3s << ", "
             << q.uncertainty.p975_m3s << "]; " << r.report.frames_per_second << " frames/s\n";
   EXPECT_GT(e.n, 100);
-  EXPECT_LT(e.median, 0.03);  // issue 22's target; measured 2.9 %
-  // Issue 22 asks p90 <= 8 %: NOT reached. Measured 18 %: the slow shallow water at the far bank comes out 15 %
-  // low (the static imprint of the short clip's median background pulls its peaks towards zero). Asserted at the
-  // level reached so that a regression fails.
+  EXPECT_LT(e.median, 0.03);  // issue 22's target; measured 2.15 % (overlap 0.25, 21 Dec)
+  // Issue 22 asks p90 <= 8 %: NOT reached. Measured 10.7 % (overlap 0.25; 18 % in an earlier build): the slow
+  // shallow water at the far bank comes out low (the static imprint of the short clip's median background pulls
+  // its peaks towards zero). Asserted at the level reached so that a regression fails.
   EXPECT_LT(e.p90, 0.22);
   EXPECT_GT(coverage, 0.8);
   EXPECT_LT(std::abs(q_err), 0.05);

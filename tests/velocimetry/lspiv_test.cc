@@ -234,6 +234,33 @@ TEST_F(LspivSynthetic, PerPairVectorsAgreeWithTheEnsemble) {
   EXPECT_LT(e.p90, 0.02);
 }
 
+// Frames with their own pose (a moving camera's path: each frame remapped whole, then its water spans kept) give
+// the fixed camera's vectors when every pose is the reference one (background off on both: a moving camera has
+// none).
+TEST_F(LspivSynthetic, PerFramePosesGiveTheFixedCamerasVectors) {
+  LspivOptions o = Options();
+  o.background = "off";
+  const LspivResult fixed = RunLspiv(Inputs(), o);
+  PtvInputs posed = Inputs();
+  for (int k = 0; k < kFrames; ++k) posed.cam_from_world_per_frame[k] = posed.cam_from_world;
+  const LspivResult moving = RunLspiv(posed, o);
+  EXPECT_FALSE(fixed.report.background_removed);
+  EXPECT_FALSE(moving.report.background_removed);
+  EXPECT_EQ(moving.report.frames_used, kFrames);
+  ASSERT_EQ(fixed.vectors.size(), moving.vectors.size());
+  int both = 0;
+  double worst = 0;
+  for (size_t i = 0; i < fixed.vectors.size(); ++i)
+    if (fixed.vectors[i].status == "kept" && moving.vectors[i].status == "kept") {
+      ++both;
+      worst = std::max(worst, (fixed.vectors[i].displacement_px - moving.vectors[i].displacement_px).norm());
+    }
+  std::cout << "per-frame poses: " << moving.report.vectors_kept << " kept (fixed: " << fixed.report.vectors_kept
+            << "), " << both << " in both, largest displacement difference " << worst << " cells\n";
+  EXPECT_GT(both, 0.95 * fixed.report.vectors_kept);
+  EXPECT_LT(worst, 0.05);
+}
+
 TEST_F(LspivSynthetic, StageWritesTheVelocimetryContract) {
   const std::string out = testing::TempDir("lspiv_stage_out");
   const Oblique s;

@@ -23,8 +23,7 @@ namespace rivermetry {
 // frame step (pair_stride 0) instead of every pair; 4 = STIV by row cross-correlation (xcorr) by default;
 // 5 = LSPIV: background removed for co-registered cameras too, per-window frame step, zero displacement left
 // out of shifted peak searches.
-// 6 = LSPIV window overlap 0.25 instead of 0.5 by default.
-constexpr int kResultsRevision = 6;
+constexpr int kResultsRevision = 5;
 
 struct StageContext {
   std::string name;

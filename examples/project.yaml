@@ -99,7 +99,7 @@ ptv:                                     # particle tracking (defaults: Eltner e
 
 # lspiv:                                 # videos with method: lspiv (velocimetry/lspiv.h)
 #   window_px: 32                        # interrogation area, ortho cells
-#   overlap: 0.25                        # of neighbouring windows (0.5: 2.2x the vectors and ~1.5x the CPU)
+#   overlap: 0.5                         # of neighbouring windows (0.25: 2.2x fewer vectors, 2/3 of the CPU)
 #   frame_step: 0                        # frames between the two images of a pair (0: automatic)
 #   pair_stride: 0                       # pass 2: a pair every n frames (0: the frame step; 1: every pair, 3-4x the CPU)
 #   per_window_step: true                # ensemble: slow windows get a longer step (up to max_frame_step)

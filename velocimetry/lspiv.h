@@ -43,7 +43,7 @@ struct LspivOptions {
   FrameSourceOptions frames;
   OrthoOptions ortho;
   int window_px = 32;                   // interrogation area (ortho cells)
-  double overlap = 0.25;                // of neighbouring windows (0 .. 0.9)
+  double overlap = 0.5;                 // of neighbouring windows (0 .. 0.9)
   int search_margin_px = 16;            // pass 1: the search area extends the window by this on each side
   int refine_margin_px = 4;             // pass 2: the search area extends the shifted window by this on each side
   int frame_step = 0;                   // frames between the two images of a pair; 0: automatic (target displacement)

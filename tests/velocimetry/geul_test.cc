@@ -192,9 +192,9 @@ LspivOptions GeulLspivOptions(const std::string& video) {
   o.frame_step = 1;
   // Only 9 pairs exist: the predictor uses all of them (default 20 spread over a long clip).
   o.predictor_pairs = 9;
-  // The window spacing of the figures in docs/velocimetry.md (the default became 0.25 for speed). Measured on
-  // 21 Dec: at 0.5 1066 of 6142 windows kept, median 0.258 m/s; at 0.25 420 of 2750 kept, median 0.253 m/s,
-  // LSPIV / Farneback 1.03 per window, the same west > middle > east ordering.
+  // The window spacing of the figures in docs/velocimetry.md (the default). Measured on 21 Dec: at 0.5 1066 of
+  // 6142 windows kept, median 0.258 m/s; at 0.25 420 of 2750 kept, median 0.253 m/s, LSPIV / Farneback 1.03 per
+  // window, the same west > middle > east ordering.
   o.overlap = 0.5;
   return o;
 }

@@ -371,7 +371,7 @@ TEST(TextureRiverShortClip, LspivFixedBankCamera) {
   // find no peak at their longer step were kept then, 10-35 % low; measured at the common step after all they
   // bring that bias back; a pair every common step at the longer steps too gave 71 % for 30 % more CPU). The 4 s
   // clip of the opt-in test reaches 1.9 % / 7.3 % / 86 %. Asserted at the level reached.
-  EXPECT_GT(e.n, 1400);
+  EXPECT_GT(e.n, 3000);
   EXPECT_LT(e.median, 0.04);
   EXPECT_LT(e.p90, 0.14);
   EXPECT_GT(coverage, 0.65);

@@ -55,6 +55,7 @@ void WriteGeoTiff(const std::string& path, const GeoRaster& r) {
     GDALRasterBand* band = ds->GetRasterBand(int(k) + 1);
     band->SetDescription(b.description.c_str());
     if (b.has_nodata) band->SetNoDataValue(b.nodata);
+    if (b.alpha) band->SetColorInterpretation(GCI_AlphaBand);
     for (int y = 0; y < r.rows && err == CE_None; ++y) {
       const float* src = b.values.data() + size_t(y) * r.cols;
       if (r.byte_bands) {

@@ -14,6 +14,7 @@ struct GeoRasterBand {
   std::vector<float> values;        // cols * rows, row 0 = north edge
   bool has_nodata = false;
   float nodata = -9999.0f;
+  bool alpha = false;               // the alpha band (GDAL ColorInterp Alpha, TIFF ExtraSamples): 0 transparent
 };
 
 struct GeoRaster {

@@ -4,7 +4,7 @@
 set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config git
-  libeigen3-dev libceres-dev libopencv-dev libpcl-dev libcgal-dev libgeographiclib-dev libgdal-dev
+  libeigen3-dev libceres-dev libopencv-dev libpcl-dev libcgal-dev libgeographiclib-dev libgdal-dev gdal-bin
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtbb-dev
   libgtest-dev libgmock-dev libsqlite3-dev
   colmap ffmpeg

@@ -1117,6 +1117,7 @@ void WriteLspivOutputs(const std::string& dir, const Json& effective_options, co
     cv::Mat a;
     r.valid.convertTo(a, CV_32F);
     GeoRasterBand alpha{"alpha (255 = water seen by the camera)", std::vector<float>(a.begin<float>(), a.end<float>())};
+    alpha.alpha = true;
     o.bands = {std::move(grey), std::move(alpha)};
     WriteGeoTiff(JoinPath(dir, "ortho_first.tif"), o);
   }

@@ -4,6 +4,7 @@
 // world point of every pixel, so the truth is exact).
 #include <cmath>
 #include <filesystem>
+#include <cstdlib>
 #include <iostream>
 
 #include <gtest/gtest.h>
@@ -292,6 +293,31 @@ TEST_F(LspivSynthetic, StageWritesTheVelocimetryContract) {
   const Json opts = LoadJsonFile(out + "/options.json");
   EXPECT_EQ(opts.at("window_px").get<int>(), 32);
   EXPECT_EQ(opts.at("frames").at("folder_frame_rate_hz").get<double>(), 25.0);
+  // The rasters as GDAL's own gdalinfo reads them (gdal-bin, scripts/install_deps.sh), not our reader: the bands
+  // with their names, the grid, and the ortho's second band as alpha (QGIS shows the non-water cells transparent).
+  if (std::system("gdalinfo --version > /dev/null 2>&1") != 0) {
+    std::cout << "gdalinfo not installed (apt-get install gdal-bin): the GeoTIFFs are not checked by GDAL\n";
+    return;
+  }
+  auto info = [&](const std::string& tif) {
+    const std::string json = out + "/" + tif + ".gdalinfo.json";
+    EXPECT_EQ(std::system(("gdalinfo -json " + out + "/" + tif + " > " + json).c_str()), 0) << tif;
+    return LoadJsonFile(json);
+  };
+  const Json grid = info("velocity_grid.tif");
+  ASSERT_EQ(grid.at("bands").size(), 4u);
+  const char* names[] = {"vx_m_s", "vy_m_s", "speed_m_s", "peak_ratio"};
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(grid["bands"][k].value("description", ""), names[k]);
+    EXPECT_EQ(grid["bands"][k].value("type", ""), "Float32");
+    EXPECT_EQ(grid["bands"][k].value("noDataValue", 0.0), -9999.0);
+  }
+  EXPECT_NEAR(grid.at("geoTransform")[1].get<double>(), 16 * 0.02, 1e-9);  // a vector every 16 cells of 2 cm
+  const Json ortho = info("ortho_first.tif");
+  ASSERT_EQ(ortho.at("bands").size(), 2u);
+  EXPECT_EQ(ortho["bands"][0].value("colorInterpretation", ""), "Gray");
+  EXPECT_EQ(ortho["bands"][1].value("colorInterpretation", ""), "Alpha");
+  EXPECT_NEAR(ortho.at("geoTransform")[1].get<double>(), 0.02, 1e-12);  // the cell size asked for
 }
 
 TEST_F(LspivSynthetic, BadInputsAreNamed) {

@@ -426,13 +426,26 @@ TEST(TextureRiverLong, LspivRenewalSweep) {
       std::cout << "LSPIV renewal " << renewal << " s: " << e.what() << "\n";
     }
   }
-  // Measured (median / p90, width covered, Q): 0.2 s 23 % / 54 %, 9 %, -5.0 % (240 windows kept: LSPIV stops
-  // working); 0.4 s 5.1 % / 15 %, 55 %, -2.8 %; 0.8 s 3.0 % / 11 %, 73 %, -1.4 %; 1.6 s 2.5 % / 11 %, 73 %, -1.4 %.
-  // The clip of the always-run test (renewal 0.8 s) must reach its figures here too; slower renewal is easier.
-  ASSERT_TRUE(by_renewal.count(0.8));
-  EXPECT_LT(by_renewal[0.8].e.median, 0.04);
-  ASSERT_TRUE(by_renewal.count(1.6));
-  EXPECT_LT(by_renewal[1.6].e.median, 0.04);
+  // Measured (median / p90, width covered, Q and whether the truth is inside its 95 % interval): 0.2 s 28 % / 58 %,
+  // 22 %, -30 % (outside); 0.4 s 14 % / 44 %, 29 %, -14 % (outside); 0.8 s 2.8 % / 11 %, 69 %, -0.2 % (inside);
+  // 1.6 s 2.4 % / 11 %, 78 %, -1.1 % (inside). LSPIV works from 0.8 s on and has stopped working at 0.4 s (with a
+  // pair every frame step; before that, with every pair, 0.4 s still gave 5.1 %). The test asserts both sides, so
+  // that a change that moves the limit shows here and in docs/velocimetry.md.
+  for (const double renewal : {0.8, 1.6}) {
+    ASSERT_TRUE(by_renewal.count(renewal)) << renewal;
+    const LspivFigures& f = by_renewal[renewal];
+    EXPECT_LT(f.e.median, 0.04) << renewal;
+    EXPECT_LT(f.e.p90, 0.14) << renewal;
+    EXPECT_GT(f.coverage, 0.65) << renewal;
+    EXPECT_LT(std::abs(f.q_err), 0.05) << renewal;
+    EXPECT_LE(f.q_p025, f.q_true) << renewal;
+    EXPECT_GE(f.q_p975, f.q_true) << renewal;
+  }
+  for (const double renewal : {0.2, 0.4})
+    if (by_renewal.count(renewal)) {  // or a ProcessingError: no vector at all
+      EXPECT_GT(by_renewal[renewal].e.median, 0.1) << renewal;
+      EXPECT_LT(by_renewal[renewal].coverage, 0.4) << renewal;
+    }
 }
 
 }  // namespace

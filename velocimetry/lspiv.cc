@@ -843,18 +843,25 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
 
   rep.seconds_predictor = Seconds(t_corr);
 
-  // ---- pass 2: every pair at `step`, the search area shifted by the prediction
-  std::vector<double> intervals;
-  for (size_t k = 0; k + step < frames.size(); ++k) intervals.push_back(interval(k, step));
-  const double dt = Quantile(intervals, 0.5);
+  // ---- pass 2: the pairs at `step` (one every pair_stride frames, 0: every `step`), the search area shifted by
+  // the prediction. Pairs whose interval differs from the median interval at that step by more than 2 % (a dropped
+  // or duplicated frame) are left out; `irregular` counts them.
+  auto pairs_at = [&](int s, double* dt_s, int64_t* total, int64_t* irregular) {
+    std::vector<double> iv;
+    for (size_t k = 0; k + s < frames.size(); ++k) iv.push_back(interval(k, s));
+    *dt_s = Quantile(iv, 0.5);
+    std::vector<size_t> out;
+    const size_t stride = size_t(options.pair_stride > 0 ? options.pair_stride : s);
+    for (size_t k = 0; k + s < frames.size(); k += stride) {
+      ++*total;
+      if (std::abs(interval(k, s) - *dt_s) <= 0.02 * *dt_s) out.push_back(k);
+      else ++*irregular;
+    }
+    return out;
+  };
+  double dt = 0;
+  const std::vector<size_t> pairs = pairs_at(step, &dt, &rep.pairs_total, &rep.pairs_irregular_interval);
   rep.pair_interval_s = dt;
-  std::vector<size_t> pairs;
-  const size_t stride = size_t(options.pair_stride > 0 ? options.pair_stride : step);
-  for (size_t k = 0; k + step < frames.size(); k += stride) {
-    ++rep.pairs_total;
-    if (std::abs(interval(k, step) - dt) <= 0.02 * dt) pairs.push_back(k);
-    else ++rep.pairs_irregular_interval;
-  }
   rep.pairs_used = int64_t(pairs.size());
   // Per-window step (ensemble, per_window_step): a window whose predicted displacement at `step` falls short of
   // the target gets a longer step (up to max_frame_step), so that slow water moves by about the target too.
@@ -884,13 +891,8 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
       std::vector<size_t> pairs_s = pairs;
       double dt_s = dt;
       if (s != step) {
-        std::vector<double> iv;
-        for (size_t k = 0; k + s < frames.size(); ++k) iv.push_back(interval(k, s));
-        dt_s = Quantile(iv, 0.5);
-        pairs_s.clear();
-        const size_t stride_s = size_t(options.pair_stride > 0 ? options.pair_stride : s);
-        for (size_t k = 0; k + s < frames.size(); k += stride_s)
-          if (std::abs(interval(k, s) - dt_s) <= 0.02 * dt_s) pairs_s.push_back(k);
+        int64_t total_s = 0, irregular_s = 0;  // the report counts the common step's pairs only
+        pairs_s = pairs_at(s, &dt_s, &total_s, &irregular_s);
         if (pairs_s.size() < 2) continue;
       }
       // The predictor's error grows with the step: the search margin too (as its square root: a wider search

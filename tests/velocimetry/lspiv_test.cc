@@ -45,7 +45,7 @@ cv::Mat FloatTexture(int n, uint32_t seed, double blur) {
 // mean error (bias, e.g. peak locking) and the RMS error (one window's noise) per shift.
 TEST(LspivCorrelation, RecoversKnownSubpixelShifts) {
   const cv::Mat tex = FloatTexture(512, 7, 1.5);
-  for (const Eigen::Vector2d shift : {Eigen::Vector2d(2.0, 0.0), Eigen::Vector2d(2.3, -1.6), Eigen::Vector2d(-4.75, 0.4),
+  for (const Eigen::Vector2d& shift : {Eigen::Vector2d(2.0, 0.0), Eigen::Vector2d(2.3, -1.6), Eigen::Vector2d(-4.75, 0.4),
                                       Eigen::Vector2d(0.5, 5.5), Eigen::Vector2d(-7.2, -6.9)}) {
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
     double sum2 = 0, min_ratio = 1e9;

@@ -13,6 +13,13 @@ endif()
 option(RIVERMETRY_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RIVERMETRY_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RIVERMETRY_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+# The Python module (python/, docs/python.md): on when Debian's python3-dev, pybind11-dev and python3-numpy are
+# there; off in sanitizer and fuzz builds (an ASan runtime cannot be loaded into a plain interpreter).
+if(RIVERMETRY_SANITIZE OR RIVERMETRY_FUZZ)
+  option(RIVERMETRY_PYTHON "Build the Python module rivermetry (pybind11)" OFF)
+else()
+  option(RIVERMETRY_PYTHON "Build the Python module rivermetry (pybind11)" ON)
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -40,6 +47,21 @@ find_package(MPI COMPONENTS C)   # must precede PCL (VTK's config refers to MPI:
 find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search filters surface)
 find_package(CGAL REQUIRED)
 find_package(GDAL REQUIRED)
+if(RIVERMETRY_PYTHON)
+  # The system interpreter, whose dist-packages hold Debian's numpy and pytest (not a pyenv or venv one first
+  # on PATH), unless one is named with -DPython_EXECUTABLE.
+  if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python 3.9 COMPONENTS Interpreter Development.Module NumPy)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.10 CONFIG QUIET)
+  if(NOT Python_FOUND OR NOT Python_NumPy_FOUND OR NOT pybind11_FOUND)
+    message(STATUS "rivermetry: Python module off (needs python3-dev, python3-numpy and pybind11-dev: "
+                   "scripts/install_deps.sh installs them)")
+    set(RIVERMETRY_PYTHON OFF)
+  endif()
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
@@ -54,6 +76,9 @@ add_subdirectory(velocimetry)
 add_subdirectory(discharge)
 add_subdirectory(testing)   # test support (truth-making helpers) for tests/ and bench/, not a layer
 add_subdirectory(apps)
+if(RIVERMETRY_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(RIVERMETRY_BUILD_TESTS)
   enable_testing()

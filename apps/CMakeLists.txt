@@ -4,6 +4,7 @@
 file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/*.cc)
 list(REMOVE_ITEM _srcs ${CMAKE_SOURCE_DIR}/apps/main.cc)
 add_library(rivermetry_apps OBJECT ${_srcs})
+set_target_properties(rivermetry_apps PROPERTIES POSITION_INDEPENDENT_CODE ON)  # also linked into the Python module
 target_link_libraries(rivermetry_apps PUBLIC
   rivermetry_core rivermetry_simulation rivermetry_sfm rivermetry_refraction
   rivermetry_bathymetry rivermetry_velocimetry rivermetry_discharge CLI11::CLI11)

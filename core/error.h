@@ -32,6 +32,12 @@ class InternalError : public ProcessingError {
   explicit InternalError(const std::string& what) : ProcessingError(what) {}
 };
 
+// Long work stopped on request (a progress observer's CheckInterrupt, core/log.h: Ctrl-C in Python).
+class Interrupted : public ProcessingError {
+ public:
+  explicit Interrupted(const std::string& what) : ProcessingError(what) {}
+};
+
 template <typename... Args>
 [[noreturn]] void ThrowInput(fmt::format_string<Args...> f, Args&&... args) {
   throw InputError(fmt::format(f, std::forward<Args>(args)...));

@@ -14,7 +14,17 @@ namespace rivermetry {
 namespace {
 std::atomic<int> g_level{static_cast<int>(LogLevel::kInfo)};
 std::mutex g_mutex;
+thread_local std::shared_ptr<ProgressObserver> t_observer;
 }  // namespace
+
+std::shared_ptr<ProgressObserver> SetThreadProgressObserver(std::shared_ptr<ProgressObserver> observer) {
+  std::swap(observer, t_observer);
+  return observer;
+}
+
+void CheckInterrupt() {
+  if (t_observer) t_observer->CheckInterrupt();
+}
 
 void SetLogLevel(LogLevel level) { g_level = static_cast<int>(level); }
 LogLevel GetLogLevel() { return static_cast<LogLevel>(g_level.load()); }
@@ -42,10 +52,22 @@ void LogMessage(LogLevel level, const std::string& message) {
 
 Progress::Progress(std::string label, int64_t total, std::string unit)
     : label_(std::move(label)), unit_(std::move(unit)), total_(total), tty_(isatty(fileno(stderr)) != 0),
-      start_(std::chrono::steady_clock::now()), last_print_(start_) {}
+      start_(std::chrono::steady_clock::now()), last_print_(start_) {
+  observer_ = t_observer;
+  last_notify_ = start_;
+}
+
+void Progress::Notify(std::chrono::steady_clock::time_point now, bool final_line) {
+  if (!observer_) return;
+  if (!final_line && std::chrono::duration<double>(now - last_notify_).count() < 0.1) return;
+  last_notify_ = now;
+  observer_->OnProgress(label_, done_, total_);
+}
 
 Progress::~Progress() {
-  if (!finished_) Finish();
+  if (finished_) return;
+  finished_ = true;  // no observer here: it may throw, and a destructor must not
+  if (GetLogLevel() <= LogLevel::kInfo) Print(true);
 }
 
 double Progress::ElapsedSeconds() const {
@@ -54,8 +76,9 @@ double Progress::ElapsedSeconds() const {
 
 void Progress::Update(int64_t done) {
   done_ = done;
-  if (GetLogLevel() > LogLevel::kInfo) return;
   const auto now = std::chrono::steady_clock::now();
+  Notify(now, false);
+  if (GetLogLevel() > LogLevel::kInfo) return;
   const int decile = total_ > 0 ? static_cast<int>(10 * done_ / total_) : 0;
   const double since = std::chrono::duration<double>(now - last_print_).count();
   if (tty_ ? since > 0.2 : (decile > last_decile_ || since > 5.0)) {
@@ -68,6 +91,7 @@ void Progress::Update(int64_t done) {
 void Progress::Finish() {
   if (finished_) return;
   finished_ = true;
+  Notify(std::chrono::steady_clock::now(), true);
   if (GetLogLevel() > LogLevel::kInfo) return;
   Print(true);
 }

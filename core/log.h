@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include <fmt/format.h>
@@ -39,6 +40,21 @@ void LogError(fmt::format_string<Args...> f, Args&&... args) {
   if (GetLogLevel() <= LogLevel::kError) LogMessage(LogLevel::kError, fmt::format(f, std::forward<Args>(args)...));
 }
 
+// An observer of long work on one calling thread (the Python bindings: a progress callback and Ctrl-C).
+// Progress objects created on that thread report to it (at most every 0.1 s, and when finished, whatever the
+// log level), and CheckInterrupt() asks it whether to stop; either may throw `Interrupted` (core/error.h),
+// which unwinds the work (child processes such as COLMAP are killed). Without an observer both are no-ops.
+class ProgressObserver {
+ public:
+  virtual ~ProgressObserver() = default;
+  virtual void OnProgress(const std::string& label, int64_t done, int64_t total) = 0;
+  virtual void CheckInterrupt() = 0;
+};
+// Installs `observer` for the calling thread (nullptr removes it); returns the previous one.
+std::shared_ptr<ProgressObserver> SetThreadProgressObserver(std::shared_ptr<ProgressObserver> observer);
+// The calling thread's observer's CheckInterrupt(), if there is one.
+void CheckInterrupt();
+
 // Progress of a loop of known length. Thread-compatible (call Update from one thread).
 class Progress {
  public:
@@ -47,11 +63,14 @@ class Progress {
   ~Progress();
   void Update(int64_t done);  // absolute count done so far
   void Increment() { Update(done_ + 1); }
-  void Finish();              // prints the final line (also called by the destructor)
+  void Finish();              // prints the final line and tells the observer (the destructor only prints)
   double ElapsedSeconds() const;
 
  private:
   void Print(bool final_line);
+  void Notify(std::chrono::steady_clock::time_point now, bool final_line);
+  std::shared_ptr<ProgressObserver> observer_;  // the creating thread's
+  std::chrono::steady_clock::time_point last_notify_;
   std::string label_;
   std::string unit_;
   int64_t total_;

@@ -8,6 +8,8 @@ PACKAGES=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libfmt-dev libtbb-dev
   libgtest-dev libgmock-dev libsqlite3-dev
   colmap ffmpeg
+  python3-dev pybind11-dev python3-numpy python3-pytest python3-pandas python3-matplotlib
+  python3-nbclient python3-nbformat python3-ipykernel
   clang-14 libclang-rt-14-dev
 )
 # --with-browser: also Debian's Chromium, used only by scripts/screenshot_report.sh to render the HTML report.

@@ -135,6 +135,13 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const ProcessOpti
       waitpid(pid, &status, 0);
       break;
     }
+    try {
+      CheckInterrupt();
+    } catch (...) {  // stop the child's whole process group before unwinding
+      kill(-pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      throw;
+    }
     if (options.on_poll && t - last_poll >= options.poll_interval_s) {
       last_poll = t;
       options.on_poll(t);

@@ -53,3 +53,16 @@ if(TARGET core_tests)
   target_include_directories(core_tests PRIVATE ${PCL_INCLUDE_DIRS})
   target_compile_definitions(core_tests PRIVATE ${PCL_DEFINITIONS})
 endif()
+
+# The Python module (python/, docs/python.md): one CTest entry per pytest file, so that ctest -j runs them
+# side by side; each gets the build tree's package on PYTHONPATH and the CLI binary to compare with.
+if(RIVERMETRY_PYTHON)
+  file(GLOB _pytests CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/python/test_*.py)
+  foreach(t ${_pytests})
+    get_filename_component(n ${t} NAME_WE)
+    string(REPLACE "test_" "" n ${n})
+    add_test(NAME python.${n} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
+    set_tests_properties(python.${n} PROPERTIES LABELS python ENVIRONMENT
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp/python/${n};RIVERMETRY_SOURCE=${CMAKE_SOURCE_DIR}")
+  endforeach()
+endif()

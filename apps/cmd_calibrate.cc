@@ -8,7 +8,6 @@
 // Writes camera.yaml (OpenCV), camera_colmap.txt, interior_orientation.yaml (with a sensor size),
 // calibration_report.json, views.csv, coverage.png, distortion.png, board_flatness.png and options.json into --out.
 #include <iostream>
-#include <regex>
 
 #include <CLI/CLI.hpp>
 
@@ -37,23 +36,9 @@ void SetupCalibrate(CLI::App* sub) {
   DescribeOptions(a->table.Root(), a->options);
   OptionFlags flags(sub, a->table);
   sub->callback([a]() {
-    if (a->video.empty() == a->images.empty()) ThrowInput("calibrate: give exactly one of --video FILE or --images DIR");
-    CalibrationOptions& o = a->options.calibration;
-    if (!a->pattern.empty()) {
-      std::smatch m;
-      if (!std::regex_match(a->pattern, m, std::regex(R"((\d+)[xX](\d+))")))
-        ThrowInput("calibrate: --pattern '{}' is not COLSxROWS (inner corners, e.g. 9x6)", a->pattern);
-      o.pattern_cols = int(ParseInt(m[1].str(), "--pattern columns"));
-      o.pattern_rows = int(ParseInt(m[2].str(), "--pattern rows"));
-    }
-    o.Check();
-    a->options.output.Check();
-    const CalibrationReport rep =
-        a->video.empty() ? CalibrateFromImageDir(a->images, o) : CalibrateFromVideo(a->video, o);
-    const auto files = WriteCalibrationOutputs(rep, a->out, a->options.output);
-    Json effective = OptionsToJson(a->options);
-    effective["inputs"] = {{"video", a->video}, {"images", a->images}};
-    WriteEffectiveOptions(a->out, "calibrate", effective);
+    const CalibrateStageResult r = RunCalibrateStage(a->video, a->images, a->pattern, a->options, a->out);
+    const CalibrationReport& rep = r.report;
+    const auto& files = r.files;
     const Camera& c = rep.camera;
     const CameraSigmas& s = rep.sigmas;
     std::cout << fmt::format(

@@ -51,8 +51,7 @@ void SetupDischarge(CLI::App* sub) {
       flags->ApplyGiven(t);
     }
     o.Check();
-    const bool several = a->in.section_id.empty() &&
-                         (a->profiles.size() > 1 || discharge::ProfileCsvSectionIds(a->profiles.front()).size() > 1);
+    const bool several = discharge::HoldsSeveralSections(a->profiles, a->in.section_id);
     if (several) {
       const discharge::SectionsSummary s = discharge::RunDischargeStageSections(a->profiles, a->in, o, a->out);
       for (const auto& r : s.sections)

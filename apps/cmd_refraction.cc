@@ -33,10 +33,6 @@ void SetupRefraction(CLI::App* sub) {
   auto flags = std::make_shared<OptionFlags>(sub, a->table);
   sub->callback([a, flags]() {
     const RefractionOptions opt = WithConfigFile(a->options, *flags, a->config, "refraction");
-    if (!std::isfinite(opt.water_level_m))
-      ThrowInput("the water level is required: give --water-level-m or water_level_m in --config");
-    if (a->cameras.empty() && (opt.method == RefractionMethod::kMultimedia || opt.method == RefractionMethod::kAngle))
-      ThrowInput("--cameras is required for method {}", ToString(opt.method));
     const RefractionReport rep = RunRefraction(a->cloud, a->cameras, a->out, opt);
     std::cout << rep.Summary();
   });

@@ -41,11 +41,7 @@ void SetupSection(CLI::App* sub) {
   OptionFlags flags(sub, a->table);
   sub->callback([a]() {
     if (!a->crs.empty()) a->in.epsg = EpsgCode(a->crs, "--crs");
-    for (size_t k = 0; k < a->lines.size(); ++k)
-      a->in.lines.push_back(ParseSectionLine(a->lines[k], a->lines.size() == 1 ? a->name : fmt::format("{}_{}", a->name, k + 1),
-                                             "--line"));
-    if (!a->lines_file.empty())
-      for (const auto& l : ReadSectionLines(a->lines_file)) a->in.lines.push_back(l);
+    for (const auto& l : SectionLinesOf(a->lines, a->name, a->lines_file)) a->in.lines.push_back(l);
     const SectionStageReport r = RunSectionStage(a->in, a->options, a->out);
     for (const auto& s : r.sections)
       std::cout << fmt::format("{}: A = {:.4f} m2, B = {:.3f} m, P = {:.3f} m, R = {:.4f} m, mean depth {:.3f} m, "

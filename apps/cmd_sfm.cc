@@ -46,11 +46,7 @@ void SetupSfm(CLI::App* sub) {
       DescribeOptions(t.Root(), o);
       flags->ApplyGiven(t);
     }
-    if (a->threads > 0) {
-      o.colmap.num_threads = a->threads;
-      o.dense_options.num_threads = a->threads;
-      o.georef.ba.num_threads = a->threads;
-    }
+    SetSfmThreads(&o, a->threads);
     const SfmReport r = RunSfm(o);
     std::cout << fmt::format("sfm: {} of {} images registered, {} sparse points, {} dense points\n",
                              r.registered_images, r.colmap.input_images.size(), r.colmap.points3d, r.dense_points);

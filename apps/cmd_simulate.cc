@@ -43,19 +43,17 @@ void SetupSimulate(CLI::App* sub) {
   CLI::Option* renewal = sub->add_option("--texture-renewal-s", a->texture_renewal_s,
                                          "texture-only water: time over which the texture is renewed (s)");
   sub->callback([a, level, discharge, duration, content, renewal]() {
-    SurveyOptions o = SurveyPreset(a->preset);
-    o.seed = a->seed;
-    o.videos = !a->no_video;
-    o.render.threads = a->threads;
-    o.video.threads = a->threads;
-    if (level->count()) o.scene.water_level_m = a->water_level_m;
-    if (discharge->count()) o.scene.discharge_m3s = a->discharge_m3s;
-    if (duration->count()) o.video.duration_s = a->duration_s;
-    if (content->count()) {
-      o.video.content = a->video_content;
-      if (o.video.content == "texture") o.video.particles.count = 0;
-    }
-    if (renewal->count()) o.video.texture.renewal_s = a->texture_renewal_s;
+    SimulateRequest q;
+    q.preset = a->preset;
+    q.seed = a->seed;
+    q.videos = !a->no_video;
+    q.threads = a->threads;
+    if (level->count()) q.water_level_m = a->water_level_m;
+    if (discharge->count()) q.discharge_m3s = a->discharge_m3s;
+    if (duration->count()) q.duration_s = a->duration_s;
+    if (content->count()) q.video_content = a->video_content;
+    if (renewal->count()) q.texture_renewal_s = a->texture_renewal_s;
+    const SurveyOptions o = SurveyOptionsOf(q);
     const SurveyReport r = GenerateSurvey(o, a->out);
     std::cout << fmt::format(
         "simulate: preset {} -> {}: {} photos ({:.2f} Mpixel/s), {} GCP and {} water-line observations, "

@@ -324,4 +324,14 @@ SectionStageReport RunSectionStage(const SectionStageInputs& in, const SectionSt
   return rep;
 }
 
+std::vector<ProfileLine> SectionLinesOf(const std::vector<std::string>& lines, const std::string& name,
+                                        const std::string& lines_file) {
+  std::vector<ProfileLine> out;
+  for (size_t k = 0; k < lines.size(); ++k)
+    out.push_back(ParseSectionLine(lines[k], lines.size() == 1 ? name : fmt::format("{}_{}", name, k + 1), "--line"));
+  if (!lines_file.empty())
+    for (const auto& l : ReadSectionLines(lines_file)) out.push_back(l);
+  return out;
+}
+
 }  // namespace rivermetry

@@ -31,6 +31,10 @@ namespace rivermetry {
 
 // Section lines from GeoJSON (.geojson/.json) or CSV (columns name|id, x0, y0, x1, y1).
 std::vector<ProfileLine> ReadSectionLines(const std::string& path);
+// The section stage's lines as `rivermetry section` takes them: each of `lines` "x0,y0,x1,y1" (named `name`, or
+// name_1, name_2, ... when several), then those of `lines_file` (ReadSectionLines) when given.
+std::vector<ProfileLine> SectionLinesOf(const std::vector<std::string>& lines, const std::string& name,
+                                        const std::string& lines_file);
 
 // ---- Water level -------------------------------------------------------------------------------------------
 struct WaterLevelStageInputs {

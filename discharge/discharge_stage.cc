@@ -162,4 +162,9 @@ SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profil
   return sum;
 }
 
+bool HoldsSeveralSections(const std::vector<std::string>& profile_csvs, const std::string& section_id) {
+  if (profile_csvs.empty()) ThrowInput("discharge: no section profile CSV given (--profile)");
+  return section_id.empty() && (profile_csvs.size() > 1 || ProfileCsvSectionIds(profile_csvs.front()).size() > 1);
+}
+
 }  // namespace rivermetry::discharge

@@ -58,6 +58,10 @@ struct SectionsSummary {
 };
 // `names` (empty, or one per profile CSV) names the folder of a CSV that holds one section (default: its
 // section id, or the file's stem); a CSV of several sections uses their ids.
+// Whether `rivermetry discharge` runs RunDischargeStageSections: no section id selected and several profile
+// CSVs, or one CSV that holds several sections.
+bool HoldsSeveralSections(const std::vector<std::string>& profile_csvs, const std::string& section_id);
+
 SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profile_csvs,
                                           const DischargeStageInputs& common, const DischargeOptions& options,
                                           const std::string& out_dir, const std::vector<std::string>& names = {});

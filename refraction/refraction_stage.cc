@@ -478,6 +478,11 @@ void WriteRefractionOutputs(const std::string& dir, const RefractionResult& resu
 
 RefractionReport RunRefraction(const std::string& cloud_ply, const std::string& cameras_json,
                                const std::string& output_dir, const RefractionOptions& options) {
+  if (!std::isfinite(options.water_level_m))
+    ThrowInput("the water level is required: give --water-level-m (water_level_m) or water_level_m in --config");
+  if (cameras_json.empty() &&
+      (options.method == RefractionMethod::kMultimedia || options.method == RefractionMethod::kAngle))
+    ThrowInput("--cameras (cameras) is required for method {}", ToString(options.method));
   options.Check();
   PlyReadOptions ro;
   ro.allow_nonfinite = true;

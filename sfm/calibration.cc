@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <numeric>
 #include <optional>
+#include <regex>
 #include <set>
 
 #include <Eigen/Geometry>
@@ -20,6 +21,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
+#include "core/options.h"
 #include "core/stats.h"
 
 namespace rivermetry {
@@ -941,6 +943,29 @@ std::vector<std::string> WriteCalibrationOutputs(const CalibrationReport& r, con
   if (r.flatness.checked)
     WriteFileAtomic(path("board_flatness.png"), EncodePng(BoardFlatnessImage(r.flatness, r.options)));
   return written;
+}
+
+CalibrateStageResult RunCalibrateStage(const std::string& video, const std::string& images, const std::string& pattern,
+                                       CalibrateStageOptions options, const std::string& out_dir) {
+  if (video.empty() == images.empty())
+    ThrowInput("calibrate: give exactly one of a video (--video FILE) or a folder of photos (--images DIR)");
+  CalibrationOptions& o = options.calibration;
+  if (!pattern.empty()) {
+    std::smatch m;
+    if (!std::regex_match(pattern, m, std::regex(R"((\d+)[xX](\d+))")))
+      ThrowInput("calibrate: pattern '{}' is not COLSxROWS (inner corners, e.g. 9x6)", pattern);
+    o.pattern_cols = int(ParseInt(m[1].str(), "pattern columns"));
+    o.pattern_rows = int(ParseInt(m[2].str(), "pattern rows"));
+  }
+  o.Check();
+  options.output.Check();
+  CalibrateStageResult r;
+  r.report = video.empty() ? CalibrateFromImageDir(images, o) : CalibrateFromVideo(video, o);
+  r.files = WriteCalibrationOutputs(r.report, out_dir, options.output);
+  Json effective = OptionsToJson(options);
+  effective["inputs"] = {{"video", video}, {"images", images}};
+  WriteEffectiveOptions(out_dir, "calibrate", effective);
+  return r;
 }
 
 }  // namespace rivermetry

@@ -204,4 +204,14 @@ void DescribeOptions(OptionGroup g, CalibrateStageOptions& o);
 std::vector<std::string> WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir,
                                                  const CalibrationOutputOptions& options = {});
 
+// The calibrate stage as `rivermetry calibrate` and the Python module call it: exactly one of `video` (streamed)
+// or `images` (a folder of photos); `pattern` "COLSxROWS" (inner corners) sets pattern_cols/rows when given.
+// Writes WriteCalibrationOutputs' files and options.json (with the inputs) into out_dir.
+struct CalibrateStageResult {
+  CalibrationReport report;
+  std::vector<std::string> files;  // written paths
+};
+CalibrateStageResult RunCalibrateStage(const std::string& video, const std::string& images, const std::string& pattern,
+                                       CalibrateStageOptions options, const std::string& out_dir);
+
 }  // namespace rivermetry

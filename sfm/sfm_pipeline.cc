@@ -173,4 +173,11 @@ SurveyTruthEvaluation EvaluateSfmOnVirtualRiver(const SfmReport& r, const SfmOpt
   return e;
 }
 
+void SetSfmThreads(SfmOptions* options, int threads) {
+  if (threads <= 0) return;
+  options->colmap.num_threads = threads;
+  options->dense_options.num_threads = threads;
+  options->georef.ba.num_threads = threads;
+}
+
 }  // namespace rivermetry

@@ -57,6 +57,8 @@ struct SfmReport {
 };
 
 SfmReport RunSfm(const SfmOptions& options);
+// `--threads N` / `threads=N`: COLMAP's, the adjustment's and dense matching's thread count (N > 0; 0 keeps them).
+void SetSfmThreads(SfmOptions* options, int threads);
 
 // Options from a YAML mapping (the project's `sfm:` section); unknown keys are errors. Paths are not read
 // here (the caller sets images_dir, out_dir, gcps, ...).

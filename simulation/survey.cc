@@ -563,4 +563,21 @@ SurveyReport GenerateSurvey(const SurveyOptions& options_in, const std::string& 
   return report;
 }
 
+SurveyOptions SurveyOptionsOf(const SimulateRequest& r) {
+  SurveyOptions o = SurveyPreset(r.preset);
+  o.seed = r.seed;
+  o.videos = r.videos;
+  o.render.threads = r.threads;
+  o.video.threads = r.threads;
+  if (r.water_level_m) o.scene.water_level_m = *r.water_level_m;
+  if (r.discharge_m3s) o.scene.discharge_m3s = *r.discharge_m3s;
+  if (r.duration_s) o.video.duration_s = *r.duration_s;
+  if (!r.video_content.empty()) {
+    o.video.content = r.video_content;
+    if (o.video.content == "texture") o.video.particles.count = 0;
+  }
+  if (r.texture_renewal_s) o.video.texture.renewal_s = *r.texture_renewal_s;
+  return o;
+}
+
 }  // namespace rivermetry

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "simulation/render.h"
@@ -86,6 +87,20 @@ struct SurveyReport {
   double seconds_total = 0;
   double photo_pixels_per_second = 0;
 };
+
+// `rivermetry simulate`'s choices over a preset (the CLI flags and the Python keywords): unset = the preset's.
+struct SimulateRequest {
+  std::string preset = "small";
+  uint64_t seed = 1;
+  bool videos = true;
+  int threads = 2;                        // rendering threads (photos and videos)
+  std::optional<double> water_level_m;
+  std::optional<double> discharge_m3s;
+  std::optional<double> duration_s;       // video duration
+  std::string video_content;              // "particles" or "texture" ("" = the preset's)
+  std::optional<double> texture_renewal_s;
+};
+SurveyOptions SurveyOptionsOf(const SimulateRequest& request);
 
 // Generates the whole survey into out_dir (created if needed). Outputs are written atomically.
 SurveyReport GenerateSurvey(const SurveyOptions& options, const std::string& out_dir);

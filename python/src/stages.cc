@@ -1,7 +1,652 @@
+// Every stage of the command line as a Python function: the same stage API the subcommand calls
+// (sfm/sfm_pipeline.h, refraction/refraction_stage.h, bathymetry/stages.h, velocimetry/*_stage.h,
+// discharge/discharge_stage.h, sfm/calibration.h, simulation/survey.h, apps/run_project.h).
+//
+// A stage's keywords are its inputs (listed here, named as its CLI input flags: `--gcp-pixels` <-> `gcp_pixels=`)
+// and its options (the registration of its options struct, core/options.h: the CLI flags and defaults come from
+// the same table, so a new option appears here without a line of this file). `options=` takes a dict of
+// project-file keys; `config=` a YAML file, as the CLI's --config (defaults < config file < keywords).
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <map>
+
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include "apps/project.h"
+#include "apps/run_project.h"
+#include "apps/option_flags.h"
+#include "bathymetry/stages.h"
+#include "core/geodesy.h"
+#include "discharge/discharge_stage.h"
 #include "python/src/common.h"
+#include "refraction/refraction_stage.h"
+#include "sfm/calibration.h"
+#include "sfm/sfm_pipeline.h"
+#include "simulation/survey.h"
+#include "velocimetry/lspiv_stage.h"
+#include "velocimetry/ptv_stage.h"
+#include "velocimetry/stiv_stage.h"
 
 namespace rivermetry::python {
+namespace {
 
-void BindStages(py::module_& m) {}
+namespace fs = std::filesystem;
+
+std::vector<std::string> FilesUnder(const std::string& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  if (dir.empty() || !fs::is_directory(dir, ec)) return files;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec))
+    if (it->is_regular_file(ec) && it->path().filename().string()[0] != '.')
+      files.push_back(fs::relative(it->path(), dir, ec).string());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// What a stage's C++ call gives back (no Python object: it runs without the GIL).
+struct StageOutput {
+  std::string out_dir;
+  Json report;
+  std::optional<discharge::DischargeReport> discharge;  // rivermetry.discharge on one section
+  std::vector<discharge::DischargeReport> sections;     // ... on several
+};
+
+// What a stage returns to Python: its report as a dict, its output folder and the files in it, and the typed
+// discharge results of rivermetry.discharge.
+struct StageResult {
+  std::string stage;
+  std::string out_dir;
+  py::object report = py::dict();
+  std::vector<std::string> files;
+  py::object discharge = py::none();
+  py::list sections;
+};
+
+StageResult ToPython(const std::string& stage, const StageOutput& o) {
+  StageResult r;
+  r.stage = stage;
+  r.out_dir = o.out_dir;
+  r.report = JsonToPython(o.report);
+  r.files = FilesUnder(o.out_dir);
+  if ((o.discharge || !o.sections.empty()) && !py::detail::get_type_info(typeid(discharge::DischargeReport)))
+    throw InternalError("the Python module has no binding of DischargeReport (python/src/types.cc)");
+  if (o.discharge) r.discharge = py::cast(*o.discharge);
+  for (const auto& d : o.sections) r.sections.append(py::cast(d));
+  return r;
+}
+
+// One input keyword of a stage: the CLI input flag it mirrors, its Python type and a setter on the call's state.
+template <typename Call>
+struct Input {
+  std::string name;  // keyword
+  std::string flag;  // the CLI flag ("" = none, e.g. `progress`)
+  std::string type;  // Python type for the docs and stubs
+  std::string help;
+  bool required = false;
+  std::string default_repr = "''";
+  std::function<void(Call&, const py::handle&, const std::string& what)> set;
+};
+
+std::string AsString(const py::handle& v, const std::string& what) {
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  if (py::hasattr(v, "__fspath__")) return py::str(v.attr("__fspath__")()).cast<std::string>();
+  ThrowInput("{} must be a string or a path", what);
+}
+double AsDouble(const py::handle& v, const std::string& what) {
+  try {
+    return py::float_(py::reinterpret_borrow<py::object>(v)).cast<double>();
+  } catch (const py::error_already_set&) {
+    ThrowInput("{} must be a number", what);
+  }
+}
+
+template <typename Call>
+Input<Call> PathIn(std::string name, std::string flag, std::string help, std::function<std::string&(Call&)> field,
+                   bool required = false) {
+  Input<Call> in{std::move(name), std::move(flag), "str", std::move(help), required, "''", nullptr};
+  in.set = [field](Call& c, const py::handle& v, const std::string& what) { field(c) = AsString(v, what); };
+  return in;
+}
+template <typename Call>
+Input<Call> NumberIn(std::string name, std::string flag, std::string help, std::function<double&(Call&)> field) {
+  Input<Call> in{std::move(name), std::move(flag), "float", std::move(help), false, "nan", nullptr};
+  in.set = [field](Call& c, const py::handle& v, const std::string& what) { field(c) = AsDouble(v, what); };
+  return in;
+}
+template <typename Call>
+Input<Call> ListIn(std::string name, std::string flag, std::string help,
+                   std::function<std::vector<std::string>&(Call&)> field, bool required = false) {
+  Input<Call> in{std::move(name), std::move(flag), "list[str]", std::move(help), required, "[]", nullptr};
+  in.set = [field](Call& c, const py::handle& v, const std::string& what) {
+    auto& out = field(c);
+    out.clear();
+    if (py::isinstance<py::str>(v) || py::hasattr(v, "__fspath__")) {
+      out.push_back(AsString(v, what));
+      return;
+    }
+    if (!py::isinstance<py::sequence>(v)) ThrowInput("{} must be a string or a list of strings", what);
+    for (const auto& e : v.cast<py::sequence>()) out.push_back(AsString(e, what));
+  };
+  return in;
+}
+
+// Every stage's keywords for rivermetry.keywords() (docs/python.md's table, the binding tests).
+std::map<std::string, py::list>& KeywordRegistry() {
+  static std::map<std::string, py::list>* r = new std::map<std::string, py::list>();
+  return *r;
+}
+
+// Defines rivermetry.<name>(**keywords): inputs, then `options`/`config`/option keywords onto a fresh Options
+// bound to its table, then `run(call, options)` without the GIL. `read_config` reads a --config YAML into the
+// options (defaults < file < keywords).
+template <typename Call, typename Options>
+void DefStage(py::module_& m, const std::string& name, const std::string& command, const std::string& summary,
+              std::vector<Input<Call>> inputs, std::function<StageOutput(Call&, Options&)> run,
+              std::function<void(const std::string&, Options*)> read_config = nullptr) {
+  if (read_config)
+    inputs.push_back(PathIn<Call>("config", "--config",
+                                  "YAML file of options (keys as the project file's block); keywords override it",
+                                  [](Call& c) -> std::string& { return c.config; }));
+  std::vector<std::string> input_names;
+  for (const auto& in : inputs) input_names.push_back(in.name);
+  input_names.push_back("progress");
+
+  // The docstring: signature (for help() and the stubs), summary, inputs, options with defaults and units.
+  Options defaults;
+  OptionTable table;
+  DescribeOptions(table.Root(), defaults);
+  std::string sig = name + "(*";
+  std::string doc_inputs;
+  py::list rows;
+  for (const auto& in : inputs) {
+    sig += fmt::format(", {}: {}{}", in.name, in.type, in.required ? "" : " = " + in.default_repr);
+    doc_inputs += fmt::format("    {}: {}{}\n        {}{}\n", in.name, in.type, in.required ? " (required)" : "",
+                              in.help, in.flag.empty() ? "" : " [" + in.flag + "]");
+    py::dict r;
+    r["keyword"] = in.name;
+    r["flag"] = in.flag;
+    r["kind"] = "input";
+    r["type"] = in.type;
+    r["required"] = in.required;
+    r["help"] = in.help;
+    rows.append(r);
+  }
+  for (const OptionField& f : table.fields()) {
+    py::dict r;
+    r["keyword"] = KeywordOf(f);
+    r["flag"] = "--" + f.flag;
+    r["kind"] = "option";
+    r["key"] = f.key;
+    r["help"] = f.help;
+    rows.append(r);
+  }
+  KeywordRegistry()[name] = rows;
+  sig += ", progress: typing.Callable[[str, int, int], None] | None = None, options: dict | None = None, "
+         "**option_keywords: typing.Any) -> StageResult";
+  const std::string doc = fmt::format(
+      "{}\n\n{}\n\nThe same stage as `rivermetry {}` (keywords = its flags with '_' for '-'; `options=` takes a "
+      "dict of project-file keys).\nprogress(label, done, total) is called at most every 0.1 s from the working "
+      "threads; Ctrl-C stops the call (KeyboardInterrupt).\n\nInputs:\n{}\nOptions (keyword: type = default, "
+      "help [project-file key]):\n{}",
+      sig, summary, command, doc_inputs, OptionsDoc(table));
+
+  m.def(
+      name.c_str(),
+      [=](py::kwargs kw) {
+        Call call;
+        Options options;
+        OptionTable t;
+        DescribeOptions(t.Root(), options);
+        py::object progress = py::none();
+        for (const auto& in : inputs) {
+          const std::string what = fmt::format("rivermetry.{}: keyword '{}'", name, in.name);
+          if (kw.contains(in.name.c_str()) && !kw[in.name.c_str()].is_none()) {
+            in.set(call, kw[in.name.c_str()], what);
+          } else if (in.required) {
+            ThrowInput("rivermetry.{}: the keyword '{}' is required ({})", name, in.name, in.help);
+          }
+        }
+        if (kw.contains("progress")) {
+          progress = kw["progress"];
+          if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
+            ThrowInput("rivermetry.{}: keyword 'progress' must be a callable(label, done, total) or None", name);
+        }
+        if (read_config && !call.config.empty()) read_config(call.config, &options);
+        ApplyKeywords(t, kw, "rivermetry." + name, input_names);
+        return ToPython(name, CallWithProgress(progress, [&]() { return run(call, options); }));
+      },
+      doc.c_str());
+}
+
+// A --config YAML as WithConfigFile reads it (apps/option_flags.h): the file's `block:` mapping, else the file.
+template <typename Options>
+std::function<void(const std::string&, Options*)> ConfigBlock(const std::string& block) {
+  return [block](const std::string& path, Options* o) {
+    OptionTable t;
+    DescribeOptions(t.Root(), *o);
+    const YAML::Node root = LoadYamlFile(path);
+    const bool nested = root.IsMap() && root[block];
+    t.ReadYaml(nested ? root[block] : root, path, nested ? block : "");
+  };
+}
+
+struct SfmCall {
+  SfmOptions paths;  // the input fields of SfmOptions (images_dir, out_dir, gcps, ...)
+  std::string config;
+  double threads = 0;
+};
+struct RefractionCall {
+  std::string cloud, cameras, out, config;
+};
+struct WaterLevelCall {
+  WaterLevelStageInputs in;
+  std::string out, config;
+};
+struct SurfaceCall {
+  std::string cloud, out, crs, config;
+};
+struct SectionCall {
+  SectionStageInputs in;
+  std::vector<std::string> lines;
+  std::string name = "section", lines_file, crs, out, config;
+};
+struct VideoCall {
+  PtvStageInputs in;
+  std::string out, config;
+};
+struct DischargeCall {
+  discharge::DischargeStageInputs in;
+  std::vector<std::string> profiles;
+  std::string out, config;
+};
+struct CalibrateCall {
+  std::string video, images, pattern, out, config;
+};
+
+template <typename Call>
+std::vector<Input<Call>> VideoInputs() {
+  using C = Call;
+  return {
+      PathIn<C>("video", "--video", "river video (or a folder of frames)", [](C& c) -> std::string& { return c.in.video; }, true),
+      PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true),
+      PathIn<C>("camera", "--camera", "camera file (OpenCV YAML, interior orientation YAML, COLMAP line)",
+                [](C& c) -> std::string& { return c.in.camera_file; }),
+      PathIn<C>("intrinsics", "--intrinsics",
+                "'given': the camera's; 'estimate': focal and pose from >= 4 GCPs on the water surface (planar pose)",
+                [](C& c) -> std::string& { return c.in.intrinsics; }),
+      PathIn<C>("pyorc_config", "--pyorc-config", "pyorc camera configuration JSON (camera, GCPs, z_0, bbox, crs)",
+                [](C& c) -> std::string& { return c.in.pyorc_config; }),
+      PathIn<C>("gcps", "--gcps", "GCP CSV id,X,Y,Z (with gcp_pixels)", [](C& c) -> std::string& { return c.in.gcps_csv; }),
+      PathIn<C>("gcp_pixels", "--gcp-pixels", "GCP pixels CSV image,id,x,y in the first used frame",
+                [](C& c) -> std::string& { return c.in.gcp_pixels_csv; }),
+      PathIn<C>("gcp_image", "--gcp-image", "image name selecting rows of gcp_pixels (default: all)",
+                [](C& c) -> std::string& { return c.in.gcp_image; }),
+      PathIn<C>("pose", "--pose", "given pose JSON (qvec_wxyz, tvec: cam_from_world) instead of resection",
+                [](C& c) -> std::string& { return c.in.pose_json; }),
+      PathIn<C>("poses_csv", "--poses-csv", "per-frame poses CSV frame,qw,qx,qy,qz,tx,ty,tz (moving camera)",
+                [](C& c) -> std::string& { return c.in.poses_csv; }),
+      NumberIn<C>("water_level", "--water-level", "water surface height in m (default: pyorc z_0)",
+                  [](C& c) -> double& { return c.in.water_level_m; }),
+      PathIn<C>("water_level_json", "--water-level-json", "water-level JSON {water_level_m, ...} (water-level stage)",
+                [](C& c) -> std::string& { return c.in.water_level_json; }),
+      PathIn<C>("crs", "--crs", "CRS of the world coordinates for the GeoJSON/GeoTIFF, e.g. EPSG:28992",
+                [](C& c) -> std::string& { return c.in.crs; }),
+      PathIn<C>("mask", "--mask", "search mask image (non-zero = water)", [](C& c) -> std::string& { return c.in.mask_image; }),
+      PathIn<C>("mesh", "--mesh", "surface mesh PLY (world) clipped below the water level for the mask",
+                [](C& c) -> std::string& { return c.in.mesh_ply; }),
+      PathIn<C>("cloud", "--cloud", "surface point cloud PLY (world) clipped below the water level",
+                [](C& c) -> std::string& { return c.in.cloud_ply; }),
+      PathIn<C>("water_polygon", "--water-polygon", "water outline CSV X,Y (world) for the mask",
+                [](C& c) -> std::string& { return c.in.water_polygon_csv; }),
+  };
+}
+
+}  // namespace
+
+void BindStages(py::module_& m) {
+  py::class_<StageResult>(m, "StageResult",
+                          "What a stage returns: `report` (dict: the stage's report, as in its JSON outputs), "
+                          "`out_dir` and `files` (the files in it, relative paths); rivermetry.discharge also "
+                          "gives its DischargeReport(s) as `discharge` / `sections`.")
+      .def_readonly("stage", &StageResult::stage, "the stage's name")
+      .def_readonly("out_dir", &StageResult::out_dir, "the output folder")
+      .def_readonly("report", &StageResult::report, "the stage's report (dict)")
+      .def_readonly("files", &StageResult::files, "files in out_dir (relative paths, sorted)")
+      .def_readonly("discharge", &StageResult::discharge,
+                    "rivermetry.discharge on one section: its DischargeReport (None otherwise)")
+      .def_readonly("sections", &StageResult::sections,
+                    "rivermetry.discharge on several sections: each section's DischargeReport")
+      .def("path", [](const StageResult& r, const std::string& file) { return (fs::path(r.out_dir) / file).string(); },
+           py::arg("file"), "the full path of one of `files`")
+      .def("__repr__", [](const StageResult& r) {
+        return fmt::format("<rivermetry.StageResult {} -> {} ({} files)>", r.stage, r.out_dir, r.files.size());
+      });
+
+  py::options doc_options;
+  doc_options.disable_function_signatures();  // each stage's docstring starts with its own signature
+
+  {
+    using C = SfmCall;
+    DefStage<C, SfmOptions>(
+        m, "sfm", "sfm", "Reconstruct and georeference the survey photos (COLMAP + GCPs), dense cloud.",
+        {PathIn<C>("images", "--images", "folder of survey photos", [](C& c) -> std::string& { return c.paths.images_dir; }, true),
+         PathIn<C>("out", "--out", "output folder (the project's sfm/ folder)", [](C& c) -> std::string& { return c.paths.out_dir; }, true),
+         PathIn<C>("gcps", "--gcps", "GCP CSV id,X,Y,Z[,sigma_xy,sigma_z,check]", [](C& c) -> std::string& { return c.paths.gcps; }),
+         PathIn<C>("gcp_observations", "--gcp-observations", "GCP pixel observations CSV image,id,x,y",
+                   [](C& c) -> std::string& { return c.paths.gcp_observations; }),
+         PathIn<C>("waterline_observations", "--waterline-observations",
+                   "water-line clicks image,id,x,y: their level keeps underwater tie points out of the adjustment",
+                   [](C& c) -> std::string& { return c.paths.waterline_observations; }),
+         PathIn<C>("gnss", "--gnss", "camera positions CSV (image + X,Y,Z or lat,lon,alt)",
+                   [](C& c) -> std::string& { return c.paths.gnss_csv; }),
+         PathIn<C>("camera", "--camera", "known intrinsics (kept fixed in COLMAP)", [](C& c) -> std::string& { return c.paths.camera_file; }),
+         [] {
+           auto in = NumberIn<C>("threads", "--threads",
+                                 "threads for COLMAP, the adjustment and dense matching (0: their options')",
+                                 [](C& c) -> double& { return c.threads; });
+           in.type = "int";
+           in.default_repr = "0";
+           return in;
+         }()},
+        [](C& c, SfmOptions& o) {
+          o.images_dir = c.paths.images_dir;
+          o.out_dir = c.paths.out_dir;
+          o.gcps = c.paths.gcps;
+          o.gcp_observations = c.paths.gcp_observations;
+          o.waterline_observations = c.paths.waterline_observations;
+          o.gnss_csv = c.paths.gnss_csv;
+          o.camera_file = c.paths.camera_file;
+          SetSfmThreads(&o, static_cast<int>(c.threads));
+          const SfmReport r = RunSfm(o);
+          return StageOutput{o.out_dir, r.ToJson(), {}, {}};
+        },
+        [](const std::string& path, SfmOptions* o) {
+          // As `rivermetry sfm --config`: the sfm reader, which keeps the input paths given as keywords.
+          SfmOptions read = *o;
+          ApplySfmYaml(YamlReader(LoadYamlFile(path), path), &read);
+          *o = read;
+        });
+  }
+  {
+    using C = RefractionCall;
+    DefStage<C, RefractionOptions>(
+        m, "refraction", "refraction",
+        "Correct underwater points for refraction (multimedia / angle / constant) and filter the bed.",
+        {PathIn<C>("cloud", "--cloud", "input cloud PLY (with an observation element for multimedia)",
+                   [](C& c) -> std::string& { return c.cloud; }, true),
+         PathIn<C>("cameras", "--cameras", "camera set JSON (cameras.json of the sfm stage); not needed for constant",
+                   [](C& c) -> std::string& { return c.cameras; }),
+         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        [](C& c, RefractionOptions& o) {
+          const RefractionReport r = RunRefraction(c.cloud, c.cameras, c.out, o);
+          return StageOutput{c.out, r.ToJson(), {}, {}};
+        },
+        ConfigBlock<RefractionOptions>("refraction"));
+  }
+  {
+    using C = WaterLevelCall;
+    DefStage<C, WaterLevelStageOptions>(
+        m, "water_level", "water-level", "Water level from water-line pixels in posed images (+ cloud cross-check).",
+        {PathIn<C>("observations", "--observations", "water-line pixels CSV: image,id,x,y",
+                   [](C& c) -> std::string& { return c.in.observations_csv; }, true),
+         PathIn<C>("cameras", "--cameras", "camera network JSON (rivermetry.cameras/1, the SfM output)",
+                   [](C& c) -> std::string& { return c.in.cameras_json; }, true),
+         PathIn<C>("dem", "--dem", "dry-bank DEM GeoTIFF for single rays", [](C& c) -> std::string& { return c.in.dem_tif; }),
+         PathIn<C>("mesh", "--mesh", "dry-bank mesh PLY for single rays (preferred over dem)",
+                   [](C& c) -> std::string& { return c.in.mesh_ply; }),
+         PathIn<C>("surface_cloud", "--surface-cloud",
+                   "cloud PLY gridded into a median DEM for single rays (e.g. the SfM dense cloud)",
+                   [](C& c) -> std::string& { return c.in.surface_cloud_ply; }),
+         PathIn<C>("cloud", "--cloud", "classified cloud PLY for the dry/underwater boundary cross-check",
+                   [](C& c) -> std::string& { return c.in.cloud_ply; }),
+         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        [](C& c, WaterLevelStageOptions& o) {
+          const WaterLevelStageReport r = RunWaterLevelStage(c.in, o, c.out);
+          Json j = {{"level", WaterLevelReportToJson(r.level)}, {"has_cloud_check", r.has_cloud_check}};
+          if (r.has_cloud_check) {
+            j["cloud"] = CloudLevelReportToJson(r.cloud);
+            j["cloud_difference_m"] = r.cloud_difference_m;
+          }
+          return StageOutput{c.out, j, {}, {}};
+        },
+        ConfigBlock<WaterLevelStageOptions>("water_level"));
+  }
+  {
+    using C = SurfaceCall;
+    DefStage<C, SurfaceStageOptions>(
+        m, "surface", "surface", "Topo-bathymetric DEM (GeoTIFF) and mesh (PLY) from the merged cloud.",
+        {PathIn<C>("cloud", "--cloud", "merged cloud PLY (dry + corrected underwater points)",
+                   [](C& c) -> std::string& { return c.cloud; }, true),
+         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true),
+         PathIn<C>("crs", "--crs", "CRS of the cloud as EPSG:code, written into the GeoTIFF (sets dem.epsg)",
+                   [](C& c) -> std::string& { return c.crs; })},
+        [](C& c, SurfaceStageOptions& o) {
+          if (!c.crs.empty()) o.dem.epsg = EpsgCode(c.crs, "crs");
+          const SurfaceStageReport r = RunSurfaceStage(c.cloud, o, c.out);
+          const Json j = {{"dem",
+                           {{"points_in", r.dem.points_in}, {"points_used", r.dem.points_used},
+                            {"points_excluded_class", r.dem.points_excluded_class},
+                            {"cells_measured", r.dem.cells_measured}, {"cells_filled", r.dem.cells_filled},
+                            {"cells_empty", r.dem.cells_empty}, {"holes_filled", r.dem.holes_filled},
+                            {"holes_left", r.dem.holes_left}, {"seconds", r.dem.seconds}}},
+                          {"tin",
+                           {{"vertices", r.tin.vertices}, {"faces", r.tin.faces},
+                            {"faces_dropped_long_edge", r.tin.faces_dropped_long_edge}, {"seconds", r.tin.seconds}}},
+                          {"dem_path", r.dem_path},
+                          {"mesh_path", r.mesh_path}};
+          return StageOutput{c.out, j, {}, {}};
+        },
+        ConfigBlock<SurfaceStageOptions>("surface"));
+  }
+  {
+    using C = SectionCall;
+    DefStage<C, SectionStageOptions>(
+        m, "section", "section",
+        "Cross sections from the mesh or a survey: wetted area, width, perimeter, sensitivity to the level.",
+        {PathIn<C>("mesh", "--mesh", "surface mesh PLY", [](C& c) -> std::string& { return c.in.mesh_ply; }),
+         PathIn<C>("survey", "--survey", "surveyed profile: CSV x,y,z or GeoJSON Points (RTK / total station)",
+                   [](C& c) -> std::string& { return c.in.survey_csv; }),
+         PathIn<C>("crs", "--crs", "project CRS EPSG:code (projects geographic GeoJSON survey points)",
+                   [](C& c) -> std::string& { return c.crs; }),
+         ListIn<C>("line", "--line", "section line(s) 'x0,y0,x1,y1'", [](C& c) -> std::vector<std::string>& { return c.lines; }),
+         [] {
+           auto in = PathIn<C>("name", "--name", "name of the `line` section(s)", [](C& c) -> std::string& { return c.name; });
+           in.default_repr = "'section'";
+           return in;
+         }(),
+         PathIn<C>("lines", "--lines", "section lines: GeoJSON LineStrings or CSV name,x0,y0,x1,y1",
+                   [](C& c) -> std::string& { return c.lines_file; }),
+         NumberIn<C>("water_level", "--water-level", "water level, m (same datum as the mesh)",
+                     [](C& c) -> double& { return c.in.water_level_m; }),
+         PathIn<C>("water_level_json", "--water-level-json", "water_level.json of the water-level stage",
+                   [](C& c) -> std::string& { return c.in.water_level_json; }),
+         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        [](C& c, SectionStageOptions& o) {
+          if (!c.crs.empty()) c.in.epsg = EpsgCode(c.crs, "crs");
+          for (const auto& l : SectionLinesOf(c.lines, c.name, c.lines_file)) c.in.lines.push_back(l);
+          const SectionStageReport r = RunSectionStage(c.in, o, c.out);
+          Json sections = Json::array();
+          for (const auto& sec : r.sections) {
+            Json j = {{"name", sec.profile.line.name},
+                      {"profile", ProfileToJson(sec.profile)},
+                      {"geometry", HydraulicGeometryToJson(sec.geometry)},
+                      {"sensitivity", SensitivityToJson(sec.sensitivity)}};
+            if (sec.has_survey) {
+              j["survey_profile"] = ProfileToJson(sec.survey_profile);
+              j["survey_geometry"] = HydraulicGeometryToJson(sec.survey_geometry);
+            }
+            sections.push_back(j);
+          }
+          return StageOutput{c.out, Json{{"water_level_m", r.water_level_m}, {"sections", sections}, {"warnings", r.warnings}}, {}, {}};
+        });
+  }
+  {
+    using C = VideoCall;
+    DefStage<C, PtvStageOptions>(
+        m, "ptv", "ptv", "Particle tracking velocimetry on a river video (tracks, velocities).", VideoInputs<C>(),
+        [](C& c, PtvStageOptions& o) {
+          const PtvStageResult r = RunPtvStage(c.in, o, c.out);
+          return StageOutput{c.out, r.summary, {}, {}};
+        });
+    DefStage<C, LspivStageOptions>(
+        m, "lspiv", "lspiv", "LSPIV on a river video: surface texture correlated on the water plane.",
+        VideoInputs<C>(), [](C& c, LspivStageOptions& o) {
+          const LspivStageResult r = RunLspivStage(c.in, o, c.out);
+          return StageOutput{c.out, r.summary, {}, {}};
+        });
+    DefStage<C, StivStageOptions>(
+        m, "stiv", "stiv", "Space-time image velocimetry along search lines on a river video (one velocity per station).",
+        VideoInputs<C>(), [](C& c, StivStageOptions& o) {
+          const StivStageResult r = RunStivStage(c.in, o, c.out);
+          return StageOutput{c.out, r.summary, {}, {}};
+        });
+  }
+  {
+    using C = DischargeCall;
+    DefStage<C, discharge::DischargeOptions>(
+        m, "discharge", "discharge",
+        "Discharge by the velocity-area method with uncertainty (profile + tracks + water level). With several "
+        "sections the report is the summary and `sections` lists each section's DischargeReport; with one, "
+        "`discharge` is its DischargeReport.",
+        {ListIn<C>("profile", "--profile",
+                   "section profile CSV(s): [section|id,][station|station_m,]X,Y,Z; several sections go to "
+                   "out/<section id>/ plus a summary",
+                   [](C& c) -> std::vector<std::string>& { return c.profiles; }, true),
+         PathIn<C>("section", "--section", "section id when the profile CSV holds several (column section|id)",
+                   [](C& c) -> std::string& { return c.in.section_id; }),
+         PathIn<C>("tracks", "--tracks", "tracks CSV: x,y,vx,vy (or velocimetry velocities.csv)",
+                   [](C& c) -> std::string& { return c.in.tracks_csv; }, true),
+         PathIn<C>("water_level_json", "--water-level-json",
+                   "water-level JSON {water_level_m, standard_uncertainty_m} (bathymetry stage output)",
+                   [](C& c) -> std::string& { return c.in.water_level_json; }),
+         NumberIn<C>("water_level", "--water-level", "water level (m, same datum as the profile)",
+                     [](C& c) -> double& { return c.in.water_level_m; }),
+         NumberIn<C>("water_level_std", "--water-level-std", "standard uncertainty of the water level (m)",
+                     [](C& c) -> double& { return c.in.water_level_std_m; }),
+         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        [](C& c, discharge::DischargeOptions& o) {
+          o.Check();
+          StageOutput s{c.out, {}, {}, {}};
+          if (discharge::HoldsSeveralSections(c.profiles, c.in.section_id)) {
+            const discharge::SectionsSummary sum = discharge::RunDischargeStageSections(c.profiles, c.in, o, c.out);
+            s.report = sum.ToJson();
+            s.sections = sum.sections;
+            return s;
+          }
+          c.in.profile_csv = c.profiles.front();
+          s.discharge = discharge::RunDischargeStage(c.in, o, c.out);
+          s.report = s.discharge->ToJson();
+          return s;
+        },
+        [](const std::string& path, discharge::DischargeOptions* o) {
+          // As `rivermetry discharge --config`: the discharge reader (a `discharge:` block or the whole file).
+          const YAML::Node root = LoadYamlFile(path);
+          YamlReader y(root, path);
+          *o = discharge::DischargeOptionsFromYaml(y.Has("discharge") ? y.Child("discharge") : y);
+        });
+  }
+  {
+    using C = CalibrateCall;
+    DefStage<C, CalibrateStageOptions>(
+        m, "calibrate", "calibrate",
+        "Lens calibration from a chessboard video or photos (OpenCV YAML, COLMAP, mm interior orientation).",
+        {PathIn<C>("video", "--video", "chessboard video (frames are streamed)", [](C& c) -> std::string& { return c.video; }),
+         PathIn<C>("images", "--images", "folder of chessboard photos (.jpg/.png/.tif/.bmp)",
+                   [](C& c) -> std::string& { return c.images; }),
+         PathIn<C>("pattern", "--pattern",
+                   "inner corners COLSxROWS, e.g. '9x6' for a board of 10x7 squares (sets pattern_cols, pattern_rows)",
+                   [](C& c) -> std::string& { return c.pattern; }),
+         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        [](C& c, CalibrateStageOptions& o) {
+          RunCalibrateStage(c.video, c.images, c.pattern, o, c.out);
+          // The report as the stage writes it (parameters, sigmas, RMS, every view).
+          return StageOutput{c.out, LoadJsonFile((fs::path(c.out) / "calibration_report.json").string()), {}, {}};
+        });
+  }
+
+  // simulate and run have no options struct: their few keywords are the CLI's flags.
+  m.def(
+      "simulate",
+      [](const fs::path& out, const std::string& preset, uint64_t seed, bool no_video, int threads,
+         std::optional<double> water_level, std::optional<double> discharge, std::optional<double> duration,
+         const std::string& video_content, std::optional<double> texture_renewal_s, const py::object& progress) {
+        SimulateRequest q;
+        q.preset = preset;
+        q.seed = seed;
+        q.videos = !no_video;
+        q.threads = threads;
+        q.water_level_m = water_level;
+        q.discharge_m3s = discharge;
+        q.duration_s = duration;
+        q.video_content = video_content;
+        q.texture_renewal_s = texture_renewal_s;
+        const SurveyOptions o = SurveyOptionsOf(q);
+        const SurveyReport r = CallWithProgress(progress, [&]() { return GenerateSurvey(o, out.string()); });
+        return ToPython("simulate", StageOutput{r.out_dir, Json{{"preset", o.preset},
+                                     {"photos", r.photos},
+                                     {"gcp_observations", r.gcp_observations},
+                                     {"waterline_observations", r.waterline_observations},
+                                     {"video_frames", r.video.frames},
+                                     {"video_frames_per_second", r.video.frames_per_second},
+                                     {"seconds_photos", r.seconds_photos},
+                                     {"seconds_truth", r.seconds_truth},
+                                     {"seconds_total", r.seconds_total}}, {}, {}});
+      },
+      py::kw_only(), py::arg("out"), py::arg("preset") = "small", py::arg("seed") = 1, py::arg("no_video") = false,
+      py::arg("threads") = 2, py::arg("water_level") = py::none(), py::arg("discharge") = py::none(),
+      py::arg("duration") = py::none(), py::arg("video_content") = "", py::arg("texture_renewal_s") = py::none(),
+      py::arg("progress") = py::none(),
+      "simulate(*, out: str, preset: str = 'small', seed: int = 1, no_video: bool = False, threads: int = 2, "
+      "water_level: float | None = None, discharge: float | None = None, duration: float | None = None, "
+      "video_content: str = '', texture_renewal_s: float | None = None, progress: typing.Callable[[str, int, int], "
+      "None] | None = None) -> StageResult\n\n"
+      "Generate the virtual river survey with exact truth (photos, GCPs, GNSS, water lines, videos, truth.json),\n"
+      "as `rivermetry simulate`. preset: small (tests, < 1 min), reach (demo, ~1 cm GSD, 1080p video) or texture\n"
+      "(4 s 1080p texture-only videos, for LSPIV/STIV); same seed, same bytes. water_level (m), discharge (m^3/s),\n"
+      "duration (s, videos) override the preset; video_content 'particles' or 'texture'; texture_renewal_s: time\n"
+      "over which texture-only water is renewed (s).");
+  m.def(
+      "run",
+      [](const fs::path& project, const std::vector<std::string>& only, bool force, const py::object& progress) {
+        const Project p = ReadProject(project.string());
+        PipelineRunOptions o;
+        o.only = only;
+        o.force = force;
+        const RunResult r = CallWithProgress(progress, [&]() { return RunProject(p, o); });
+        Json stages = Json::array();
+        for (const auto& st : r.stages)
+          stages.push_back({{"name", st.name}, {"skipped", st.skipped}, {"seconds", st.seconds}, {"summary", st.summary}});
+        return ToPython("run", StageOutput{p.output_dir,
+                                           Json{{"summary", r.summary},
+                                                {"report_html", r.report_html},
+                                                {"summary_json", r.summary_json},
+                                                {"stages", stages}},
+                                           {},
+                                           {}});
+      },
+      py::arg("project"), py::kw_only(), py::arg("only") = std::vector<std::string>{}, py::arg("force") = false,
+      py::arg("progress") = py::none(),
+      "run(project: str, *, only: list[str] = [], force: bool = False, progress: typing.Callable[[str, int, int], "
+      "None] | None = None) -> StageResult\n\n"
+      "The whole chain on a project file, as `rivermetry run` (examples/project.yaml): unchanged stages are skipped\n"
+      "(their cache key is their inputs and options); `only` re-runs just those stages (sfm, water_level,\n"
+      "refraction, surface, sections, velocimetry, discharge), `force` re-runs them even when unchanged. The report\n"
+      "holds report/summary.json's content, the HTML report's path and each stage's outcome.");
+  m.def(
+      "keywords",
+      [](const std::string& stage) {
+        const auto it = KeywordRegistry().find(stage);
+        if (it == KeywordRegistry().end()) ThrowInput("rivermetry.keywords: no stage '{}' with option keywords", stage);
+        return it->second;
+      },
+      py::arg("stage"),
+      "keywords(stage: str) -> list\n\nThe keywords of a stage function (inputs and options) with the CLI flag "
+      "each mirrors: what docs/python.md's table lists.");
+}
 
 }  // namespace rivermetry::python

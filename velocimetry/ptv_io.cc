@@ -33,6 +33,16 @@ Rigid3d ReadPoseJson(const std::string& path) {
   return Rigid3d(quat, Eigen::Vector3d(v[4], v[5], v[6]));
 }
 
+void WritePoseJson(const std::string& path, const Rigid3d& cam_from_world) {
+  const Eigen::Quaterniond& q = cam_from_world.rotation;
+  const Eigen::Vector3d& t = cam_from_world.translation;
+  const Eigen::Vector3d c = CameraCenterInWorld(cam_from_world);
+  Json j;
+  j["cam_from_world"] = {{"qvec_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"tvec", {t.x(), t.y(), t.z()}}};
+  j["center_in_world"] = {c.x(), c.y(), c.z()};
+  WriteJsonFile(path, j);
+}
+
 std::map<int64_t, Rigid3d> ReadPosesCsv(const std::string& path) {
   const CsvTable t = CsvTable::Read(path);
   const int cf = t.Column("frame"), cw = t.Column("qw"), cx = t.Column("qx"), cy = t.Column("qy"),

@@ -14,6 +14,8 @@ namespace rivermetry {
 // A pose JSON: {"qvec_wxyz": [w,x,y,z], "tvec": [x,y,z]} (cam_from_world, COLMAP convention), either at the
 // top level or under "cam_from_world" (the layout resection.json is written in).
 Rigid3d ReadPoseJson(const std::string& path);
+// Writes what ReadPoseJson reads (atomically): {"cam_from_world": {"qvec_wxyz", "tvec"}, "center_in_world"}.
+void WritePoseJson(const std::string& path, const Rigid3d& cam_from_world);
 
 // Per-frame poses CSV with columns frame, qw, qx, qy, qz, tx, ty, tz (cam_from_world), e.g. the virtual
 // river's truth/video_<view>_poses.csv.

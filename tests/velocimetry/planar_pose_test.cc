@@ -41,6 +41,19 @@ void WritePoseJsonForTest(const std::string& path, const Rigid3d& p) {
                    p.rotation.y(), p.rotation.z(), p.translation.x(), p.translation.y(), p.translation.z());
 }
 
+TEST(PoseJson, WriteThenReadGivesTheSamePoseAndTheCentre) {
+  const std::string dir = testing::TempDir("pose_json");
+  const Rigid3d p(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())),
+                  Eigen::Vector3d(412345.678912345, 5654321.123456789, -12.3456789012));
+  WritePoseJson(dir + "/pose.json", p);
+  const Rigid3d q = ReadPoseJson(dir + "/pose.json");
+  EXPECT_EQ(q.rotation.coeffs(), p.rotation.coeffs());  // exact: the JSON keeps every digit
+  EXPECT_EQ(q.translation, p.translation);
+  const Json j = LoadJsonFile(dir + "/pose.json");
+  const Eigen::Vector3d c = CameraCenterInWorld(p);
+  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(j["center_in_world"][i].get<double>(), c(i));
+}
+
 struct PlanarScene {
   Camera camera;
   Rigid3d truth;

@@ -22,7 +22,7 @@ void BindCloudTypes(py::module_& m);
 void BindTableTypes(py::module_& m);
 void BindDischargeTypes(py::module_& m);
 
-py::array ToNumeric(const py::handle& obj, const std::string& what, bool integer) {
+py::array ToNumeric(const py::object& obj, const std::string& what, bool integer) {
   py::array a;
   try {
     a = py::array::ensure(obj);
@@ -37,7 +37,7 @@ py::array ToNumeric(const py::handle& obj, const std::string& what, bool integer
   return a;
 }
 
-py::array_t<double, py::array::c_style> DoubleRows(const py::handle& obj, py::ssize_t cols, const std::string& what) {
+py::array_t<double, py::array::c_style> DoubleRows(const py::object& obj, py::ssize_t cols, const std::string& what) {
   py::array a = ToNumeric(obj, what, false);
   auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
   if (!d) ThrowInput("{}: cannot convert to float64", what);
@@ -49,7 +49,7 @@ py::array_t<double, py::array::c_style> DoubleRows(const py::handle& obj, py::ss
   return d;
 }
 
-py::array_t<int64_t, py::array::c_style> IntRows(const py::handle& obj, py::ssize_t cols, const std::string& what,
+py::array_t<int64_t, py::array::c_style> IntRows(const py::object& obj, py::ssize_t cols, const std::string& what,
                                                  int64_t lo, int64_t hi) {
   py::array a = ToNumeric(obj, what, true);
   auto d = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(a);
@@ -71,12 +71,12 @@ std::string ShapeString(const py::array& a) {
   return s + (a.ndim() == 1 ? ",)" : ")");
 }
 
-std::string PathArg(const py::handle& p) { return std::string(py::str(py::module_::import("os").attr("fspath")(p))); }
+std::string PathArg(const py::object& p) { return std::string(py::str(py::module_::import("os").attr("fspath")(p))); }
 
 namespace {
 
 template <typename F>
-py::array_t<double> MapRows(const py::handle& in, py::ssize_t in_cols, py::ssize_t out_cols, const std::string& what,
+py::array_t<double> MapRows(const py::object& in, py::ssize_t in_cols, py::ssize_t out_cols, const std::string& what,
                             F&& f) {
   const auto a = DoubleRows(in, in_cols, what);
   const py::ssize_t n = a.shape(0);
@@ -108,7 +108,7 @@ std::string CameraRepr(const Camera& c) {
                      c.skew);
 }
 
-Eigen::Matrix3d Matrix3(const py::handle& obj, const std::string& what) {
+Eigen::Matrix3d Matrix3(const py::object& obj, const std::string& what) {
   const auto a = DoubleRows(obj, 3, what);
   if (a.shape(0) != 3) ThrowInput("{}: expected a 3 x 3 matrix, got shape {}", what, ShapeString(a));
   Eigen::Matrix3d m;
@@ -117,7 +117,7 @@ Eigen::Matrix3d Matrix3(const py::handle& obj, const std::string& what) {
   return m;
 }
 
-Eigen::VectorXd Vector(const py::handle& obj, py::ssize_t n, const std::string& what) {
+Eigen::VectorXd Vector(const py::object& obj, py::ssize_t n, const std::string& what) {
   const auto a = DoubleRows(obj, 0, what);
   if (n > 0 && a.shape(0) != n) ThrowInput("{}: expected {} numbers, got shape {}", what, n, ShapeString(a));
   Eigen::VectorXd v(a.shape(0));
@@ -132,7 +132,7 @@ py::array_t<double> MatrixToArray(const Eigen::MatrixXd& m) {
   return out;
 }
 
-Rigid3d PoseFromMatrix(const py::handle& obj) {
+Rigid3d PoseFromMatrix(const py::object& obj) {
   const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(ToNumeric(obj, "matrix", false));
   if (!a || a.ndim() != 2)
     ThrowInput("matrix: expected a 3 x 3 rotation, a 3 x 4 [R|t] or a 4 x 4 matrix, got shape {}",
@@ -153,12 +153,21 @@ Rigid3d PoseFromMatrix(const py::handle& obj) {
 }
 
 void BindCamera(py::module_& m) {
-  py::class_<InteriorOrientation>(m, "InteriorOrientation",
+  py::class_<InteriorOrientation> io_cls(m, "InteriorOrientation",
                                   "Photogrammetric interior orientation in millimetres (Australis / AICON style): "
                                   "principal distance, principal point offset from the image centre (mm, y up), "
                                   "sensor size (mm), image size (px), balanced radial A1..A3 with r0 (mm), "
-                                  "decentring B1, B2, affinity C1, C2. Converted exactly to and from Camera.")
-      .def(py::init<>())
+                                  "decentring B1, B2, affinity C1, C2. Converted exactly to and from Camera.");
+  py::class_<Camera> c(m, "Camera",
+                       "Camera interior orientation: pinhole with Brown distortion (OpenCV's convention).\n\n"
+                       "Pixels: the centre of the top-left pixel is (0, 0), x right, y down (OpenCV; COLMAP's (0.5, 0.5) "
+                       "is converted when reading/writing COLMAP lines). Camera frame: x right, y down, z forward.\n"
+                       "Fields: width, height (px); fx, fy, cx, cy, skew (px); k1, k2, k3 (radial), p1, p2 "
+                       "(tangential), dimensionless on normalised coordinates.\n"
+                       "Projection of (X, Y, Z), Z > 0: x = X/Z, y = Y/Z, r2 = x^2 + y^2, "
+                       "radial = 1 + k1 r2 + k2 r2^2 + k3 r2^3, xd = x radial + 2 p1 x y + p2 (r2 + 2 x^2), "
+                       "yd = y radial + p1 (r2 + 2 y^2) + 2 p2 x y, u = fx xd + skew yd + cx, v = fy yd + cy.");
+  io_cls.def(py::init<>())
       .def_readwrite("principal_distance_mm", &InteriorOrientation::principal_distance_mm)
       .def_readwrite("xp_mm", &InteriorOrientation::xp_mm)
       .def_readwrite("yp_mm", &InteriorOrientation::yp_mm)
@@ -188,15 +197,6 @@ void BindCamera(py::module_& m) {
                            io.width_px, io.height_px);
       });
 
-  py::class_<Camera> c(m, "Camera",
-                       "Camera interior orientation: pinhole with Brown distortion (OpenCV's convention).\n\n"
-                       "Pixels: the centre of the top-left pixel is (0, 0), x right, y down (OpenCV; COLMAP's (0.5, 0.5) "
-                       "is converted when reading/writing COLMAP lines). Camera frame: x right, y down, z forward.\n"
-                       "Fields: width, height (px); fx, fy, cx, cy, skew (px); k1, k2, k3 (radial), p1, p2 "
-                       "(tangential), dimensionless on normalised coordinates.\n"
-                       "Projection of (X, Y, Z), Z > 0: x = X/Z, y = Y/Z, r2 = x^2 + y^2, "
-                       "radial = 1 + k1 r2 + k2 r2^2 + k3 r2^3, xd = x radial + 2 p1 x y + p2 (r2 + 2 x^2), "
-                       "yd = y radial + p1 (r2 + 2 y^2) + 2 p2 x y, u = fx xd + skew yd + cx, v = fy yd + cy.");
   c.def(py::init([](int width, int height, double fx, double fy, double cx, double cy, double k1, double k2, double k3,
                     double p1, double p2, double skew) {
           Camera cam;
@@ -234,14 +234,14 @@ void BindCamera(py::module_& m) {
       .def("check", &Camera::Check, "InputError naming the field when the camera is unusable.")
       .def_static(
           "from_K",
-          [](const py::handle& K, const py::handle& dist, int width, int height) {
-            const Eigen::VectorXd d = Vector(dist, 0, "dist");
+          [](const py::object& K, int width, int height, const py::object& dist) {
+            const Eigen::VectorXd d = dist.is_none() ? Eigen::VectorXd() : Vector(dist, 0, "dist");
             const Camera cam = Camera::FromK(Matrix3(K, "K"), std::vector<double>(d.data(), d.data() + d.size()),
                                              width, height);
             cam.Check();
             return cam;
           },
-          py::arg("K"), py::arg("dist") = py::array_t<double>(0), py::arg("width"), py::arg("height"),
+          py::arg("K"), py::arg("width"), py::arg("height"), py::arg("dist") = py::none(),
           "Camera from a 3 x 3 matrix K (px) and an OpenCV distortion vector (k1, k2, p1, p2[, k3]).")
       .def_static(
           "from_colmap",
@@ -305,7 +305,7 @@ void BindCamera(py::module_& m) {
           "The interior orientation in mm for a sensor of the given size.")
       .def(
           "project",
-          [](const Camera& cam, const py::handle& points) {
+          [](const Camera& cam, const py::object& points) {
             return MapRows(points, 3, 2, "project: points_in_cam", [&](const double* s, double* d) {
               const Eigen::Vector2d p = cam.Project(Eigen::Vector3d(s[0], s[1], s[2]));
               d[0] = p.x(), d[1] = p.y();
@@ -316,7 +316,7 @@ void BindCamera(py::module_& m) {
           "of the top-left pixel = (0, 0)). Points with z <= 0 give NaN.")
       .def(
           "unproject",
-          [](const Camera& cam, const py::handle& pixels, bool normalized) {
+          [](const Camera& cam, const py::object& pixels, bool normalized) {
             const double nan = std::nan("");
             return MapRows(pixels, 2, 3, "unproject: pixels", [&](const double* s, double* d) {
               bool ok = true;
@@ -336,7 +336,7 @@ void BindCamera(py::module_& m) {
           "distortion has no inverse (extreme barrel distortion at the corners) are NaN.")
       .def(
           "undistort",
-          [](const Camera& cam, const py::handle& pixels) {
+          [](const Camera& cam, const py::object& pixels) {
             return MapRows(pixels, 2, 2, "undistort: pixels", [&](const double* s, double* d) {
               const Eigen::Vector2d p = cam.UndistortPixel(Eigen::Vector2d(s[0], s[1]));
               d[0] = p.x(), d[1] = p.y();
@@ -346,7 +346,7 @@ void BindCamera(py::module_& m) {
           "N x 2 distorted pixels -> N x 2 pixels the ideal pinhole camera (same K, no distortion) would have seen.")
       .def(
           "is_in_image",
-          [](const Camera& cam, const py::handle& pixels, double margin_px) {
+          [](const Camera& cam, const py::object& pixels, double margin_px) {
             const auto a = DoubleRows(pixels, 2, "is_in_image: pixels");
             py::array_t<bool> out(a.shape(0));
             for (py::ssize_t i = 0; i < a.shape(0); ++i)
@@ -375,7 +375,7 @@ void BindPose(py::module_& m) {
                       "A rigid transform y = R x + t; as a camera pose it is cam_from_world (COLMAP's convention): "
                       "pose.transform(point_in_world) == point_in_cam. Quaternion (w, x, y, z), Hamilton, unit.\n"
                       "Units are those of the world (metres in the project CRS or its local frame).")
-      .def(py::init([](const py::handle& q, const py::handle& t) {
+      .def(py::init([](const py::object& q, const py::object& t) {
              const Eigen::VectorXd qv = Vector(q, 4, "qvec_wxyz");
              const Eigen::VectorXd tv = Vector(t, 3, "tvec");
              if (!qv.allFinite() || !tv.allFinite()) ThrowInput("Pose: qvec_wxyz and tvec must be finite");
@@ -396,7 +396,7 @@ void BindPose(py::module_& m) {
           "unit quaternion (w, x, y, z) of the rotation (a copy)")
       .def_property(
           "tvec", [](const Rigid3d& p) { return py::array_t<double>(3, p.translation.data()); },
-          [](Rigid3d& p, const py::handle& t) { p.translation = Vector(t, 3, "tvec"); },
+          [](Rigid3d& p, const py::object& t) { p.translation = Vector(t, 3, "tvec"); },
           "translation t (world units; a copy; assignable)")
       .def_property_readonly("rotation", [](const Rigid3d& p) { return MatrixToArray(p.R()); }, "3 x 3 rotation matrix R")
       .def_property_readonly("matrix", [](const Rigid3d& p) { return MatrixToArray(p.Matrix()); }, "3 x 4 matrix [R | t]")
@@ -414,7 +414,7 @@ void BindPose(py::module_& m) {
       .def("inverse", &Rigid3d::Inverse, "The inverse transform (world_from_cam for a cam_from_world pose).")
       .def(
           "transform",
-          [](const Rigid3d& p, const py::handle& points) {
+          [](const Rigid3d& p, const py::object& points) {
             return MapRows(points, 3, 3, "transform: points", [&](const double* s, double* d) {
               const Eigen::Vector3d y = p.Apply(Eigen::Vector3d(s[0], s[1], s[2]));
               d[0] = y.x(), d[1] = y.y(), d[2] = y.z();

@@ -24,21 +24,21 @@ void Assign(std::vector<V>& dst, const T* src, size_t n, size_t expected, const 
 }
 
 template <typename V>
-void AssignDoubles(std::vector<V>& dst, const py::handle& obj, py::ssize_t cols, size_t expected, const std::string& what) {
+void AssignDoubles(std::vector<V>& dst, const py::object& obj, py::ssize_t cols, size_t expected, const std::string& what) {
   const auto a = DoubleRows(obj, cols, what);
   for (py::ssize_t i = 0; i < a.size(); ++i)
     if (!std::isfinite(a.data()[i])) ThrowInput("{}: value at flat index {} is not finite", what, i);
   Assign(dst, a.data(), size_t(a.shape(0)), expected, what);
 }
 
-void AssignFloats(std::vector<Eigen::Vector3f>& dst, const py::handle& obj, size_t expected, const std::string& what) {
+void AssignFloats(std::vector<Eigen::Vector3f>& dst, const py::object& obj, size_t expected, const std::string& what) {
   const auto a = DoubleRows(obj, 3, what);
   std::vector<float> f(a.data(), a.data() + a.size());
   Assign(dst, f.data(), size_t(a.shape(0)), expected, what);
 }
 
 template <typename V, typename T>
-void AssignInts(std::vector<V>& dst, const py::handle& obj, py::ssize_t cols, size_t expected, const std::string& what,
+void AssignInts(std::vector<V>& dst, const py::object& obj, py::ssize_t cols, size_t expected, const std::string& what,
                 int64_t lo, int64_t hi) {
   const auto a = IntRows(obj, cols, what, lo, hi);
   std::vector<T> v(a.data(), a.data() + a.size());
@@ -61,7 +61,7 @@ py::array Xyz(const py::object& self) {
   return View(c.xyz.empty() ? nullptr : c.xyz[0].data(), c.xyz.size(), 3, sizeof(Eigen::Vector3d), self);
 }
 
-void SetScalar(PointCloud& c, const std::string& name, const py::handle& values) {
+void SetScalar(PointCloud& c, const std::string& name, const py::object& values) {
   AssignDoubles(c.scalars[name], values, 0, c.size(), "PointCloud.scalars['" + name + "']");
 }
 
@@ -96,7 +96,7 @@ void BindCloudTypes(py::module_& m) {
            if (!normals.is_none()) AssignFloats(c.normals, normals, c.size(), "PointCloud: normals");
            if (!classification.is_none())
              AssignInts<uint8_t, uint8_t>(c.classification, classification, 0, c.size(), "PointCloud: classification", 0, 255);
-           for (const auto& [k, v] : scalars) SetScalar(c, py::str(k), v);
+           for (const auto& [k, v] : scalars) SetScalar(c, py::str(k), py::reinterpret_borrow<py::object>(v));
            return c;
          }),
          py::arg("xyz") = py::none(), py::arg("rgb") = py::none(), py::arg("normals") = py::none(),
@@ -123,7 +123,7 @@ void BindCloudTypes(py::module_& m) {
           kWriteDoc)
       .def("__len__", &PointCloud::size)
       .def_property("xyz", &Xyz,
-                    [](PointCloud& c, const py::handle& v) { AssignDoubles(c.xyz, v, 3, size_t(-1), "PointCloud.xyz"); },
+                    [](PointCloud& c, const py::object& v) { AssignDoubles(c.xyz, v, 3, size_t(-1), "PointCloud.xyz"); },
                     "N x 3 float64 view of the coordinates (m, the cloud's frame)")
       .def_property(
           "rgb",
@@ -131,7 +131,7 @@ void BindCloudTypes(py::module_& m) {
             PointCloud& c = CloudOf(self);
             return View(c.rgb.empty() ? nullptr : c.rgb[0].data(), c.rgb.size(), 3, sizeof(Rgb), self);
           },
-          [](PointCloud& c, const py::handle& v) { AssignInts<Rgb, uint8_t>(c.rgb, v, 3, c.size(), "PointCloud.rgb", 0, 255); },
+          [](PointCloud& c, const py::object& v) { AssignInts<Rgb, uint8_t>(c.rgb, v, 3, c.size(), "PointCloud.rgb", 0, 255); },
           "N x 3 uint8 view of the colours (0 rows when the cloud has none)")
       .def_property(
           "normals",
@@ -139,7 +139,7 @@ void BindCloudTypes(py::module_& m) {
             PointCloud& c = CloudOf(self);
             return View(c.normals.empty() ? nullptr : c.normals[0].data(), c.normals.size(), 3, sizeof(Eigen::Vector3f), self);
           },
-          [](PointCloud& c, const py::handle& v) { AssignFloats(c.normals, v, c.size(), "PointCloud.normals"); },
+          [](PointCloud& c, const py::object& v) { AssignFloats(c.normals, v, c.size(), "PointCloud.normals"); },
           "N x 3 float32 view of the unit normals (0 rows when absent)")
       .def_property(
           "classification",
@@ -147,7 +147,7 @@ void BindCloudTypes(py::module_& m) {
             PointCloud& c = CloudOf(self);
             return View(c.classification.data(), c.classification.size(), 0, 1, self);
           },
-          [](PointCloud& c, const py::handle& v) {
+          [](PointCloud& c, const py::object& v) {
             AssignInts<uint8_t, uint8_t>(c.classification, v, 0, c.size(), "PointCloud.classification", 0, 255);
           },
           "N uint8 view of the class codes (PointClass: 2 ground, 9 water, 40 underwater corrected, 41 near surface, "
@@ -249,7 +249,7 @@ void BindCloudTypes(py::module_& m) {
             TriangleMesh& t = MeshOf(self);
             return View(t.vertices.empty() ? nullptr : t.vertices[0].data(), t.vertices.size(), 3, sizeof(Eigen::Vector3d), self);
           },
-          [](TriangleMesh& t, const py::handle& v) { AssignDoubles(t.vertices, v, 3, size_t(-1), "TriangleMesh.vertices"); },
+          [](TriangleMesh& t, const py::object& v) { AssignDoubles(t.vertices, v, 3, size_t(-1), "TriangleMesh.vertices"); },
           "N x 3 float64 view of the vertices (m)")
       .def_property(
           "faces",
@@ -257,7 +257,7 @@ void BindCloudTypes(py::module_& m) {
             TriangleMesh& t = MeshOf(self);
             return View(t.faces.empty() ? nullptr : t.faces[0].data(), t.faces.size(), 3, sizeof(Eigen::Vector3i), self);
           },
-          [](TriangleMesh& t, const py::handle& v) {
+          [](TriangleMesh& t, const py::object& v) {
             AssignInts<Eigen::Vector3i, int32_t>(t.faces, v, 3, t.faces.empty() ? size_t(-1) : t.faces.size(),
                                                  "TriangleMesh.faces", 0, int64_t(t.vertices.size()) - 1);
           },
@@ -268,7 +268,7 @@ void BindCloudTypes(py::module_& m) {
             TriangleMesh& t = MeshOf(self);
             return View(t.vertex_rgb.empty() ? nullptr : t.vertex_rgb[0].data(), t.vertex_rgb.size(), 3, sizeof(Rgb), self);
           },
-          [](TriangleMesh& t, const py::handle& v) {
+          [](TriangleMesh& t, const py::object& v) {
             AssignInts<Rgb, uint8_t>(t.vertex_rgb, v, 3, t.vertices.size(), "TriangleMesh.vertex_rgb", 0, 255);
           },
           "N x 3 uint8 view of the vertex colours (0 rows when absent)")

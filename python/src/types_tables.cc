@@ -16,7 +16,7 @@
 namespace rivermetry::python {
 namespace {
 
-std::vector<std::string> Strings(const py::handle& obj, size_t n, const std::string& what) {
+std::vector<std::string> Strings(const py::object& obj, size_t n, const std::string& what) {
   if (py::isinstance<py::str>(obj)) return std::vector<std::string>(n, obj.cast<std::string>());
   std::vector<std::string> out;
   try {
@@ -100,7 +100,7 @@ struct ColumnTable {
                                     fmt::join(names, ", ")));
   }
 
-  void Set(const std::string& name, const py::handle& values) {
+  void Set(const std::string& name, const py::object& values) {
     const bool is_new = !numbers.count(name) && !text.count(name);
     if (is_new && names.empty()) {
       // the first column fixes the row count
@@ -148,8 +148,7 @@ struct TrackPointTable : ColumnTable {};
 
 template <typename T>
 void BindColumnTable(py::class_<T, ColumnTable>& c, const std::vector<std::string>& required, const char* read_doc) {
-  c.def(py::init<>())
-      .def_static(
+  c.def_static(
           "read",
           [required](const py::object& path) {
             T t;
@@ -157,14 +156,17 @@ void BindColumnTable(py::class_<T, ColumnTable>& c, const std::vector<std::strin
             return t;
           },
           py::arg("path"), read_doc)
-      .def(py::init([required](const py::dict& columns) {
+      .def(py::init([required](const py::object& columns) {
              T t;
-             for (const auto& [k, v] : columns) t.Set(py::str(k), v);
+             if (columns.is_none()) return t;
+             for (const auto& [k, v] : columns.cast<py::dict>()) t.Set(py::str(k), py::reinterpret_borrow<py::object>(v));
              for (const auto& r : required)
                if (!t.numbers.count(r) && !t.text.count(r)) ThrowInput("table: missing column '{}'", r);
              return t;
            }),
-           py::arg("columns"), "A table from {column name: array or list of strings} (copied in).");
+           py::arg("columns") = py::none(),
+           "A table from {column name: array or list of strings} (copied in; the contract's columns required), or "
+           "an empty one.");
 }
 
 // ---- profile ------------------------------------------------------------------------------------------------------
@@ -183,7 +185,7 @@ void BindTableTypes(py::module_& m) {
                                "X = easting, Y = northing, Z = height in metres (project CRS). Views (no copy, strided "
                                "over the C++ records): xyz (N x 3 float64, m), sigma_xy_m, sigma_z_m (N float64, m), "
                                "check (N bool: check points, left out of adjustments); ids a list of str.")
-      .def(py::init([](const py::handle& ids, const py::handle& xyz, const py::object& sigma_xy_m,
+      .def(py::init([](const py::object& ids, const py::object& xyz, const py::object& sigma_xy_m,
                        const py::object& sigma_z_m, const py::object& check) {
              const auto p = DoubleRows(xyz, 3, "Gcps: xyz");
              const size_t n = size_t(p.shape(0));
@@ -280,7 +282,7 @@ void BindTableTypes(py::module_& m) {
       "Pixel observations image,id,x,y (core ReadImageObservations / WriteImageObservations): GCPs, water-line points. "
       "Pixels in the rivermetry convention (centre of the top-left pixel = (0, 0), x right, y down). pixels is an "
       "N x 2 float64 view (no copy); images and ids are lists of str.")
-      .def(py::init([](const py::handle& images, const py::handle& ids, const py::handle& pixels) {
+      .def(py::init([](const py::object& images, const py::object& ids, const py::object& pixels) {
              const auto p = DoubleRows(pixels, 2, "ImageObservations: pixels");
              const size_t n = size_t(p.shape(0));
              const auto im = Strings(images, n, "ImageObservations: images");
@@ -338,7 +340,7 @@ void BindTableTypes(py::module_& m) {
       "Surface velocities on the water plane as the discharge stage reads them (discharge ReadTracksCsv): "
       "x,y,vx_m_s,vy_m_s, or a velocimetry velocities.csv (rows with status 'kept' only). Views (no copy): position "
       "(N x 2 float64, E, N in m, project CRS), velocity (N x 2 float64, vE, vN in m/s).")
-      .def(py::init([](const py::handle& position, const py::handle& velocity) {
+      .def(py::init([](const py::object& position, const py::object& velocity) {
              const auto p = DoubleRows(position, 2, "SurfaceTracks: position");
              const auto v = DoubleRows(velocity, 2, "SurfaceTracks: velocity");
              if (p.shape(0) != v.shape(0))
@@ -468,7 +470,7 @@ void BindTableTypes(py::module_& m) {
       "One section's rows of a profile CSV (core/profile.h): station_m (N float64 view, distance along the section "
       "line, m; NaN when the file has no station column), xyz (N x 3 float64 view: E, N, bed elevation Z in m, "
       "project CRS), segment (N int64 view; a new value starts after a gap in the surface; 0 rows without the column).")
-      .def(py::init([](const py::handle& station_m, const py::handle& xyz, const py::object& segment, const std::string& id) {
+      .def(py::init([](const py::object& station_m, const py::object& xyz, const py::object& segment, const std::string& id) {
              const auto s = DoubleRows(station_m, 0, "ProfileSection: station_m");
              const auto p = DoubleRows(xyz, 3, "ProfileSection: xyz");
              if (s.shape(0) != p.shape(0))

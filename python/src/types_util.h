@@ -30,20 +30,20 @@ struct TrackList {
 
 // `obj` as a numpy array of a numeric dtype (integer dtypes only when `integer`); InputError naming `what`
 // for strings, objects and other dtypes.
-py::array ToNumeric(const py::handle& obj, const std::string& what, bool integer);
+py::array ToNumeric(const py::object& obj, const std::string& what, bool integer);
 // `obj` as a C-contiguous float64 array of shape (N, cols), or (N,) when cols == 0 (a copy only when needed).
-py::array_t<double, py::array::c_style> DoubleRows(const py::handle& obj, py::ssize_t cols, const std::string& what);
+py::array_t<double, py::array::c_style> DoubleRows(const py::object& obj, py::ssize_t cols, const std::string& what);
 // Same for integers, every value within [lo, hi].
-py::array_t<int64_t, py::array::c_style> IntRows(const py::handle& obj, py::ssize_t cols, const std::string& what,
+py::array_t<int64_t, py::array::c_style> IntRows(const py::object& obj, py::ssize_t cols, const std::string& what,
                                                  int64_t lo, int64_t hi);
 std::string ShapeString(const py::array& a);
 // A str or os.PathLike argument as a path string.
-std::string PathArg(const py::handle& p);
+std::string PathArg(const py::object& p);
 
 // A numpy view of `rows` x `cols` elements of T starting at `data`, `row_stride` bytes between rows, kept alive
 // by `owner` (the Python object holding the C++ storage). cols == 0: a 1-D view of `rows` elements.
 template <typename T>
-py::array View(const T* data, size_t rows, size_t cols, size_t row_stride, const py::handle& owner,
+py::array View(const T* data, size_t rows, size_t cols, size_t row_stride, const py::object& owner,
                bool writeable = true) {
   py::array a;
   if (cols == 0)

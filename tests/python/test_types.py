@@ -81,7 +81,7 @@ def test_camera_fields_and_K():
     assert cam.model == "BROWN"  # k3: no COLMAP model
     assert rm.Camera(640, 480, 500, 500, 319.5, 239.5).model == "SIMPLE_PINHOLE"
     assert rm.Camera(640, 480, 500, 501, 319.5, 239.5, k1=0.1, p1=0.01).model == "OPENCV"
-    back = rm.Camera.from_K(K, cam.distortion, width=cam.width, height=cam.height)
+    back = rm.Camera.from_K(K, cam.width, cam.height, dist=cam.distortion)
     assert fields(back) == fields(cam)
     assert "fx=3100.5" in repr(cam)
 

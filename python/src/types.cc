@@ -75,12 +75,16 @@ std::string PathArg(const py::object& p) { return std::string(py::str(py::module
 
 namespace {
 
+// Applies `f` (in_cols doubles -> out_cols doubles) to every row of an N x in_cols array without the GIL; a single
+// row given as a 1-D array of in_cols values gives a 1-D result.
 template <typename F>
 py::array_t<double> MapRows(const py::object& in, py::ssize_t in_cols, py::ssize_t out_cols, const std::string& what,
                             F&& f) {
-  const auto a = DoubleRows(in, in_cols, what);
+  const py::array probe = ToNumeric(in, what, false);
+  const bool single = probe.ndim() == 1 && probe.shape(0) == in_cols;
+  const auto a = single ? DoubleRows(probe.attr("reshape")(1, in_cols), in_cols, what) : DoubleRows(in, in_cols, what);
   const py::ssize_t n = a.shape(0);
-  py::array_t<double> out({n, out_cols});
+  py::array_t<double> out = single ? py::array_t<double>(out_cols) : py::array_t<double>({n, out_cols});
   const double* src = a.data();
   double* dst = out.mutable_data();
   {

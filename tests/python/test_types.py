@@ -48,6 +48,9 @@ def test_camera_project_matches_independent_brown_formula():
     np.testing.assert_allclose(px, brown_project(cam, X), rtol=0, atol=1e-9)
     # the principal point is where the optical axis lands (pixel convention: centre of top-left pixel = 0)
     np.testing.assert_allclose(cam.project(np.array([[0.0, 0.0, 7.0]])), [[cam.cx, cam.cy]], atol=1e-12)
+    # one point as a 1-D array gives one pixel
+    np.testing.assert_allclose(cam.project(X[0]), px[0], atol=1e-12)
+    assert cam.project(X[0]).shape == (2,) and cam.unproject(px[0]).shape == (3,)
     # behind the camera: NaN, not garbage
     assert np.isnan(cam.project(np.array([[0.1, 0.1, -1.0]]))).all()
 
@@ -313,6 +316,22 @@ def test_point_cloud_bad_input(tmp):
                                         + b"\0" * 48)
     with pytest.raises(rm.InputError, match="truncated.ply"):
         rm.PointCloud.read(tmp / "truncated.ply")
+
+
+def test_point_cloud_observations_from_a_ply(tmp):
+    (tmp / "obs.ply").write_text(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n"
+        "element observation 4\nproperty int vertex_index\nproperty int image_id\nproperty float x\n"
+        "property float y\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 3 10.5 20.25\n0 4 11 21\n2 3 100 200\n2 5 1 2\n")
+    c = rm.PointCloud.read(tmp / "obs.ply")
+    assert c.has_observations()
+    np.testing.assert_array_equal(c.observation_counts, [2, 0, 2])
+    o = c.observations
+    np.testing.assert_array_equal(o["vertex_index"], [0, 0, 2, 2])
+    np.testing.assert_array_equal(o["image_id"], [3, 4, 3, 5])
+    np.testing.assert_array_equal(o["pixel"][0], [10.5, 20.25])
+    c.write(tmp / "obs_back.ply")  # the observation element survives the C++ writer
+    np.testing.assert_array_equal(rm.PointCloud.read(tmp / "obs_back.ply").observations["image_id"], [3, 4, 3, 5])
 
 
 def test_triangle_mesh_round_trip_and_views(tmp, cli):

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "bathymetry/section.h"
@@ -191,35 +192,35 @@ void BindTableTypes(py::module_& m) {
              const size_t n = size_t(p.shape(0));
              const auto id = Strings(ids, n, "Gcps: ids");
              std::vector<Gcp> g(n);
-             py::array_t<double, py::array::c_style> sxy, sz;
-             py::array_t<int64_t, py::array::c_style> chk;
+             std::optional<py::array_t<double, py::array::c_style>> sxy, sz;
+             std::optional<py::array_t<int64_t, py::array::c_style>> chk;
              auto col = [&](const py::object& o, const std::string& what) {
                py::array_t<double, py::array::c_style> a;
-               if (o.is_none()) return a;
+               if (o.is_none()) return std::optional<py::array_t<double, py::array::c_style>>();
                a = py::isinstance<py::float_>(o) || py::isinstance<py::int_>(o)
                        ? py::array_t<double, py::array::c_style>(std::vector<py::ssize_t>{py::ssize_t(n)})
                        : DoubleRows(o, 0, what);
                if (py::isinstance<py::float_>(o) || py::isinstance<py::int_>(o))
                  for (size_t i = 0; i < n; ++i) a.mutable_data()[i] = o.cast<double>();
                if (size_t(a.shape(0)) != n) ThrowInput("{}: expected {} values, got {}", what, n, a.shape(0));
-               return a;
+               return std::optional<py::array_t<double, py::array::c_style>>(a);
              };
              sxy = col(sigma_xy_m, "Gcps: sigma_xy_m");
              sz = col(sigma_z_m, "Gcps: sigma_z_m");
-             if (!check.is_none()) {
-               chk = py::isinstance<py::bool_>(check) ? IntRows(py::array_t<int64_t>(std::vector<py::ssize_t>{py::ssize_t(n)}), 0, "", 0, 1)
-                                                       : IntRows(check, 0, "Gcps: check", 0, 1);
-               if (py::isinstance<py::bool_>(check))
-                 for (size_t i = 0; i < n; ++i) chk.mutable_data()[i] = check.cast<bool>();
-               if (size_t(chk.shape(0)) != n) ThrowInput("Gcps: check: expected {} values, got {}", n, chk.shape(0));
+             if (py::isinstance<py::bool_>(check)) {
+               chk.emplace(std::vector<py::ssize_t>{py::ssize_t(n)});
+               for (size_t i = 0; i < n; ++i) chk->mutable_data()[i] = check.cast<bool>();
+             } else if (!check.is_none()) {
+               chk = IntRows(check, 0, "Gcps: check", 0, 1);
+               if (size_t(chk->shape(0)) != n) ThrowInput("Gcps: check: expected {} values, got {}", n, chk->shape(0));
              }
              for (size_t i = 0; i < n; ++i) {
                g[i].id = id[i];
                g[i].point_in_world = Eigen::Vector3d(p.at(i, 0), p.at(i, 1), p.at(i, 2));
                if (!g[i].point_in_world.allFinite()) ThrowInput("Gcps: xyz row {} is not finite", i);
-               if (sxy) g[i].sigma_xy_m = sxy.at(i);
-               if (sz) g[i].sigma_z_m = sz.at(i);
-               if (chk) g[i].is_check = chk.at(i) != 0;
+               if (sxy) g[i].sigma_xy_m = sxy->at(i);
+               if (sz) g[i].sigma_z_m = sz->at(i);
+               if (chk) g[i].is_check = chk->at(i) != 0;
              }
              return GcpList{std::move(g)};
            }),

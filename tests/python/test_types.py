@@ -384,6 +384,10 @@ def test_gcps_round_trip_with_core_reader_and_cli(tmp, cli):
         rm.Gcps.read(tmp / "bad_gcps.csv")
     with pytest.raises(rm.InputError, match="xyz"):
         rm.Gcps(["A"], np.zeros((1, 2)))
+    with pytest.raises(rm.InputError, match="ids.*expected 2"):
+        rm.Gcps(["A"], np.zeros((2, 3)))
+    defaults = rm.Gcps(["P"], [[1.0, 2.0, 3.0]])  # core's defaults: 0.01 m, 0.02 m, a control point
+    assert defaults.sigma_xy_m[0] == 0.01 and defaults.sigma_z_m[0] == 0.02 and not defaults.check[0]
     assert pd is not None
 
 

@@ -11,3 +11,6 @@ target_link_libraries(rivermetry_apps PUBLIC
 target_include_directories(rivermetry_apps PUBLIC ${CMAKE_SOURCE_DIR})
 add_executable(rivermetry ${CMAKE_SOURCE_DIR}/apps/main.cc)
 target_link_libraries(rivermetry PRIVATE rivermetry_apps)
+# The installed binary keeps the link path (VTK/PCL need the openmpi library folder, which is not on the loader path).
+set_target_properties(rivermetry PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
+install(TARGETS rivermetry RUNTIME DESTINATION bin)

@@ -63,6 +63,6 @@ if(RIVERMETRY_PYTHON)
     string(REPLACE "test_" "" n ${n})
     add_test(NAME python.${n} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
     set_tests_properties(python.${n} PROPERTIES LABELS python ENVIRONMENT
-      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp/python/${n};RIVERMETRY_SOURCE=${CMAKE_SOURCE_DIR}")
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp/python/${n};RIVERMETRY_SOURCE=${CMAKE_SOURCE_DIR};RIVERMETRY_BUILD_DIR=${CMAKE_BINARY_DIR}")
   endforeach()
 endif()

@@ -99,3 +99,24 @@ def test_type_stubs_parse_and_name_every_stage():
 def test_nan_default_means_unset():
     levels = {r["keyword"]: r for r in rm.options("refraction")}
     assert math.isnan(levels["water_level_m"]["default"])
+
+
+def test_cmake_install_gives_an_importable_package(tmp):
+    import shutil
+    build = os.environ.get("RIVERMETRY_BUILD_DIR")
+    cmake = shutil.which("cmake")
+    if not build or not cmake:
+        pytest.skip("RIVERMETRY_BUILD_DIR (set by CTest) or cmake missing")
+    p = subprocess.run([cmake, "--install", build, "--prefix", str(tmp / "prefix")], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    site = list((tmp / "prefix").glob("lib/python3*/dist-packages/rivermetry"))
+    assert len(site) == 1, list((tmp / "prefix").rglob("*"))[:20]
+    assert (site[0] / "_rivermetry.pyi").exists() and (site[0] / "py.typed").exists()
+    assert (tmp / "prefix" / "bin" / "rivermetry").exists()
+    env = dict(os.environ, PYTHONPATH=str(site[0].parent))
+    p = subprocess.run([sys.executable, "-c", "import rivermetry, sys; print(rivermetry.__file__); "
+                        "print(len(rivermetry.options('ptv')))"], capture_output=True, text=True, env=env,
+                       cwd=str(tmp))
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.splitlines()[0].startswith(str(site[0])), p.stdout
+    assert int(p.stdout.splitlines()[1]) > 50

@@ -226,9 +226,13 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   std::map<int64_t, Eigen::Matrix3d> homographies;
   Frame frame;
   int seq = 0;
+  Progress progress("ptv: frames", options.frames.max_frames > 0 ? options.frames.max_frames
+                                                                 : source.report().container_frame_count,
+                    "frames");
   auto t_wait = std::chrono::steady_clock::now();
   while (source.Next(&frame)) {
     rep.seconds_waiting_for_frames += Seconds(t_wait);
+    progress.Update(seq);
     // Co-registration of this frame runs on a second thread while the tracker works on it (both only read
     // the frame; the tracks need the homographies only when they are georeferenced, after the loop).
     std::future<CoregistrationFrame> registering;

@@ -641,7 +641,10 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
   Frame frame;
   int seq = 0, registered = 0;
   std::vector<Eigen::Vector2d> px;
+  Progress progress("stiv: frames", fo.max_frames > 0 ? fo.max_frames : source.report().container_frame_count,
+                    "frames");
   while (source.Next(&frame)) {
+    progress.Update(seq);
     ++seq;
     // The pixels of every line's samples in this frame.
     const Rigid3d* pose = nullptr;

@@ -256,3 +256,39 @@ def test_results_list_their_files(chain):
     assert "velocities.csv" in r.files and "options.json" in r.files
     assert os.path.isfile(r.path("velocities.csv"))
     assert "ptv" in repr(r)
+
+
+def test_run_project_then_the_cli_finds_every_stage_unchanged(chain, cli):
+    """rivermetry.run on a project of the virtual river; `rivermetry run` on the same project afterwards skips every
+    stage as unchanged (same inputs, same options: the cache keys agree) and reports the same discharge."""
+    S, truth = chain["survey"], chain["truth"]
+    sections = {"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"name": s["id"]},
+         "geometry": {"type": "LineString", "coordinates": [s["a"], s["b"]]}} for s in truth["sections"]]}
+    (S / "sections.geojson").write_text(json.dumps(sections))
+    videos = "".join("    - name: %s\n      file: %s\n      camera: %s\n      gcp_observations: %s\n%s" % (
+        v["name"], v["video"], v["camera_file"], v["gcp_observations"], "      moving: true\n" if v.get("jittered") else "")
+        for v in truth["videos"])
+    project = S / "project.yaml"
+    project.write_text(
+        "project:\n  name: virtual river from Python\n  crs: %s\n  output_dir: ../run\n"
+        "inputs:\n  photos: photos\n  camera: cameras/survey_camera.yaml\n  gcps: gcps.csv\n"
+        "  gcp_observations: gcp_observations.csv\n  waterline_observations: waterline_observations.csv\n"
+        "  sections: sections.geojson\n  videos:\n%s"
+        "sfm:\n  colmap:\n    matcher: sequential\n    max_num_features: 2500\n"
+        "surface:\n  dem:\n    cell_size_m: 0.2\n    max_gap_fill_m: 1.0\n" % (truth["crs"], videos))
+    labels = set()
+    r = rm.run(project, progress=lambda label, done, total: labels.add(label.split(":")[0]))
+    assert r.out_dir == str(ROOT / "run")
+    stages = [s["name"] for s in r.report["stages"]]
+    assert not any(s["skipped"] for s in r.report["stages"]), stages
+    assert {"sfm", "water_level", "refraction", "surface", "sections", "velocimetry", "discharge"} <= set(stages)
+    assert "report/report.html" in r.files and os.path.isfile(r.report["report_html"])
+    assert {"sfm", "ptv"} <= labels, labels  # COLMAP's steps, dense matching and the video frames reported
+    p = run_cli(cli, "run", project)
+    assert "(%d skipped as unchanged)" % len(stages) in p.stdout, p.stdout
+    cli_summary = load(r.report["summary_json"])
+    assert cli_summary["discharge"] == r.report["summary"]["discharge"]
+    q_true = truth["discharge_m3s"]
+    mean_q = r.report["summary"]["discharge"]["mean_discharge_m3s"]
+    assert abs(mean_q - q_true) / q_true < 0.15, (mean_q, q_true)

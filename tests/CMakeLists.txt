@@ -65,4 +65,10 @@ if(RIVERMETRY_PYTHON)
     set_tests_properties(python.${n} PROPERTIES LABELS python ENVIRONMENT
       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp/python/${n};RIVERMETRY_SOURCE=${CMAKE_SOURCE_DIR}")
   endforeach()
+  # examples/notebook.ipynb executed with nbclient (the kernel is ${Python_EXECUTABLE}); the executed copy with its
+  # figures is left in test_tmp/python/notebook for a person to look at.
+  add_test(NAME python.notebook COMMAND ${Python_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/run_notebook.py
+    ${CMAKE_SOURCE_DIR}/examples/notebook.ipynb --out ${CMAKE_BINARY_DIR}/test_tmp/python/notebook --timeout 600)
+  set_tests_properties(python.notebook PROPERTIES LABELS python TIMEOUT 1200 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/test_tmp/python/notebook")
 endif()

@@ -57,13 +57,24 @@ endif()
 # The Python module (python/, docs/python.md): one CTest entry per pytest file, so that ctest -j runs them
 # side by side; each gets the build tree's package on PYTHONPATH and the CLI binary to compare with.
 if(RIVERMETRY_PYTHON)
+  # The small virtual river, simulated once through the bindings for the tests that need one (a CTest fixture:
+  # tests/python/conftest.py's `survey`; without it, e.g. under plain pytest, each such test simulates its own).
+  set(_survey ${CMAKE_BINARY_DIR}/test_tmp/python/survey)
+  add_test(NAME python.survey COMMAND ${Python_EXECUTABLE} -c
+    "import shutil, sys, rivermetry as rm; shutil.rmtree(sys.argv[1], ignore_errors=True); rm.set_log_level('warning'); rm.simulate(out=sys.argv[1], preset='small', seed=1)"
+    ${_survey})
+  set_tests_properties(python.survey PROPERTIES LABELS python FIXTURES_SETUP python_survey
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
   file(GLOB _pytests CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/python/test_*.py)
   foreach(t ${_pytests})
     get_filename_component(n ${t} NAME_WE)
     string(REPLACE "test_" "" n ${n})
     add_test(NAME python.${n} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
     set_tests_properties(python.${n} PROPERTIES LABELS python ENVIRONMENT
-      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp/python/${n};RIVERMETRY_SOURCE=${CMAKE_SOURCE_DIR};RIVERMETRY_BUILD_DIR=${CMAKE_BINARY_DIR}")
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp/python/${n};RIVERMETRY_SOURCE=${CMAKE_SOURCE_DIR};RIVERMETRY_BUILD_DIR=${CMAKE_BINARY_DIR};RIVERMETRY_TEST_SURVEY=${_survey}")
+    if(n MATCHES "^(stages|threads|errors)$")
+      set_tests_properties(python.${n} PROPERTIES FIXTURES_REQUIRED python_survey)
+    endif()
   endforeach()
   # examples/notebook.ipynb executed with nbclient (the kernel is ${Python_EXECUTABLE}); the executed copy with its
   # figures is left in test_tmp/python/notebook for a person to look at.

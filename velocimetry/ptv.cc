@@ -259,9 +259,10 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
       else rep.coregistration_frames.push_back(cf);
     }
     ++seq;
-    if (seq % 250 == 0) LogInfo("ptv: {} frames, {} tracks started", seq, tracker.counts().tracks_started);
     t_wait = std::chrono::steady_clock::now();
   }
+  progress.Update(seq);
+  progress.Finish();
   rep.frames = source.report();
   result.first_frame = source.first_color();
   result.tracks = tracker.Finish();

@@ -694,8 +694,9 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
       s.times.push_back(frame.time_s);
     }
     rep.seconds_sampling += Seconds(t0);
-    if (seq % 500 == 0) LogInfo("stiv: {} frames", seq);
   }
+  progress.Update(seq);
+  progress.Finish();
   rep.frames = source.report();
   result.first_frame = source.first_color();
   if (coreg) rep.coregistration = coreg->Summary();

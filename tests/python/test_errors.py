@@ -131,9 +131,7 @@ def colmap_children(marker):
     return [l for l in p.stdout.split() if l.strip()]
 
 
-def test_ctrl_c_kills_colmap(tmp):
-    survey = tmp / "survey"
-    rm.simulate(out=survey, preset="small", no_video=True)
+def test_ctrl_c_kills_colmap(tmp, survey):
     out = tmp / "sfm_interrupted"
     timer = interrupt_after(4.0)
     t = time.monotonic()

@@ -54,17 +54,14 @@ def same_options(py_dir, cli_dir):
 
 
 @pytest.fixture(scope="module")
-def chain():
+def chain(survey):
     """The chain run through the bindings: the StageResult of every stage and the survey folder."""
     import shutil
     shutil.rmtree(ROOT, ignore_errors=True)
     ROOT.mkdir(parents=True)
-    S = ROOT / "survey"
+    S = survey  # rivermetry.simulate(preset="small", seed=1): conftest.py
     O = ROOT / "py"
-    calls = []
     r = {"survey": S, "out": O}
-    r["simulate"] = rm.simulate(out=S, preset="small", seed=1, progress=lambda *a: calls.append(a))
-    r["progress_calls"] = calls
     truth = load(S / "truth" / "truth.json")
     r["truth"] = truth
     r["sfm"] = rm.sfm(images=S / "photos", out=O / "sfm", camera=S / "cameras" / "survey_camera.yaml",
@@ -92,20 +89,22 @@ def chain():
     r["video"] = video
     r["ptv"] = rm.ptv(out=O / "ptv", **video)
     r["lspiv"] = rm.lspiv(out=O / "lspiv", **video)
-    r["stiv_lines"] = stiv_lines(O / "ptv" / "velocities.csv", truth["flow_azimuth_deg"], ROOT / "stiv_lines.csv")
+    # truth.json's flow azimuth is counter-clockwise from east (simulation/scene.h), not a bearing.
+    r["stiv_lines"] = stiv_lines(O / "ptv" / "velocities.csv", 90.0 - truth["flow_azimuth_deg"], ROOT / "stiv_lines.csv")
     r["stiv"] = rm.stiv(out=O / "stiv", lines_csv=r["stiv_lines"], line_length_m=1.5, **video)
-    r["discharge"] = rm.discharge(profile=O / "sec" / "XS3_profile.csv", tracks=O / "ptv" / "velocities.csv",
+    r["discharge"] = rm.discharge(profile=O / "sec" / "XS4_profile.csv", tracks=O / "ptv" / "velocities.csv",
                                   water_level_json=O / "wl" / "water_level.json", out=O / "q")
     return r
 
 
-def stiv_lines(velocities_csv, azimuth_deg, path):
-    """Three 1.5 m search lines along the flow where PTV kept tracks (in the fixed camera's view of the water)."""
+def stiv_lines(velocities_csv, bearing_deg, path):
+    """Three 1.5 m search lines along the flow (bearing: clockwise from north) where PTV kept tracks (in the fixed
+    camera's view of the water)."""
     import numpy as np
     t = np.genfromtxt(velocities_csv, delimiter=",", names=True, dtype=None, encoding="utf-8")
     t = t[t["status"] == "kept"]
     order = np.argsort(t["X"])
-    a = math.radians(azimuth_deg)
+    a = math.radians(bearing_deg)
     d = np.array([math.sin(a), math.cos(a)]) * 0.75
     with open(path, "w") as f:
         f.write("x0,y0,x1,y1,id\n")
@@ -122,10 +121,8 @@ def test_simulate_same_bytes_as_the_cli(chain, cli):
     files = sorted(str(p.relative_to(chain["survey"])) for p in chain["survey"].rglob("*") if p.is_file())
     assert "video_fixed.mp4" in files and "truth/truth.json" in files
     same_files(chain["survey"], cli_dir, files)
-    assert chain["simulate"].report["photos"] == 12
-    assert len(chain["progress_calls"]) > 3, "the progress callback was not called"
-    label, done, total = chain["progress_calls"][-1]
-    assert isinstance(label, str) and 0 < done <= total
+    assert sorted(str(p.relative_to(cli_dir)) for p in cli_dir.rglob("*") if p.is_file()) == files
+    assert len([f for f in files if f.startswith("photos/")]) == 12
 
 
 def test_sfm_agrees_with_the_cli_and_the_truth(chain, cli):
@@ -221,7 +218,7 @@ def test_ptv_speeds_against_the_truth(chain):
 
 def test_discharge_same_as_the_cli_and_against_the_truth(chain, cli):
     O = chain["out"]
-    run_cli(cli, "discharge", "--profile", O / "sec" / "XS3_profile.csv", "--tracks", O / "ptv" / "velocities.csv",
+    run_cli(cli, "discharge", "--profile", O / "sec" / "XS4_profile.csv", "--tracks", O / "ptv" / "velocities.csv",
             "--water-level-json", O / "wl" / "water_level.json", "--out", ROOT / "cli" / "q")
     same_files(O / "q", ROOT / "cli" / "q", ["stations.csv"])
     same_options(O / "q", ROOT / "cli" / "q")
@@ -229,10 +226,11 @@ def test_discharge_same_as_the_cli_and_against_the_truth(chain, cli):
     q = res.report["discharge_m3s"]
     assert q == load(ROOT / "cli" / "q" / "discharge.json")["discharge_m3s"]
     assert res.discharge is not None and math.isclose(res.discharge.discharge_m3s, q)
-    # The fixed camera alone sees part of the width (the C++ end-to-end test adds the UAV's tracks): its sections
-    # stay within the 22 % the small preset's per-section contract allows (tests/apps/end_to_end_test.cc).
+    # The fixed camera alone sees part of the width (the C++ end-to-end test adds the UAV's tracks); XS4 is the
+    # section it sees best (31-45 % of Q measured over 7 runs, Q 3.7-5.1 % low; XS3: ~4 % measured, 12-20 % low).
     q_true = chain["truth"]["discharge_m3s"]
-    assert abs(q - q_true) / q_true < 0.22, (q, q_true)
+    assert abs(q - q_true) / q_true < 0.10, (q, q_true)
+    assert res.report["measured_share_of_discharge"] > 0.2
     lo, hi = res.report["uncertainty"]["interval_95_m3s"]
     assert lo < q < hi
 
@@ -265,18 +263,21 @@ def test_run_project_then_the_cli_finds_every_stage_unchanged(chain, cli):
     sections = {"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"name": s["id"]},
          "geometry": {"type": "LineString", "coordinates": [s["a"], s["b"]]}} for s in truth["sections"]]}
-    (S / "sections.geojson").write_text(json.dumps(sections))
-    videos = "".join("    - name: %s\n      file: %s\n      camera: %s\n      gcp_observations: %s\n%s" % (
-        v["name"], v["video"], v["camera_file"], v["gcp_observations"], "      moving: true\n" if v.get("jittered") else "")
-        for v in truth["videos"])
-    project = S / "project.yaml"
-    project.write_text(
-        "project:\n  name: virtual river from Python\n  crs: %s\n  output_dir: ../run\n"
-        "inputs:\n  photos: photos\n  camera: cameras/survey_camera.yaml\n  gcps: gcps.csv\n"
-        "  gcp_observations: gcp_observations.csv\n  waterline_observations: waterline_observations.csv\n"
-        "  sections: sections.geojson\n  videos:\n%s"
-        "sfm:\n  colmap:\n    matcher: sequential\n    max_num_features: 2500\n"
-        "surface:\n  dem:\n    cell_size_m: 0.2\n    max_gap_fill_m: 1.0\n" % (truth["crs"], videos))
+    (ROOT / "sections.geojson").write_text(json.dumps(sections))
+    # The fixed video only, and the chain's COLMAP model instead of a second COLMAP run (sfm still georeferences
+    # it and matches it densely): the run's own stages are what this test is about, not COLMAP's run time.
+    videos = "".join("    - name: %s\n      file: %s\n      camera: %s\n      gcp_observations: %s\n" % (
+        v["name"], S / v["video"], S / v["camera_file"], S / v["gcp_observations"])
+        for v in truth["videos"] if not v.get("jittered"))
+    model = sorted((chain["out"] / "sfm" / "colmap" / "sparse").iterdir())[0]
+    project = ROOT / "project.yaml"
+    text = ("project:\n  name: virtual river from Python\n  crs: %s\n  output_dir: run\n"
+            "inputs:\n  photos: {S}/photos\n  camera: {S}/cameras/survey_camera.yaml\n  gcps: {S}/gcps.csv\n"
+            "  gcp_observations: {S}/gcp_observations.csv\n  waterline_observations: {S}/waterline_observations.csv\n"
+            "  sections: sections.geojson\n  videos:\n%s"
+            "sfm:\n  input_model: %s\n"
+            "surface:\n  dem:\n    cell_size_m: 0.2\n    max_gap_fill_m: 1.0\n") % (truth["crs"], videos, model)
+    project.write_text(text.replace("{S}", str(S)))
     labels = set()
     r = rm.run(project, progress=lambda label, done, total: labels.add(label.split(":")[0]))
     assert r.out_dir == str(ROOT / "run")
@@ -284,11 +285,13 @@ def test_run_project_then_the_cli_finds_every_stage_unchanged(chain, cli):
     assert not any(s["skipped"] for s in r.report["stages"]), stages
     assert {"sfm", "water_level", "refraction", "surface", "sections", "velocimetry", "discharge"} <= set(stages)
     assert "report/report.html" in r.files and os.path.isfile(r.report["report_html"])
-    assert {"sfm", "ptv"} <= labels, labels  # COLMAP's steps, dense matching and the video frames reported
+    assert {"sfm", "ptv"} <= labels, labels  # dense matching and the video frames reported
     p = run_cli(cli, "run", project)
     assert "(%d skipped as unchanged)" % len(stages) in p.stdout, p.stdout
     cli_summary = load(r.report["summary_json"])
-    assert cli_summary["discharge"] == r.report["summary"]["discharge"]
+    assert cli_summary["sections"] == r.report["summary"]["sections"]
+    assert cli_summary["discharge_m3s"] == r.report["summary"]["discharge_m3s"]
+    # The section the fixed camera sees best (see the discharge test above) against the truth.
+    xs4 = next(s for s in r.report["summary"]["sections"] if s["id"] == "XS4")
     q_true = truth["discharge_m3s"]
-    mean_q = r.report["summary"]["discharge"]["mean_discharge_m3s"]
-    assert abs(mean_q - q_true) / q_true < 0.15, (mean_q, q_true)
+    assert abs(xs4["discharge"]["discharge_m3s"] - q_true) / q_true < 0.10, xs4["discharge"]["discharge_m3s"]

@@ -29,9 +29,8 @@ def run_in_threads(*calls):
     return results, ticks
 
 
-def test_two_stages_at_once_give_the_results_of_one(tmp):
-    S = tmp / "river"
-    rm.simulate(out=S, preset="small", seed=1)
+def test_two_stages_at_once_give_the_results_of_one(tmp, survey):
+    S = survey
     # PTV and LSPIV on the fixed video at once (the true level and bed as the mask), then
     # PTV alone: the concurrent PTV's velocities are those of the lone call.
     truth = json.loads((S / "truth" / "truth.json").read_text())

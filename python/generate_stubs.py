@@ -30,6 +30,7 @@ def clean(sig):
     sig = sig.replace("**kwargs: typing.Any: dict", "**kwargs: typing.Any")
     # defaults pybind11 prints as reprs of objects: not valid Python in a stub
     sig = re.sub(r"= <[^>]*>", "= ...", sig)
+    sig = re.sub(r"= nan\b", "= ...", sig)  # NaN (= unset) has no literal
     return sig
 
 

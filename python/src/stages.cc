@@ -108,13 +108,17 @@ double AsDouble(const py::handle& v, const std::string& what) {
 template <typename Call>
 Input<Call> PathIn(std::string name, std::string flag, std::string help, std::function<std::string&(Call&)> field,
                    bool required = false) {
-  Input<Call> in{std::move(name), std::move(flag), "str", std::move(help), required, "''", nullptr};
+  Call defaults;
+  Input<Call> in{std::move(name), std::move(flag), "str", std::move(help), required, "'" + field(defaults) + "'", nullptr};
   in.set = [field](Call& c, const py::handle& v, const std::string& what) { field(c) = AsString(v, what); };
   return in;
 }
 template <typename Call>
 Input<Call> NumberIn(std::string name, std::string flag, std::string help, std::function<double&(Call&)> field) {
-  Input<Call> in{std::move(name), std::move(flag), "float", std::move(help), false, "nan", nullptr};
+  Call defaults;
+  const double d = field(defaults);
+  Input<Call> in{std::move(name), std::move(flag), "float", std::move(help), false,
+                 std::isfinite(d) ? fmt::format("{}", d) : std::string("nan"), nullptr};
   in.set = [field](Call& c, const py::handle& v, const std::string& what) { field(c) = AsDouble(v, what); };
   return in;
 }
@@ -454,11 +458,7 @@ void BindStages(py::module_& m) {
          PathIn<C>("crs", "--crs", "project CRS EPSG:code (projects geographic GeoJSON survey points)",
                    [](C& c) -> std::string& { return c.crs; }),
          ListIn<C>("line", "--line", "section line(s) 'x0,y0,x1,y1'", [](C& c) -> std::vector<std::string>& { return c.lines; }),
-         [] {
-           auto in = PathIn<C>("name", "--name", "name of the `line` section(s)", [](C& c) -> std::string& { return c.name; });
-           in.default_repr = "'section'";
-           return in;
-         }(),
+         PathIn<C>("name", "--name", "name of the `line` section(s)", [](C& c) -> std::string& { return c.name; }),
          PathIn<C>("lines", "--lines", "section lines: GeoJSON LineStrings or CSV name,x0,y0,x1,y1",
                    [](C& c) -> std::string& { return c.lines_file; }),
          NumberIn<C>("water_level", "--water-level", "water level, m (same datum as the mesh)",

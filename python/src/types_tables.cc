@@ -147,8 +147,9 @@ const std::vector<std::string> kTrackPointColumns = {"track_id", "frame", "time_
 struct VelocityTable : ColumnTable {};
 struct TrackPointTable : ColumnTable {};
 
-template <typename T>
-void BindColumnTable(py::class_<T, ColumnTable>& c, const std::vector<std::string>& required, const char* read_doc) {
+template <typename Cls>
+void BindColumnTable(Cls& c, const std::vector<std::string>& required, const char* read_doc) {
+  using T = typename Cls::type;
   c.def_static(
           "read",
           [required](const py::object& path) {
@@ -391,11 +392,12 @@ void BindTableTypes(py::module_& m) {
       });
 
   // ---- column tables
-  py::class_<ColumnTable>(m, "Table",
+  py::class_<ColumnTable> table(m, "Table",
                           "A CSV table by columns, read with core's CSV reader (',' ';' or tab, '#' comments, quoted "
                           "fields). A column whose every non-empty cell is a number is a float64 view (empty cells NaN, "
                           "no copy); the others are lists of str. table['name'] gets a column, table['name'] = values "
-                          "sets one (copied in, N rows).")
+                          "sets one (copied in, N rows).");
+  table
       .def_readonly("path", &ColumnTable::path, "the file it was read from ('' when built in Python)")
       .def_readonly("columns", &ColumnTable::names, "column names in file order")
       .def("__len__", [](const ColumnTable& t) { return t.rows; })
@@ -408,6 +410,7 @@ void BindTableTypes(py::module_& m) {
       .def("__repr__", [](const ColumnTable& t) {
         return fmt::format("Table({} rows; {})", t.rows, fmt::join(t.names, ", "));
       });
+  BindColumnTable(table, {}, "Reads any CSV table (core CSV reader): e.g. the virtual river's truth/section_*.csv.");
 
   py::class_<VelocityTable, ColumnTable> vel(
       m, "Velocities",

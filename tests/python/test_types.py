@@ -628,3 +628,18 @@ def test_docstrings_name_units_and_frames():
                 rm.DischargeReport):
         assert cls.__doc__ and len(cls.__doc__) > 60, cls
         assert "__repr__" in cls.__dict__ or cls.__repr__ is not object.__repr__, cls
+
+
+def test_generic_table_reads_any_csv_and_builds_from_arrays(tmp):
+    p = tmp / "section.csv"
+    p.write_text("station_m,x,y,z,depth_m,normal_velocity_m_s\n0.0,1.0,2.0,3.0,0.0,0.0\n0.5,1.5,2.5,2.9,0.1,0.25\n")
+    t = rm.Table.read(p)
+    assert t.columns == ["station_m", "x", "y", "z", "depth_m", "normal_velocity_m_s"]
+    v = t["normal_velocity_m_s"]
+    assert v.tolist() == [0.0, 0.25] and v.base is not None
+    u = rm.Table({"a": np.array([1.0, 2.0]), "b": ["x", "y"]})
+    assert len(u) == 2 and u["b"] == ["x", "y"]
+    u.write(tmp / "u.csv")
+    assert rm.Table.read(tmp / "u.csv")["a"].tolist() == [1.0, 2.0]
+    with pytest.raises(rm.InputError, match="no_such.csv"):
+        rm.Table.read(tmp / "no_such.csv")

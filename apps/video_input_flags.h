@@ -5,6 +5,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -14,7 +15,19 @@
 
 namespace rivermetry {
 
-// Adds --video (required), --out (required) and the camera, pose, water-level, mask and CRS flags.
+// One input of the video stages: its flag (without dashes), help, and the field of PtvStageInputs it sets (a path
+// or other string, or a number). The one list both the subcommands' flags and the Python functions' input
+// keywords come from (python/src/stages.cc).
+struct VideoInputSpec {
+  std::string flag;
+  std::string help;
+  std::string PtvStageInputs::*text = nullptr;  // exactly one of text / number
+  double PtvStageInputs::*number = nullptr;
+  bool required = false;
+};
+const std::vector<VideoInputSpec>& VideoInputSpecs();
+
+// Adds --video (required), --out (required) and the flags of VideoInputSpecs().
 void AddVideoInputFlags(CLI::App* sub, PtvStageInputs* inputs, std::string* out_dir);
 
 // A video subcommand: the input flags, the flags of `StageOptions`' registration, and a callback that runs

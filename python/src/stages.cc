@@ -19,6 +19,7 @@
 #include "apps/project.h"
 #include "apps/run_project.h"
 #include "apps/option_flags.h"
+#include "apps/video_input_flags.h"
 #include "bathymetry/stages.h"
 #include "core/geodesy.h"
 #include "discharge/discharge_stage.h"
@@ -272,42 +273,26 @@ struct CalibrateCall {
   std::string video, images, pattern, out, config;
 };
 
+// The video stages' inputs: apps/video_input_flags.h's list, the one the subcommands' flags come from.
 template <typename Call>
 std::vector<Input<Call>> VideoInputs() {
-  using C = Call;
-  return {
-      PathIn<C>("video", "--video", "river video (or a folder of frames)", [](C& c) -> std::string& { return c.in.video; }, true),
-      PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true),
-      PathIn<C>("camera", "--camera", "camera file (OpenCV YAML, interior orientation YAML, COLMAP line)",
-                [](C& c) -> std::string& { return c.in.camera_file; }),
-      PathIn<C>("intrinsics", "--intrinsics",
-                "'given': the camera's; 'estimate': focal and pose from >= 4 GCPs on the water surface (planar pose)",
-                [](C& c) -> std::string& { return c.in.intrinsics; }),
-      PathIn<C>("pyorc_config", "--pyorc-config", "pyorc camera configuration JSON (camera, GCPs, z_0, bbox, crs)",
-                [](C& c) -> std::string& { return c.in.pyorc_config; }),
-      PathIn<C>("gcps", "--gcps", "GCP CSV id,X,Y,Z (with gcp_pixels)", [](C& c) -> std::string& { return c.in.gcps_csv; }),
-      PathIn<C>("gcp_pixels", "--gcp-pixels", "GCP pixels CSV image,id,x,y in the first used frame",
-                [](C& c) -> std::string& { return c.in.gcp_pixels_csv; }),
-      PathIn<C>("gcp_image", "--gcp-image", "image name selecting rows of gcp_pixels (default: all)",
-                [](C& c) -> std::string& { return c.in.gcp_image; }),
-      PathIn<C>("pose", "--pose", "given pose JSON (qvec_wxyz, tvec: cam_from_world) instead of resection",
-                [](C& c) -> std::string& { return c.in.pose_json; }),
-      PathIn<C>("poses_csv", "--poses-csv", "per-frame poses CSV frame,qw,qx,qy,qz,tx,ty,tz (moving camera)",
-                [](C& c) -> std::string& { return c.in.poses_csv; }),
-      NumberIn<C>("water_level", "--water-level", "water surface height in m (default: pyorc z_0)",
-                  [](C& c) -> double& { return c.in.water_level_m; }),
-      PathIn<C>("water_level_json", "--water-level-json", "water-level JSON {water_level_m, ...} (water-level stage)",
-                [](C& c) -> std::string& { return c.in.water_level_json; }),
-      PathIn<C>("crs", "--crs", "CRS of the world coordinates for the GeoJSON/GeoTIFF, e.g. EPSG:28992",
-                [](C& c) -> std::string& { return c.in.crs; }),
-      PathIn<C>("mask", "--mask", "search mask image (non-zero = water)", [](C& c) -> std::string& { return c.in.mask_image; }),
-      PathIn<C>("mesh", "--mesh", "surface mesh PLY (world) clipped below the water level for the mask",
-                [](C& c) -> std::string& { return c.in.mesh_ply; }),
-      PathIn<C>("cloud", "--cloud", "surface point cloud PLY (world) clipped below the water level",
-                [](C& c) -> std::string& { return c.in.cloud_ply; }),
-      PathIn<C>("water_polygon", "--water-polygon", "water outline CSV X,Y (world) for the mask",
-                [](C& c) -> std::string& { return c.in.water_polygon_csv; }),
-  };
+  std::vector<Input<Call>> inputs;
+  for (const VideoInputSpec& spec : VideoInputSpecs()) {
+    std::string keyword = spec.flag;
+    std::replace(keyword.begin(), keyword.end(), '-', '_');
+    if (spec.text) {
+      const auto member = spec.text;
+      inputs.push_back(PathIn<Call>(keyword, "--" + spec.flag, spec.help,
+                                    [member](Call& c) -> std::string& { return c.in.*member; }, spec.required));
+    } else {
+      const auto member = spec.number;
+      inputs.push_back(NumberIn<Call>(keyword, "--" + spec.flag, spec.help,
+                                      [member](Call& c) -> double& { return c.in.*member; }));
+    }
+    if (spec.flag == "video")
+      inputs.push_back(PathIn<Call>("out", "--out", "output directory", [](Call& c) -> std::string& { return c.out; }, true));
+  }
+  return inputs;
 }
 
 }  // namespace

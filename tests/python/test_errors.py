@@ -142,3 +142,39 @@ def test_ctrl_c_kills_colmap(tmp, survey):
     assert time.monotonic() - t < 10
     time.sleep(0.5)
     assert colmap_children(str(out)) == [], "COLMAP still runs after Ctrl-C"
+
+
+STAGE_FUNCTIONS = ["sfm", "water_level", "refraction", "surface", "section", "ptv", "lspiv", "stiv", "discharge",
+                   "calibrate"]
+
+
+def required_inputs(fn, tmp):
+    return {r["keyword"]: str(tmp / ("missing_" + r["keyword"])) for r in rm.keywords(fn)
+            if r["kind"] == "input" and r["required"]}
+
+
+def test_every_stage_on_missing_files_raises_an_input_error(tmp):
+    for fn in STAGE_FUNCTIONS:
+        kw = required_inputs(fn, tmp)
+        if fn == "calibrate":
+            kw["images"] = str(tmp / "missing_images")
+        with pytest.raises(rm.InputError) as e:
+            getattr(rm, fn)(**kw)
+        # the missing file named, or the first unusable input said (sfm: no reference given; refraction: no level)
+        assert len(str(e.value)) > 20, (fn, e.value)
+
+
+def test_every_option_of_every_stage_rejects_a_wrong_type(tmp):
+    """255 option keywords, each given an object that is no bool, number, string or list: an InputError naming it,
+    before any work."""
+    n = 0
+    for fn in STAGE_FUNCTIONS:
+        kw = required_inputs(fn, tmp)
+        for r in rm.keywords(fn):
+            if r["kind"] != "option":
+                continue
+            with pytest.raises(rm.InputError, match=r["keyword"]):
+                getattr(rm, fn)(**kw, **{r["keyword"]: object()})
+            n += 1
+    assert n > 200
+    assert not any(p.name.startswith("missing_") for p in tmp.iterdir()), "a stage wrote before checking its inputs"

@@ -192,10 +192,10 @@ void BindCloudTypes(py::module_& m) {
           },
           "The PLY observation element as arrays (a copy): vertex_index (M), image_id (M, the camera network's image "
           "id), pixel (M x 2, centre of the top-left pixel = (0, 0)).")
-      .def("has_rgb", &PointCloud::HasRgb)
-      .def("has_normals", &PointCloud::HasNormals)
-      .def("has_classification", &PointCloud::HasClassification)
-      .def("has_observations", &PointCloud::HasObservations)
+      .def("has_rgb", &PointCloud::HasRgb, "whether the cloud has colours")
+      .def("has_normals", &PointCloud::HasNormals, "whether the cloud has normals")
+      .def("has_classification", &PointCloud::HasClassification, "whether the cloud has per-point classes")
+      .def("has_observations", &PointCloud::HasObservations, "whether the cloud has per-point image observations")
       .def(
           "bounds",
           [](const PointCloud& c) -> py::object {

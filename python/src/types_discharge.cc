@@ -58,16 +58,16 @@ void BindDischargeTypes(py::module_& m) {
   py::class_<discharge::UncertaintyResult>(m, "DischargeUncertainty",
                                            "Monte Carlo uncertainty of the discharge (m^3/s): standard uncertainty, "
                                            "95 % interval, and each source's share (one source at a time).")
-      .def_readonly("draws", &discharge::UncertaintyResult::draws)
-      .def_readonly("mean_m3s", &discharge::UncertaintyResult::mean_m3s)
+      .def_readonly("draws", &discharge::UncertaintyResult::draws, "Monte Carlo draws")
+      .def_readonly("mean_m3s", &discharge::UncertaintyResult::mean_m3s, "mean of the Monte Carlo draws (m^3/s)")
       .def_readonly("std_m3s", &discharge::UncertaintyResult::std_m3s, "standard uncertainty u(Q) (m^3/s)")
       .def_readonly("p025_m3s", &discharge::UncertaintyResult::p025_m3s, "2.5 % quantile (m^3/s)")
       .def_readonly("p975_m3s", &discharge::UncertaintyResult::p975_m3s, "97.5 % quantile (m^3/s)")
       .def_readonly("expanded_k2_m3s", &discharge::UncertaintyResult::expanded_k2_m3s, "U = 2 u (m^3/s)")
-      .def_readonly("std_water_level_m3s", &discharge::UncertaintyResult::std_water_level_m3s)
-      .def_readonly("std_velocity_m3s", &discharge::UncertaintyResult::std_velocity_m3s)
-      .def_readonly("std_coefficient_m3s", &discharge::UncertaintyResult::std_coefficient_m3s)
-      .def_readonly("std_bed_m3s", &discharge::UncertaintyResult::std_bed_m3s)
+      .def_readonly("std_water_level_m3s", &discharge::UncertaintyResult::std_water_level_m3s, "standard uncertainty from the water level alone (m^3/s)")
+      .def_readonly("std_velocity_m3s", &discharge::UncertaintyResult::std_velocity_m3s, "standard uncertainty from the velocities alone (m^3/s)")
+      .def_readonly("std_coefficient_m3s", &discharge::UncertaintyResult::std_coefficient_m3s, "standard uncertainty from the velocity coefficient alone (m^3/s)")
+      .def_readonly("std_bed_m3s", &discharge::UncertaintyResult::std_bed_m3s, "standard uncertainty from the bed alone (m^3/s)")
       .def("__repr__", [](const discharge::UncertaintyResult& u) {
         return fmt::format("DischargeUncertainty(std_m3s={:.6g}, interval_95_m3s=[{:.6g}, {:.6g}], draws={})", u.std_m3s,
                            u.p025_m3s, u.p975_m3s, u.draws);
@@ -79,34 +79,34 @@ void BindDischargeTypes(py::module_& m) {
       "the Monte Carlo uncertainty, warnings and the stations (verticals). World frame: the project CRS (E, N, m); "
       "stations measured along the section line (m); velocities normal to the section (m/s). to_dict() is the "
       "discharge.json the CLI writes.")
-      .def_readonly("section_id", &DischargeReport::section_id)
+      .def_readonly("section_id", &DischargeReport::section_id, "the section's id")
       .def_readonly("discharge_m3s", &DischargeReport::discharge_m3s, "Q of the primary method (m^3/s)")
       .def_property_readonly("method", [](const DischargeReport& r) { return discharge::IntegrationMethodName(r.method); },
                              "primary integration method: 'mid-section' or 'mean-section'")
-      .def_readonly("discharge_mid_section_m3s", &DischargeReport::discharge_mid_section_m3s)
-      .def_readonly("discharge_mean_section_m3s", &DischargeReport::discharge_mean_section_m3s)
+      .def_readonly("discharge_mid_section_m3s", &DischargeReport::discharge_mid_section_m3s, "discharge by the mid-section method (m^3/s)")
+      .def_readonly("discharge_mean_section_m3s", &DischargeReport::discharge_mean_section_m3s, "discharge by the mean-section method (m^3/s)")
       .def_readonly("uncertainty", &DischargeReport::uncertainty, "DischargeUncertainty (m^3/s)")
       .def_property_readonly("water_level_m", [](const DischargeReport& r) { return r.water_level.level_m; }, "m")
       .def_property_readonly("water_level_std_m", [](const DischargeReport& r) { return r.water_level.std_m; }, "m")
       .def_property_readonly(
           "normal_in_world", [](const DischargeReport& r) { return py::array_t<double>(2, r.normal_in_world.data()); },
           "unit positive flow direction (E, N) used")
-      .def_readonly("normal_flipped", &DischargeReport::normal_flipped)
-      .def_readonly("left_edge_station_m", &DischargeReport::left_edge_station_m)
-      .def_readonly("right_edge_station_m", &DischargeReport::right_edge_station_m)
+      .def_readonly("normal_flipped", &DischargeReport::normal_flipped, "whether the section normal was flipped to point downstream")
+      .def_readonly("left_edge_station_m", &DischargeReport::left_edge_station_m, "station of the left water edge (m)")
+      .def_readonly("right_edge_station_m", &DischargeReport::right_edge_station_m, "station of the right water edge (m)")
       .def_readonly("top_width_m", &DischargeReport::top_width_m, "wetted width (m)")
-      .def_readonly("wetted_intervals", &DischargeReport::wetted_intervals)
-      .def_readonly("tracks_total", &DischargeReport::tracks_total)
-      .def_readonly("tracks_near_section", &DischargeReport::tracks_near_section)
-      .def_readonly("tracks_used", &DischargeReport::tracks_used)
+      .def_readonly("wetted_intervals", &DischargeReport::wetted_intervals, "wetted station intervals [(from_m, to_m), ...]")
+      .def_readonly("tracks_total", &DischargeReport::tracks_total, "tracks read")
+      .def_readonly("tracks_near_section", &DischargeReport::tracks_near_section, "tracks within the search distance of the section")
+      .def_readonly("tracks_used", &DischargeReport::tracks_used, "tracks used at stations")
       .def_readonly("area_m2", &DischargeReport::area_m2, "wetted area of the verticals (m^2)")
       .def_readonly("mean_velocity_m_s", &DischargeReport::mean_velocity_m_s, "Q / A (m/s)")
       .def_readonly("mean_surface_velocity_m_s", &DischargeReport::mean_surface_velocity_m_s, "m/s")
       .def_readonly("measured_share", &DischargeReport::measured_share, "share of Q at measured stations (0..1)")
-      .def_readonly("measured_stations", &DischargeReport::measured_stations)
-      .def_readonly("filled_stations", &DischargeReport::filled_stations)
-      .def_readonly("coefficient_model", &DischargeReport::coefficient_model)
-      .def_readonly("warnings", &DischargeReport::warnings)
+      .def_readonly("measured_stations", &DischargeReport::measured_stations, "stations with a measured velocity")
+      .def_readonly("filled_stations", &DischargeReport::filled_stations, "stations whose velocity was filled (no track)")
+      .def_readonly("coefficient_model", &DischargeReport::coefficient_model, "velocity coefficient model (constant, log-law, ...)")
+      .def_readonly("warnings", &DischargeReport::warnings, "warnings (list of str)")
       .def_property_readonly(
           "sensitivity",
           [](const DischargeReport& r) {

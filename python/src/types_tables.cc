@@ -532,7 +532,7 @@ void BindTableTypes(py::module_& m) {
       .def_static(
           "read", [](const py::object& path) { return ReadProfileTable(PathArg(path)); }, py::arg("path"),
           "Reads a profile CSV. InputError naming the file, line and column.")
-      .def_readonly("path", &ProfileTable::path)
+      .def_readonly("path", &ProfileTable::path, "the file it was read from")
       .def_readonly("has_stations", &ProfileTable::has_stations, "True when the file has a station column")
       .def_readonly("section_column", &ProfileTable::section_column, "header of the section/id column ('' if none)")
       .def_property_readonly(
@@ -578,7 +578,7 @@ void BindTableTypes(py::module_& m) {
       .def_readonly("unknown_wetted_width_m", &HydraulicGeometry::unknown_wetted_width_m,
                     "width of gaps with water on both sides (excluded from A, B; m)")
       .def_readonly("complete", &HydraulicGeometry::complete, "False when the water reaches a profile end or a gap")
-      .def_readonly("warnings", &HydraulicGeometry::warnings)
+      .def_readonly("warnings", &HydraulicGeometry::warnings, "warnings (list of str)")
       .def("to_dict", [](const HydraulicGeometry& g) { return JsonToPython(HydraulicGeometryToJson(g)); },
            "The JSON the sections stage writes under `geometry` in sections.json, as a dict (sub_channels listed).")
       .def("__repr__", [](const HydraulicGeometry& g) {

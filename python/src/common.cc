@@ -198,6 +198,22 @@ py::list TableRows(const OptionTable& table) {
 
 }  // namespace
 
+std::vector<CliFlag> CliFlagsOf(const std::string& command) {
+  for (const CommandSpec& c : RegisteredCommands())
+    if (c.name == command) {
+      CLI::App app;
+      CLI::App* sub = app.add_subcommand(c.name);
+      c.setup(sub);
+      std::vector<CliFlag> flags;
+      for (const CLI::Option* o : sub->get_options()) {
+        if (o->get_name() == "--help") continue;
+        flags.push_back({o->get_name(), o->get_lnames(), o->get_description(), o->get_required()});
+      }
+      return flags;
+    }
+  ThrowInput("rivermetry: no subcommand '{}'", command);
+}
+
 std::string OptionsDoc(const OptionTable& table) {
   std::string doc;
   for (const OptionField& f : table.fields()) {
@@ -280,25 +296,17 @@ void BindOptions(py::module_& m) {
   m.def(
       "cli_flags",
       [](const std::string& command) {
-        for (const CommandSpec& c : RegisteredCommands())
-          if (c.name == command) {
-            CLI::App app;
-            CLI::App* sub = app.add_subcommand(c.name);
-            c.setup(sub);
-            py::list l;
-            for (const CLI::Option* o : sub->get_options()) {
-              if (o->get_name() == "--help") continue;
-              py::dict d;
-              d["name"] = o->get_name();
-              d["long"] = o->get_lnames();
-              d["positional"] = o->get_lnames().empty();
-              d["description"] = o->get_description();
-              d["required"] = o->get_required();
-              l.append(d);
-            }
-            return l;
-          }
-        ThrowInput("rivermetry.cli_flags: no subcommand '{}'", command);
+        py::list l;
+        for (const CliFlag& f : CliFlagsOf(command)) {
+          py::dict d;
+          d["name"] = f.name;
+          d["long"] = f.longs;
+          d["positional"] = f.longs.empty();
+          d["description"] = f.description;
+          d["required"] = f.required;
+          l.append(d);
+        }
+        return l;
       },
       py::arg("command"),
       "The flags of the CLI subcommand `rivermetry <command>` as its parser defines them (name, long names,\n"

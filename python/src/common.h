@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <pybind11/pybind11.h>
 
@@ -37,6 +38,16 @@ std::string KeywordOf(const OptionField& f);
 // outside a field's choices.
 void ApplyKeywords(OptionTable& table, const py::kwargs& kwargs, const std::string& function,
                    const std::vector<std::string>& inputs = {});
+
+// A flag of a CLI subcommand as its parser (CLI11, apps/cmd_*.cc) defines it.
+struct CliFlag {
+  std::string name;                // e.g. "--gcp-pixels" (a positional: its name)
+  std::vector<std::string> longs;  // long names without dashes ("gcp-pixels", and "no-x" twins)
+  std::string description;
+  bool required = false;
+};
+// The flags of `rivermetry <command>` (InputError for an unknown command).
+std::vector<CliFlag> CliFlagsOf(const std::string& command);
 
 // One line per option for a docstring: "min_score: float = 0.6  -- help [key]".
 std::string OptionsDoc(const OptionTable& table);

@@ -81,16 +81,18 @@ StageResult ToPython(const std::string& stage, const StageOutput& o) {
   return r;
 }
 
-// One input keyword of a stage: the CLI input flag it mirrors, its Python type and a setter on the call's state.
+// One input keyword of a stage: the keyword (its CLI input flag with '-' for '_': `gcp_pixels` <-> `--gcp-pixels`),
+// its Python type and a setter on the call's state. Its help and whether it is required come from the
+// subcommand's own flag definition (DefStage), so they are written once, in apps/cmd_*.cc.
 template <typename Call>
 struct Input {
-  std::string name;  // keyword
-  std::string flag;  // the CLI flag ("" = none, e.g. `progress`)
+  std::string name;
   std::string type;  // Python type for the docs and stubs
-  std::string help;
-  bool required = false;
-  std::string default_repr = "''";
+  std::string default_repr;
   std::function<void(Call&, const py::handle&, const std::string& what)> set;
+  std::string flag = {};  // filled by DefStage
+  std::string help = {};
+  bool required = false;
 };
 
 std::string AsString(const py::handle& v, const std::string& what) {
@@ -107,26 +109,23 @@ double AsDouble(const py::handle& v, const std::string& what) {
 }
 
 template <typename Call>
-Input<Call> PathIn(std::string name, std::string flag, std::string help, std::function<std::string&(Call&)> field,
-                   bool required = false) {
+Input<Call> PathIn(std::string name, std::function<std::string&(Call&)> field) {
   Call defaults;
-  Input<Call> in{std::move(name), std::move(flag), "str", std::move(help), required, "'" + field(defaults) + "'", nullptr};
+  Input<Call> in{std::move(name), "str", "'" + field(defaults) + "'", nullptr};
   in.set = [field](Call& c, const py::handle& v, const std::string& what) { field(c) = AsString(v, what); };
   return in;
 }
 template <typename Call>
-Input<Call> NumberIn(std::string name, std::string flag, std::string help, std::function<double&(Call&)> field) {
+Input<Call> NumberIn(std::string name, std::function<double&(Call&)> field) {
   Call defaults;
   const double d = field(defaults);
-  Input<Call> in{std::move(name), std::move(flag), "float", std::move(help), false,
-                 std::isfinite(d) ? fmt::format("{}", d) : std::string("nan"), nullptr};
+  Input<Call> in{std::move(name), "float", std::isfinite(d) ? fmt::format("{}", d) : std::string("nan"), nullptr};
   in.set = [field](Call& c, const py::handle& v, const std::string& what) { field(c) = AsDouble(v, what); };
   return in;
 }
 template <typename Call>
-Input<Call> ListIn(std::string name, std::string flag, std::string help,
-                   std::function<std::vector<std::string>&(Call&)> field, bool required = false) {
-  Input<Call> in{std::move(name), std::move(flag), "list[str]", std::move(help), required, "[]", nullptr};
+Input<Call> ListIn(std::string name, std::function<std::vector<std::string>&(Call&)> field) {
+  Input<Call> in{std::move(name), "list[str]", "[]", nullptr};
   in.set = [field](Call& c, const py::handle& v, const std::string& what) {
     auto& out = field(c);
     out.clear();
@@ -153,10 +152,19 @@ template <typename Call, typename Options>
 void DefStage(py::module_& m, const std::string& name, const std::string& command, const std::string& summary,
               std::vector<Input<Call>> inputs, std::function<StageOutput(Call&, Options&)> run,
               std::function<void(const std::string&, Options*)> read_config = nullptr) {
-  if (read_config)
-    inputs.push_back(PathIn<Call>("config", "--config",
-                                  "YAML file of options (keys as the project file's block); keywords override it",
-                                  [](Call& c) -> std::string& { return c.config; }));
+  if (read_config) inputs.push_back(PathIn<Call>("config", [](Call& c) -> std::string& { return c.config; }));
+  const std::vector<CliFlag> cli = CliFlagsOf(command);
+  for (auto& in : inputs) {
+    std::string flag = in.name;
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    const auto it = std::find_if(cli.begin(), cli.end(), [&](const CliFlag& f) { return f.name == "--" + flag; });
+    if (it == cli.end())
+      throw std::logic_error(fmt::format("rivermetry.{}: input '{}' has no flag --{} in `rivermetry {}`", name, in.name,
+                                         flag, command));
+    in.flag = it->name;
+    in.help = it->description;
+    in.required = it->required;
+  }
   std::vector<std::string> input_names;
   for (const auto& in : inputs) input_names.push_back(in.name);
   input_names.push_back("progress");
@@ -282,15 +290,13 @@ std::vector<Input<Call>> VideoInputs() {
     std::replace(keyword.begin(), keyword.end(), '-', '_');
     if (spec.text) {
       const auto member = spec.text;
-      inputs.push_back(PathIn<Call>(keyword, "--" + spec.flag, spec.help,
-                                    [member](Call& c) -> std::string& { return c.in.*member; }, spec.required));
+      inputs.push_back(PathIn<Call>(keyword, [member](Call& c) -> std::string& { return c.in.*member; }));
     } else {
       const auto member = spec.number;
-      inputs.push_back(NumberIn<Call>(keyword, "--" + spec.flag, spec.help,
-                                      [member](Call& c) -> double& { return c.in.*member; }));
+      inputs.push_back(NumberIn<Call>(keyword, [member](Call& c) -> double& { return c.in.*member; }));
     }
     if (spec.flag == "video")
-      inputs.push_back(PathIn<Call>("out", "--out", "output directory", [](Call& c) -> std::string& { return c.out; }, true));
+      inputs.push_back(PathIn<Call>("out", [](Call& c) -> std::string& { return c.out; }));
   }
   return inputs;
 }
@@ -323,21 +329,15 @@ void BindStages(py::module_& m) {
     using C = SfmCall;
     DefStage<C, SfmOptions>(
         m, "sfm", "sfm", "Reconstruct and georeference the survey photos (COLMAP + GCPs), dense cloud.",
-        {PathIn<C>("images", "--images", "folder of survey photos", [](C& c) -> std::string& { return c.paths.images_dir; }, true),
-         PathIn<C>("out", "--out", "output folder (the project's sfm/ folder)", [](C& c) -> std::string& { return c.paths.out_dir; }, true),
-         PathIn<C>("gcps", "--gcps", "GCP CSV id,X,Y,Z[,sigma_xy,sigma_z,check]", [](C& c) -> std::string& { return c.paths.gcps; }),
-         PathIn<C>("gcp_observations", "--gcp-observations", "GCP pixel observations CSV image,id,x,y",
-                   [](C& c) -> std::string& { return c.paths.gcp_observations; }),
-         PathIn<C>("waterline_observations", "--waterline-observations",
-                   "water-line clicks image,id,x,y: their level keeps underwater tie points out of the adjustment",
-                   [](C& c) -> std::string& { return c.paths.waterline_observations; }),
-         PathIn<C>("gnss", "--gnss", "camera positions CSV (image + X,Y,Z or lat,lon,alt)",
-                   [](C& c) -> std::string& { return c.paths.gnss_csv; }),
-         PathIn<C>("camera", "--camera", "known intrinsics (kept fixed in COLMAP)", [](C& c) -> std::string& { return c.paths.camera_file; }),
+        {PathIn<C>("images", [](C& c) -> std::string& { return c.paths.images_dir; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.paths.out_dir; }),
+         PathIn<C>("gcps", [](C& c) -> std::string& { return c.paths.gcps; }),
+         PathIn<C>("gcp_observations", [](C& c) -> std::string& { return c.paths.gcp_observations; }),
+         PathIn<C>("waterline_observations", [](C& c) -> std::string& { return c.paths.waterline_observations; }),
+         PathIn<C>("gnss", [](C& c) -> std::string& { return c.paths.gnss_csv; }),
+         PathIn<C>("camera", [](C& c) -> std::string& { return c.paths.camera_file; }),
          [] {
-           auto in = NumberIn<C>("threads", "--threads",
-                                 "threads for COLMAP, the adjustment and dense matching (0: their options')",
-                                 [](C& c) -> double& { return c.threads; });
+           auto in = NumberIn<C>("threads", [](C& c) -> double& { return c.threads; });
            in.type = "int";
            in.default_repr = "0";
            return in;
@@ -366,11 +366,9 @@ void BindStages(py::module_& m) {
     DefStage<C, RefractionOptions>(
         m, "refraction", "refraction",
         "Correct underwater points for refraction (multimedia / angle / constant) and filter the bed.",
-        {PathIn<C>("cloud", "--cloud", "input cloud PLY (with an observation element for multimedia)",
-                   [](C& c) -> std::string& { return c.cloud; }, true),
-         PathIn<C>("cameras", "--cameras", "camera set JSON (cameras.json of the sfm stage); not needed for constant",
-                   [](C& c) -> std::string& { return c.cameras; }),
-         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        {PathIn<C>("cloud", [](C& c) -> std::string& { return c.cloud; }),
+         PathIn<C>("cameras", [](C& c) -> std::string& { return c.cameras; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; })},
         [](C& c, RefractionOptions& o) {
           const RefractionReport r = RunRefraction(c.cloud, c.cameras, c.out, o);
           return StageOutput{c.out, r.ToJson(), {}, {}};
@@ -381,19 +379,13 @@ void BindStages(py::module_& m) {
     using C = WaterLevelCall;
     DefStage<C, WaterLevelStageOptions>(
         m, "water_level", "water-level", "Water level from water-line pixels in posed images (+ cloud cross-check).",
-        {PathIn<C>("observations", "--observations", "water-line pixels CSV: image,id,x,y",
-                   [](C& c) -> std::string& { return c.in.observations_csv; }, true),
-         PathIn<C>("cameras", "--cameras", "camera network JSON (rivermetry.cameras/1, the SfM output)",
-                   [](C& c) -> std::string& { return c.in.cameras_json; }, true),
-         PathIn<C>("dem", "--dem", "dry-bank DEM GeoTIFF for single rays", [](C& c) -> std::string& { return c.in.dem_tif; }),
-         PathIn<C>("mesh", "--mesh", "dry-bank mesh PLY for single rays (preferred over dem)",
-                   [](C& c) -> std::string& { return c.in.mesh_ply; }),
-         PathIn<C>("surface_cloud", "--surface-cloud",
-                   "cloud PLY gridded into a median DEM for single rays (e.g. the SfM dense cloud)",
-                   [](C& c) -> std::string& { return c.in.surface_cloud_ply; }),
-         PathIn<C>("cloud", "--cloud", "classified cloud PLY for the dry/underwater boundary cross-check",
-                   [](C& c) -> std::string& { return c.in.cloud_ply; }),
-         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        {PathIn<C>("observations", [](C& c) -> std::string& { return c.in.observations_csv; }),
+         PathIn<C>("cameras", [](C& c) -> std::string& { return c.in.cameras_json; }),
+         PathIn<C>("dem", [](C& c) -> std::string& { return c.in.dem_tif; }),
+         PathIn<C>("mesh", [](C& c) -> std::string& { return c.in.mesh_ply; }),
+         PathIn<C>("surface_cloud", [](C& c) -> std::string& { return c.in.surface_cloud_ply; }),
+         PathIn<C>("cloud", [](C& c) -> std::string& { return c.in.cloud_ply; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; })},
         [](C& c, WaterLevelStageOptions& o) {
           const WaterLevelStageReport r = RunWaterLevelStage(c.in, o, c.out);
           Json j = {{"level", WaterLevelReportToJson(r.level)}, {"has_cloud_check", r.has_cloud_check}};
@@ -409,11 +401,9 @@ void BindStages(py::module_& m) {
     using C = SurfaceCall;
     DefStage<C, SurfaceStageOptions>(
         m, "surface", "surface", "Topo-bathymetric DEM (GeoTIFF) and mesh (PLY) from the merged cloud.",
-        {PathIn<C>("cloud", "--cloud", "merged cloud PLY (dry + corrected underwater points)",
-                   [](C& c) -> std::string& { return c.cloud; }, true),
-         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true),
-         PathIn<C>("crs", "--crs", "CRS of the cloud as EPSG:code, written into the GeoTIFF (sets dem.epsg)",
-                   [](C& c) -> std::string& { return c.crs; })},
+        {PathIn<C>("cloud", [](C& c) -> std::string& { return c.cloud; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; }),
+         PathIn<C>("crs", [](C& c) -> std::string& { return c.crs; })},
         [](C& c, SurfaceStageOptions& o) {
           if (!c.crs.empty()) o.dem.epsg = EpsgCode(c.crs, "crs");
           const SurfaceStageReport r = RunSurfaceStage(c.cloud, o, c.out);
@@ -437,20 +427,15 @@ void BindStages(py::module_& m) {
     DefStage<C, SectionStageOptions>(
         m, "section", "section",
         "Cross sections from the mesh or a survey: wetted area, width, perimeter, sensitivity to the level.",
-        {PathIn<C>("mesh", "--mesh", "surface mesh PLY", [](C& c) -> std::string& { return c.in.mesh_ply; }),
-         PathIn<C>("survey", "--survey", "surveyed profile: CSV x,y,z or GeoJSON Points (RTK / total station)",
-                   [](C& c) -> std::string& { return c.in.survey_csv; }),
-         PathIn<C>("crs", "--crs", "project CRS EPSG:code (projects geographic GeoJSON survey points)",
-                   [](C& c) -> std::string& { return c.crs; }),
-         ListIn<C>("line", "--line", "section line(s) 'x0,y0,x1,y1'", [](C& c) -> std::vector<std::string>& { return c.lines; }),
-         PathIn<C>("name", "--name", "name of the `line` section(s)", [](C& c) -> std::string& { return c.name; }),
-         PathIn<C>("lines", "--lines", "section lines: GeoJSON LineStrings or CSV name,x0,y0,x1,y1",
-                   [](C& c) -> std::string& { return c.lines_file; }),
-         NumberIn<C>("water_level", "--water-level", "water level, m (same datum as the mesh)",
-                     [](C& c) -> double& { return c.in.water_level_m; }),
-         PathIn<C>("water_level_json", "--water-level-json", "water_level.json of the water-level stage",
-                   [](C& c) -> std::string& { return c.in.water_level_json; }),
-         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        {PathIn<C>("mesh", [](C& c) -> std::string& { return c.in.mesh_ply; }),
+         PathIn<C>("survey", [](C& c) -> std::string& { return c.in.survey_csv; }),
+         PathIn<C>("crs", [](C& c) -> std::string& { return c.crs; }),
+         ListIn<C>("line", [](C& c) -> std::vector<std::string>& { return c.lines; }),
+         PathIn<C>("name", [](C& c) -> std::string& { return c.name; }),
+         PathIn<C>("lines", [](C& c) -> std::string& { return c.lines_file; }),
+         NumberIn<C>("water_level", [](C& c) -> double& { return c.in.water_level_m; }),
+         PathIn<C>("water_level_json", [](C& c) -> std::string& { return c.in.water_level_json; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; })},
         [](C& c, SectionStageOptions& o) {
           if (!c.crs.empty()) c.in.epsg = EpsgCode(c.crs, "crs");
           for (const auto& l : SectionLinesOf(c.lines, c.name, c.lines_file)) c.in.lines.push_back(l);
@@ -498,22 +483,13 @@ void BindStages(py::module_& m) {
         "Discharge by the velocity-area method with uncertainty (profile + tracks + water level). With several "
         "sections the report is the summary and `sections` lists each section's DischargeReport; with one, "
         "`discharge` is its DischargeReport.",
-        {ListIn<C>("profile", "--profile",
-                   "section profile CSV(s): [section|id,][station|station_m,]X,Y,Z; several sections go to "
-                   "out/<section id>/ plus a summary",
-                   [](C& c) -> std::vector<std::string>& { return c.profiles; }, true),
-         PathIn<C>("section", "--section", "section id when the profile CSV holds several (column section|id)",
-                   [](C& c) -> std::string& { return c.in.section_id; }),
-         PathIn<C>("tracks", "--tracks", "tracks CSV: x,y,vx,vy (or velocimetry velocities.csv)",
-                   [](C& c) -> std::string& { return c.in.tracks_csv; }, true),
-         PathIn<C>("water_level_json", "--water-level-json",
-                   "water-level JSON {water_level_m, standard_uncertainty_m} (bathymetry stage output)",
-                   [](C& c) -> std::string& { return c.in.water_level_json; }),
-         NumberIn<C>("water_level", "--water-level", "water level (m, same datum as the profile)",
-                     [](C& c) -> double& { return c.in.water_level_m; }),
-         NumberIn<C>("water_level_std", "--water-level-std", "standard uncertainty of the water level (m)",
-                     [](C& c) -> double& { return c.in.water_level_std_m; }),
-         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        {ListIn<C>("profile", [](C& c) -> std::vector<std::string>& { return c.profiles; }),
+         PathIn<C>("section", [](C& c) -> std::string& { return c.in.section_id; }),
+         PathIn<C>("tracks", [](C& c) -> std::string& { return c.in.tracks_csv; }),
+         PathIn<C>("water_level_json", [](C& c) -> std::string& { return c.in.water_level_json; }),
+         NumberIn<C>("water_level", [](C& c) -> double& { return c.in.water_level_m; }),
+         NumberIn<C>("water_level_std", [](C& c) -> double& { return c.in.water_level_std_m; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; })},
         [](C& c, discharge::DischargeOptions& o) {
           o.Check();
           StageOutput s{c.out, {}, {}, {}};
@@ -540,13 +516,10 @@ void BindStages(py::module_& m) {
     DefStage<C, CalibrateStageOptions>(
         m, "calibrate", "calibrate",
         "Lens calibration from a chessboard video or photos (OpenCV YAML, COLMAP, mm interior orientation).",
-        {PathIn<C>("video", "--video", "chessboard video (frames are streamed)", [](C& c) -> std::string& { return c.video; }),
-         PathIn<C>("images", "--images", "folder of chessboard photos (.jpg/.png/.tif/.bmp)",
-                   [](C& c) -> std::string& { return c.images; }),
-         PathIn<C>("pattern", "--pattern",
-                   "inner corners COLSxROWS, e.g. '9x6' for a board of 10x7 squares (sets pattern_cols, pattern_rows)",
-                   [](C& c) -> std::string& { return c.pattern; }),
-         PathIn<C>("out", "--out", "output directory", [](C& c) -> std::string& { return c.out; }, true)},
+        {PathIn<C>("video", [](C& c) -> std::string& { return c.video; }),
+         PathIn<C>("images", [](C& c) -> std::string& { return c.images; }),
+         PathIn<C>("pattern", [](C& c) -> std::string& { return c.pattern; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; })},
         [](C& c, CalibrateStageOptions& o) {
           RunCalibrateStage(c.video, c.images, c.pattern, o, c.out);
           // The report as the stage writes it (parameters, sigmas, RMS, every view).

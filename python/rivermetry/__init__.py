@@ -9,7 +9,6 @@ Ctrl-C. Errors are ``InputError`` (a ``ValueError``: the message names the file,
 ``ProcessingError`` (a ``RuntimeError``). See docs/python.md.
 """
 from ._rivermetry import *  # noqa: F401,F403
-from ._rivermetry import __doc__ as _native_doc  # noqa: F401
 from . import _frames  # noqa: F401,E402  (to_pandas() on the data types; pandas imported lazily)
 from ._frames import (cloud_to_pandas, gcps_to_pandas, observations_to_pandas,  # noqa: F401,E402
                       profile_to_pandas, stations_to_pandas, table_to_pandas, tracks_to_pandas)

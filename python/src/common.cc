@@ -188,6 +188,7 @@ py::list TableRows(const OptionTable& table) {
     r["key"] = f.key;
     r["type"] = PythonTypeName(f);
     r["default"] = KeywordDefault(f);
+    r["cli_default"] = f.ValueString();  // as the CLI shows it
     r["help"] = f.help;
     if (const auto* c = std::get_if<OptionChoice>(&f.value)) r["choices"] = c->names;
     r["inverted"] = f.flag_sets_false;
@@ -207,7 +208,7 @@ std::vector<CliFlag> CliFlagsOf(const std::string& command) {
       std::vector<CliFlag> flags;
       for (const CLI::Option* o : sub->get_options()) {
         if (o->get_name() == "--help") continue;
-        flags.push_back({o->get_name(), o->get_lnames(), o->get_description(), o->get_required()});
+        flags.push_back({o->get_name(), o->get_lnames(), o->get_description(), o->get_required(), o->get_default_str()});
       }
       return flags;
     }
@@ -304,6 +305,7 @@ void BindOptions(py::module_& m) {
           d["positional"] = f.longs.empty();
           d["description"] = f.description;
           d["required"] = f.required;
+          d["default"] = f.default_str;
           l.append(d);
         }
         return l;

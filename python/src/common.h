@@ -45,6 +45,7 @@ struct CliFlag {
   std::vector<std::string> longs;  // long names without dashes ("gcp-pixels", and "no-x" twins)
   std::string description;
   bool required = false;
+  std::string default_str;         // the default the parser shows in --help ("" for flags without a value)
 };
 // The flags of `rivermetry <command>` (InputError for an unknown command).
 std::vector<CliFlag> CliFlagsOf(const std::string& command);

@@ -42,18 +42,33 @@ def test_simulate_and_run_take_the_cli_flags(function, command):
     assert params - flags == {"progress"}
 
 
-def test_option_defaults_are_the_cli_defaults():
-    # The CLI shows each option's default from the same bound instance; compare one value of each kind.
-    opts = {r["keyword"]: r for r in rm.options("ptv")}
-    assert opts["template_size"]["type"] == "int" if "template_size" in opts else True
-    for stage in ("sfm", "ptv", "lspiv", "stiv", "discharge", "refraction", "surface", "section", "water-level"):
-        for r in rm.options(stage):
-            d = r["default"]
-            assert r["type"] in ("bool", "int", "float", "str", "list[float]", "list[int]"), r
-            if r["type"] == "float":
-                assert isinstance(d, float)
+@pytest.mark.parametrize("function,command", _api_table.STAGES)
+def test_option_defaults_are_the_cli_defaults(function, command):
+    """Each option keyword's default is the one its CLI flag shows (both read the same bound instance), and the
+    Python value has the option's type."""
+    shown = {}
+    for o in rm.cli_flags(command):
+        for n in o["long"]:
+            shown[n] = o["default"]
+    checked = 0
+    for r in rm.options(command):
+        flag = r["flag"].lstrip("-")
+        assert flag in shown, flag
+        d = r["default"]
+        if r["type"] == "bool":
+            assert isinstance(d, bool), r
+            continue
+        assert shown[flag] == r["cli_default"], (flag, shown[flag], r["cli_default"])
+        checked += 1
+        if r["type"] == "float":
+            assert isinstance(d, float) and (math.isnan(d) or repr(d) == r["cli_default"] or float(r["cli_default"]) == d), r
+        elif r["type"] == "int":
+            assert isinstance(d, int) and str(d) == r["cli_default"], r
+        elif r["type"] == "str":
+            assert d == r["cli_default"], r
             if "choices" in r:
                 assert d in r["choices"], r
+    assert checked > 0
 
 
 def test_the_docs_table_is_the_generated_one(source_dir):

@@ -127,8 +127,19 @@ def test_ctrl_c_stops_a_long_call(tmp):
 
 
 def colmap_children(marker):
-    p = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True)
-    return [l for l in p.stdout.split() if l.strip()]
+    """Processes whose command line mentions `marker` (read from /proc: no procps needed)."""
+    found = []
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            with open("/proc/%s/cmdline" % pid, "rb") as f:
+                cmd = f.read().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if marker in cmd:
+            found.append((pid, cmd))
+    return found
 
 
 def test_ctrl_c_kills_colmap(tmp, survey):

@@ -43,9 +43,7 @@ void SetupDischarge(CLI::App* sub) {
   sub->callback([a, flags]() {
     discharge::DischargeOptions o = a->options;
     if (!a->config.empty()) {
-      const YAML::Node root = LoadYamlFile(a->config);
-      YamlReader y(root, a->config);
-      o = discharge::DischargeOptionsFromYaml(y.Has("discharge") ? y.Child("discharge") : y);
+      o = discharge::ReadDischargeConfigFile(a->config);
       OptionTable t;
       discharge::DescribeOptions(t.Root(), o);
       flags->ApplyGiven(t);

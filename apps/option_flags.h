@@ -31,17 +31,27 @@ class OptionFlags {
   std::map<std::string, CLI::Option*> options_;
 };
 
+// Reads a --config YAML over `options`: the file's `block:` mapping when it has one, else the whole file (keys as
+// the project file's block; unknown keys and bad values are InputErrors naming the file and line). The CLI's
+// --config and the Python functions' config= both read it so.
+template <typename T>
+void ReadConfigFile(const std::string& config_yaml, const std::string& block, T* options) {
+  OptionTable t;
+  DescribeOptions(t.Root(), *options);
+  const YAML::Node root = LoadYamlFile(config_yaml);
+  const bool nested = root.IsMap() && root[block];
+  t.ReadYaml(nested ? root[block] : root, config_yaml, nested ? block : "");
+}
+
 // The options a subcommand runs with when it has a --config YAML: `options` (what the flags wrote, defaults
 // where none was given) with the YAML's keys read over it (the file's `block:` mapping when it has one, else
 // the whole file), then the flags given read over that: defaults < config file < command line.
 template <typename T>
 T WithConfigFile(T options, const OptionFlags& flags, const std::string& config_yaml, const std::string& block) {
   if (config_yaml.empty()) return options;
+  ReadConfigFile(config_yaml, block, &options);
   OptionTable t;
   DescribeOptions(t.Root(), options);
-  const YAML::Node root = LoadYamlFile(config_yaml);
-  const bool nested = root.IsMap() && root[block];
-  t.ReadYaml(nested ? root[block] : root, config_yaml, nested ? block : "");
   flags.ApplyGiven(t);
   return options;
 }

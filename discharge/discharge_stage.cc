@@ -162,6 +162,12 @@ SectionsSummary RunDischargeStageSections(const std::vector<std::string>& profil
   return sum;
 }
 
+DischargeOptions ReadDischargeConfigFile(const std::string& path) {
+  const YAML::Node root = LoadYamlFile(path);
+  const YamlReader y(root, path);
+  return DischargeOptionsFromYaml(y.Has("discharge") ? y.Child("discharge") : y);
+}
+
 bool HoldsSeveralSections(const std::vector<std::string>& profile_csvs, const std::string& section_id) {
   if (profile_csvs.empty()) ThrowInput("discharge: no section profile CSV given (--profile)");
   return section_id.empty() && (profile_csvs.size() > 1 || ProfileCsvSectionIds(profile_csvs.front()).size() > 1);

@@ -33,6 +33,8 @@ WaterLevel ReadWaterLevelJson(const std::string& path);
 // Options from a YAML mapping with the keys of DischargeOptions::ToJson() (nested `coefficient:` mapping);
 // absent keys keep their defaults, unknown keys are an InputError.
 DischargeOptions DischargeOptionsFromYaml(const YamlReader& node);
+// A --config YAML file: its `discharge:` mapping when it has one, else the whole file (DischargeOptionsFromYaml).
+DischargeOptions ReadDischargeConfigFile(const std::string& path);
 // Same from JSON (e.g. the pipeline's stage options).
 DischargeOptions DischargeOptionsFromJson(const Json& j, const std::string& what);
 

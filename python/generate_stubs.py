@@ -19,15 +19,12 @@ TYPE_MAP = [
     (r"List\[", "list["), (r"Dict\[", "dict["), (r"Tuple\[", "tuple["),
     (r"Optional\[([^\]]*)\]", r"\1 | None"), (r"\bfunction\b", "typing.Callable[..., typing.Any]"),
     (r"rivermetry\._rivermetry\.", ""),
-    (r"\bkwargs\b", "**kwargs: typing.Any"),
 ]
 
 
 def clean(sig):
     for pattern, repl in TYPE_MAP:
         sig = re.sub(pattern, repl, sig)
-    sig = sig.replace("***kwargs", "**kwargs")
-    sig = sig.replace("**kwargs: typing.Any: dict", "**kwargs: typing.Any")
     # defaults pybind11 prints as reprs of objects: not valid Python in a stub
     sig = re.sub(r"= <[^>]*>", "= ...", sig)
     sig = re.sub(r"= nan\b", "= ...", sig)  # NaN (= unset) has no literal

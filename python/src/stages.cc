@@ -236,16 +236,10 @@ void DefStage(py::module_& m, const std::string& name, const std::string& comman
       doc.c_str());
 }
 
-// A --config YAML as WithConfigFile reads it (apps/option_flags.h): the file's `block:` mapping, else the file.
+// config=: the --config reader of the subcommands (apps/option_flags.h), for the stages that use it.
 template <typename Options>
 std::function<void(const std::string&, Options*)> ConfigBlock(const std::string& block) {
-  return [block](const std::string& path, Options* o) {
-    OptionTable t;
-    DescribeOptions(t.Root(), *o);
-    const YAML::Node root = LoadYamlFile(path);
-    const bool nested = root.IsMap() && root[block];
-    t.ReadYaml(nested ? root[block] : root, path, nested ? block : "");
-  };
+  return [block](const std::string& path, Options* o) { ReadConfigFile(path, block, o); };
 }
 
 struct SfmCall {
@@ -504,12 +498,7 @@ void BindStages(py::module_& m) {
           s.report = s.discharge->ToJson();
           return s;
         },
-        [](const std::string& path, discharge::DischargeOptions* o) {
-          // As `rivermetry discharge --config`: the discharge reader (a `discharge:` block or the whole file).
-          const YAML::Node root = LoadYamlFile(path);
-          YamlReader y(root, path);
-          *o = discharge::DischargeOptionsFromYaml(y.Has("discharge") ? y.Child("discharge") : y);
-        });
+        [](const std::string& path, discharge::DischargeOptions* o) { *o = discharge::ReadDischargeConfigFile(path); });
   }
   {
     using C = CalibrateCall;

@@ -3,28 +3,17 @@ bindings' Camera.unproject, 2x2 supersampled): the same camera file as `rivermet
 and the true intrinsics recovered."""
 import filecmp
 import math
-import struct
 import subprocess
-import zlib
 
 import numpy as np
 import pytest
 
 import rivermetry as rm
+from pngs import write_png
 
 SQUARE = 0.025           # m
 COLS, ROWS = 10, 7       # squares; inner corners 9 x 6
 TRUE = dict(width=640, height=480, fx=600.0, fy=600.0, cx=322.0, cy=236.0, k1=-0.12, k2=0.03)
-
-
-def write_png(path, grey):
-    h, w = grey.shape
-
-    def chunk(kind, data):
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-    raw = b"".join(b"\x00" + grey[y].astype(np.uint8).tobytes() for y in range(h))
-    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0)) +
-                     chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
 
 
 def look_at(center, target, up=(0.0, 1.0, 0.0)):

@@ -6,9 +6,11 @@ import subprocess
 import threading
 import time
 
+import numpy as np
 import pytest
 
 import rivermetry as rm
+from pngs import write_png
 
 
 def test_exception_hierarchy():
@@ -66,21 +68,10 @@ def test_bad_config_file_names_file_and_line(tmp):
         rm.refraction(cloud=tmp / "c.ply", out=tmp / "o", config=cfg)
 
 
-def grey_png(w, h):
-    import struct
-    import zlib
-
-    def chunk(kind, data):
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
-    raw = b"".join(b"\x00" + bytes((x * 4 + y) % 256 for x in range(w)) for y in range(h))
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0)) +
-            chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-
-
 def test_processing_error_when_colmap_fails(tmp, cli):
     (tmp / "photos").mkdir()
     for name in ("a.png", "b.png"):
-        (tmp / "photos" / name).write_bytes(grey_png(64, 48))
+        write_png(tmp / "photos" / name, np.add.outer(np.arange(48), 4 * np.arange(64)) % 256)
     (tmp / "gcps.csv").write_text("id,X,Y,Z\n1,0,0,0\n2,10,0,0\n3,0,10,0\n")
     (tmp / "obs.csv").write_text("image,id,x,y\na.png,1,10,10\na.png,2,40,10\nb.png,3,10,40\n")
     refs = ["--gcps", tmp / "gcps.csv", "--gcp-observations", tmp / "obs.csv"]

@@ -47,6 +47,9 @@ find_package(MPI COMPONENTS C)   # must precede PCL (VTK's config refers to MPI:
 find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search filters surface)
 find_package(CGAL REQUIRED)
 find_package(GDAL REQUIRED)
+find_package(PkgConfig REQUIRED)
+# FFmpeg's demuxer library: the container metadata of a video (its creation time; velocimetry/video_metadata.h).
+pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavutil)
 if(RIVERMETRY_PYTHON)
   # The system interpreter, whose dist-packages hold Debian's numpy and pytest (not a pyenv or venv one first
   # on PATH), unless one is named with -DPython_EXECUTABLE.

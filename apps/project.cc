@@ -54,18 +54,54 @@ std::vector<std::string> Project::InputFiles() const {
   return v;
 }
 
-Project ReadProject(const std::string& path) {
+std::string ResolveProjectPath(const std::string& base_dir, const std::string& rel, const std::string& where,
+                               const std::string& key, bool must_exist) {
+  if (rel.empty()) return "";
+  const std::string full = fs::path(rel).is_absolute() ? rel : (fs::path(base_dir) / rel).lexically_normal().string();
+  if (must_exist && !FileExists(full)) ThrowInput("{}: {} = '{}': no such file or folder ({})", where, key, rel, full);
+  return full;
+}
+
+ProjectVideo ReadVideoSettings(const YamlReader& v, const std::string& where, const std::string& key,
+                               const std::string& base_dir) {
+  auto resolve = [&](const std::string& field) {
+    return ResolveProjectPath(base_dir, v.Optional<std::string>(field, ""), where, key + "." + field, true);
+  };
+  ProjectVideo pv;
+  pv.intrinsics = v.Optional<std::string>("intrinsics", "given");
+  if (pv.intrinsics != "given" && pv.intrinsics != "estimate")
+    ThrowInput("{}: {}.intrinsics = '{}' (expected given or estimate)", where, key, pv.intrinsics);
+  if (pv.intrinsics == "given" && !v.Has("camera"))
+    ThrowInput("{}: {}.camera is required (the video camera's intrinsics; or intrinsics: estimate)", where, key);
+  pv.camera = resolve("camera");
+  pv.gcp_observations = resolve("gcp_observations");
+  pv.pose = resolve("pose");
+  pv.moving = v.Optional<bool>("moving", false);
+  pv.method = v.Optional<std::string>("method", "ptv");
+  if (pv.method != "ptv" && pv.method != "lspiv" && pv.method != "stiv")
+    ThrowInput("{}: {}.method = '{}' (expected ptv, lspiv or stiv)", where, key, pv.method);
+  if (pv.gcp_observations.empty() && pv.pose.empty())
+    ThrowInput("{}: {} needs gcp_observations (for the resection) or a pose", where, key);
+  if (pv.intrinsics == "estimate" && (pv.gcp_observations.empty() || !pv.pose.empty()))
+    ThrowInput("{}: {}.intrinsics = estimate needs gcp_observations (GCPs at the water level give the focal and the "
+               "pose) and no pose",
+               where, key);
+  return pv;
+}
+
+Project ReadProject(const std::string& path) { return ReadProjectNode(LoadYamlFile(path), path, "", true); }
+
+Project ReadProjectNode(const YAML::Node& node, const std::string& path, const std::string& block_key, bool need_videos) {
   Project p;
   p.file = path;
   p.base_dir = fs::absolute(path).parent_path().string();
-  const YamlReader root(LoadYamlFile(path), path);
+  // Messages name the file, and the block when the project is one block of a larger file.
+  const std::string where = block_key.empty() ? path : fmt::format("{} (block '{}')", path, block_key);
+  const YamlReader root(node, path, block_key);
   root.RejectUnknownKeys({"project", "inputs", "sfm", "refraction", "surface", "water_level", "sections", "ptv",
                           "lspiv", "stiv", "discharge"});
-  auto resolve = [&](const std::string& rel, const std::string& key, bool must_exist) -> std::string {
-    if (rel.empty()) return "";
-    const std::string full = fs::path(rel).is_absolute() ? rel : (fs::path(p.base_dir) / rel).lexically_normal().string();
-    if (must_exist && !FileExists(full)) ThrowInput("{}: {} = '{}': no such file or folder ({})", path, key, rel, full);
-    return full;
+  auto resolve = [&](const std::string& rel, const std::string& key, bool must_exist) {
+    return ResolveProjectPath(p.base_dir, rel, where, key, must_exist);
   };
   const YamlReader pr = root.Child("project");
   pr.RejectUnknownKeys({"name", "crs", "output_dir"});
@@ -85,51 +121,33 @@ Project ReadProject(const std::string& path) {
       resolve(in.Optional<std::string>("waterline_observations", ""), "inputs.waterline_observations", true);
   if (in.Has("water_level_m")) p.water_level_m = in.Required<double>("water_level_m");
   p.water_level_std_m = in.Optional<double>("water_level_std_m", p.water_level_std_m);
-  if (!(p.water_level_std_m > 0)) ThrowInput("{}: inputs.water_level_std_m = {} must be positive", path, p.water_level_std_m);
+  if (!(p.water_level_std_m > 0)) ThrowInput("{}: inputs.water_level_std_m = {} must be positive", where, p.water_level_std_m);
   p.sections = resolve(in.Optional<std::string>("sections", ""), "inputs.sections", true);
-  if (p.photos.empty()) ThrowInput("{}: inputs.photos is required (the folder of survey photos)", path);
+  if (p.photos.empty()) ThrowInput("{}: inputs.photos is required (the folder of survey photos)", where);
   if (p.gcps.empty() && p.gnss.empty())
-    ThrowInput("{}: inputs.gcps or inputs.gnss is required to georeference the survey", path);
+    ThrowInput("{}: inputs.gcps or inputs.gnss is required to georeference the survey", where);
   if (!p.gcps.empty() && p.gcp_observations.empty())
-    ThrowInput("{}: inputs.gcps is given but inputs.gcp_observations (image,id,x,y) is missing", path);
+    ThrowInput("{}: inputs.gcps is given but inputs.gcp_observations (image,id,x,y) is missing", where);
   if (p.waterline_observations.empty() && !p.water_level_m)
-    ThrowInput("{}: give inputs.waterline_observations or a known inputs.water_level_m", path);
-  if (p.sections.empty()) ThrowInput("{}: inputs.sections (GeoJSON LineStrings or CSV) is required", path);
+    ThrowInput("{}: give inputs.waterline_observations or a known inputs.water_level_m", where);
+  if (p.sections.empty()) ThrowInput("{}: inputs.sections (GeoJSON LineStrings or CSV) is required", where);
   if (in.Has("videos")) {
     const YAML::Node vs = in.node()["videos"];
-    if (!vs.IsSequence()) ThrowInput("{}: inputs.videos must be a list", path);
+    if (!vs.IsSequence()) ThrowInput("{}: inputs.videos must be a list", where);
     for (size_t i = 0; i < vs.size(); ++i) {
       const YamlReader v(vs[i], path, fmt::format("inputs.videos[{}]", i));
       v.RejectUnknownKeys({"name", "file", "camera", "gcp_observations", "pose", "moving", "method",
                           "intrinsics"});
-      ProjectVideo pv;
+      ProjectVideo pv = ReadVideoSettings(v, where, fmt::format("inputs.videos[{}]", i), p.base_dir);
       pv.name = v.Optional<std::string>("name", fmt::format("video{}", i + 1));
-      pv.file = resolve(v.Required<std::string>("file"), fmt::format("inputs.videos[{}].file", i), true);
-      pv.intrinsics = v.Optional<std::string>("intrinsics", "given");
-      if (pv.intrinsics != "given" && pv.intrinsics != "estimate")
-        ThrowInput("{}: inputs.videos[{}].intrinsics = '{}' (expected given or estimate)", path, i, pv.intrinsics);
-      pv.camera = pv.intrinsics == "estimate"
-                      ? resolve(v.Optional<std::string>("camera", ""), fmt::format("inputs.videos[{}].camera", i), true)
-                      : resolve(v.Required<std::string>("camera"), fmt::format("inputs.videos[{}].camera", i), true);
-      pv.gcp_observations =
-          resolve(v.Optional<std::string>("gcp_observations", ""), fmt::format("inputs.videos[{}].gcp_observations", i), true);
-      pv.pose = resolve(v.Optional<std::string>("pose", ""), fmt::format("inputs.videos[{}].pose", i), true);
-      pv.moving = v.Optional<bool>("moving", false);
-      pv.method = v.Optional<std::string>("method", "ptv");
-      if (pv.method != "ptv" && pv.method != "lspiv" && pv.method != "stiv")
-        ThrowInput("{}: inputs.videos[{}].method = '{}' (expected ptv, lspiv or stiv)", path, i, pv.method);
-      if (pv.gcp_observations.empty() && pv.pose.empty())
-        ThrowInput("{}: inputs.videos[{}] needs gcp_observations (for the resection) or a pose", path, i);
-      if (pv.intrinsics == "estimate" && (pv.gcp_observations.empty() || !pv.pose.empty()))
-        ThrowInput("{}: inputs.videos[{}].intrinsics = estimate needs gcp_observations (GCPs at the water level give "
-                   "the focal and the pose) and no pose",
-                   path, i);
+      pv.file = ResolveProjectPath(p.base_dir, v.Required<std::string>("file"), where,
+                                   fmt::format("inputs.videos[{}].file", i), true);
       for (const auto& o : p.videos)
-        if (o.name == pv.name) ThrowInput("{}: two videos are named '{}'", path, pv.name);
+        if (o.name == pv.name) ThrowInput("{}: two videos are named '{}'", where, pv.name);
       p.videos.push_back(pv);
     }
   }
-  if (p.videos.empty()) ThrowInput("{}: inputs.videos is empty: discharge needs at least one river video", path);
+  if (need_videos && p.videos.empty()) ThrowInput("{}: inputs.videos is empty: discharge needs at least one river video", where);
   // Absent blocks become empty nodes (yaml-cpp's operator[] on a missing key gives an invalid node).
   auto block = [&](const char* key) { return root.Has(key) ? YAML::Clone(root.node()[key]) : YAML::Node(); };
   p.sfm = block("sfm");

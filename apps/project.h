@@ -50,6 +50,19 @@ struct Project {
 
 // Throws InputError naming the file, line and key for every problem (missing files included).
 Project ReadProject(const std::string& path);
+// The same from a parsed YAML mapping: `path` is the file it came from (relative paths are resolved against its
+// folder), `block` the key it stands under in that file ("" for a whole project file; messages then name it), and
+// `need_videos` whether an empty inputs.videos is an error (a station's survey block has no videos of its own).
+Project ReadProjectNode(const YAML::Node& node, const std::string& path, const std::string& block, bool need_videos);
+
+// `rel` against the project file's folder (absolute paths as they are; "" stays ""); InputError "<where>: <key> =
+// '<rel>': no such file or folder" when it must exist and does not.
+std::string ResolveProjectPath(const std::string& base_dir, const std::string& rel, const std::string& where,
+                               const std::string& key, bool must_exist);
+// A video's settings from its entry `v` (camera, gcp_observations, pose, moving, method, intrinsics; not name and
+// file), checked as the project file checks them; `key` names the entry in messages (e.g. "inputs.videos[2]").
+ProjectVideo ReadVideoSettings(const YamlReader& v, const std::string& where, const std::string& key,
+                               const std::string& base_dir);
 
 // Options block as JSON (for stage keys and options.json).
 Json YamlToJson(const YAML::Node& node);

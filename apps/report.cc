@@ -80,6 +80,12 @@ std::string Report::RenderHtml() const {
       }
       h += "</table>\n";
     }
+    if (!s.links.empty()) {
+      h += "<ul class=\"links\">\n";
+      for (const auto& [text, href] : s.links)
+        h += "<li><a href=\"" + XmlEscape(href) + "\">" + XmlEscape(text) + "</a></li>\n";
+      h += "</ul>\n";
+    }
     for (const auto& f : s.figures) h += Figure(f);
     if (!s.preformatted.empty()) h += "<pre>" + XmlEscape(s.preformatted) + "</pre>\n";
     h += "</section>\n";

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/config.h"
@@ -26,6 +27,7 @@ struct ReportSection {
   std::vector<ReportTable> tables;
   std::vector<ReportFigure> figures;    // missing files are listed as missing, never silently dropped
   std::string preformatted;             // e.g. options JSON
+  std::vector<std::pair<std::string, std::string>> links;  // (text, href relative to the report), listed after the tables
 };
 
 struct Report {

@@ -95,17 +95,9 @@ void ValidateProjectOptions(const Project& p) {
   discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
 }
 
-RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
-  ValidateProjectOptions(p);
-  EnsureDirectory(p.output_dir);
-  Pipeline pipe(p.output_dir);
+void AddSurveyStages(Pipeline& pipe, const Project& p, const std::vector<ProfileLine>& lines) {
   const std::string sfm_dir = pipe.StageDir("sfm"), wl_dir = pipe.StageDir("water_level"),
-                    refr_dir = pipe.StageDir("refraction"), surf_dir = pipe.StageDir("surface"),
-                    sec_dir = pipe.StageDir("sections"), vel_dir = pipe.StageDir("velocimetry"),
-                    dis_dir = pipe.StageDir("discharge");
-  const std::vector<ProfileLine> lines = ReadSectionLines(p.sections);
-  if (lines.empty()) ThrowInput("{}: no section lines", p.sections);
-
+                    refr_dir = pipe.StageDir("refraction"), surf_dir = pipe.StageDir("surface");
   // ---- sfm
   {
     std::vector<std::string> inputs;
@@ -186,6 +178,10 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    RunSectionStage(in, StageOptionsOf<SectionStageOptions>(p, p.sections_options, "sections"), ctx.dir);
                    ctx.summary = LoadJsonFile(JoinPath(ctx.dir, "sections.json"));
                  }});
+}
+
+void AddVelocimetryStage(Pipeline& pipe, const Project& p, const std::vector<ProfileLine>& lines,
+                         const ChainDirs& dirs) {
   // ---- velocimetry (each video with its method: ptv, lspiv or stiv)
   {
     std::vector<std::string> inputs;
@@ -205,10 +201,15 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
     // STIV without lines of its own lays them on the sections' wetted parts: the velocimetry stage then needs the
     // sections stage's profiles.
     const bool stiv_on_sections = AnyVideoOf(p, "stiv") && !StivBlockGivesLines(StivStageOptionsOf(p));
-    std::vector<std::string> depends = {"surface", "water_level"};
-    if (stiv_on_sections) depends.push_back("sections");
+    std::vector<std::string> depends = {"water_level"};
+    if (dirs.survey_key.is_null()) {
+      depends.push_back("surface");
+      if (stiv_on_sections) depends.push_back("sections");
+    } else {
+      options["survey"] = dirs.survey_key;
+    }
     pipe.AddStage({"velocimetry", depends, inputs, options,
-                   [&p, &lines, surf_dir, wl_dir, sec_dir, stiv_on_sections](StageContext& ctx) {
+                   [&p, &lines, dirs, stiv_on_sections](StageContext& ctx) {
                      const PtvStageOptions o = PtvStageOptionsOf(p);
                      const LspivStageOptions lo = StageOptionsOf<LspivStageOptions>(p, p.lspiv, "lspiv");
                      const StivStageOptions so = StivStageOptionsOf(p);
@@ -216,13 +217,13 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                      // when the sections stage made one, else its line.
                      std::vector<StivSection> stiv_sections;
                      if (stiv_on_sections) {
-                       const Json sj = LoadJsonFile(JoinPath(sec_dir, "sections.json"));
+                       const Json sj = LoadJsonFile(JoinPath(dirs.sections, "sections.json"));
                        for (const auto& l : lines) {
                          StivSection s;
                          s.name = l.name;
                          for (const auto& js : sj.value("sections", Json::array()))
                            if (js.value("name", "") == l.name && js.contains("profile_csv"))
-                             s.profile_csv = JoinPath(sec_dir, js["profile_csv"].get<std::string>());
+                             s.profile_csv = JoinPath(dirs.sections, js["profile_csv"].get<std::string>());
                          if (s.profile_csv.empty())
                            s.line = {l.start_in_world.x(), l.start_in_world.y(), l.end_in_world.x(),
                                      l.end_in_world.y()};
@@ -244,8 +245,8 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                          in.gcps_csv = p.gcps;
                          in.gcp_pixels_csv = v.gcp_observations;
                        }
-                       in.mesh_ply = JoinPath(surf_dir, "mesh.ply");
-                       in.water_level_json = JoinPath(wl_dir, "water_level.json");
+                       in.mesh_ply = JoinPath(dirs.surface, "mesh.ply");
+                       in.water_level_json = JoinPath(dirs.water_level, "water_level.json");
                        in.moving_camera = v.moving;
                        in.crs = p.crs;
                        const std::string d = JoinPath(ctx.dir, v.name);
@@ -264,18 +265,26 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                      MergeVelocityFiles(velocity_files, JoinPath(ctx.dir, "velocities_all.csv"));
                    }});
   }
+}
+
+void AddDischargeStage(Pipeline& pipe, const Project& p, const std::vector<ProfileLine>& lines, const ChainDirs& dirs) {
   // ---- discharge: every section with a profile, through the discharge stage's multi-section call
   // (discharge/<section>/ and discharge_summary.json / .csv)
-  pipe.AddStage({"discharge", {"sections", "velocimetry", "water_level"}, {}, YamlToJson(p.discharge),
-                 [&p, &lines, sec_dir, vel_dir, wl_dir](StageContext& ctx) {
+  std::vector<std::string> depends = {"velocimetry", "water_level"};
+  Json options = YamlToJson(p.discharge);
+  if (dirs.survey_key.is_null())
+    depends.insert(depends.begin(), "sections");
+  else
+    options = {{"discharge", options}, {"survey", dirs.survey_key}};
+  pipe.AddStage({"discharge", depends, {}, options, [&p, &lines, dirs](StageContext& ctx) {
                    const auto o = discharge::DischargeOptionsFromYaml(Block(p, p.discharge, "discharge"));
-                   const Json sections = LoadJsonFile(JoinPath(sec_dir, "sections.json"));
+                   const Json sections = LoadJsonFile(JoinPath(dirs.sections, "sections.json"));
                    std::vector<std::string> profiles, names;
                    for (const auto& l : lines) {
                      std::string profile_csv;
                      for (const auto& js : sections.value("sections", Json::array()))
                        if (js.value("name", "") == l.name && js.contains("profile_csv"))
-                         profile_csv = JoinPath(sec_dir, js["profile_csv"].get<std::string>());
+                         profile_csv = JoinPath(dirs.sections, js["profile_csv"].get<std::string>());
                      if (profile_csv.empty()) {
                        LogWarning("discharge[{}]: the sections stage produced no profile (see sections/sections.json); "
                                   "no discharge for this section", l.name);
@@ -288,8 +297,8 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    if (profiles.empty())
                      ThrowProcessing("discharge: the sections stage produced no profile (see sections/sections.json)");
                    discharge::DischargeStageInputs in;
-                   in.tracks_csv = JoinPath(vel_dir, "velocities_all.csv");
-                   in.water_level_json = JoinPath(wl_dir, "water_level.json");
+                   in.tracks_csv = JoinPath(dirs.velocimetry, "velocities_all.csv");
+                   in.water_level_json = JoinPath(dirs.water_level, "water_level.json");
                    discharge::SectionsSummary s;
                    try {
                      s = discharge::RunDischargeStageSections(profiles, in, o, ctx.dir, names);
@@ -305,6 +314,33 @@ RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
                    for (const auto& [name, err] : s.failed) ctx.summary["sections"][name] = {{"error", err}};
                    ctx.summary["across_sections"] = s.ToJson();
                  }});
+}
+
+ChainDirs ChainDirs::Of(const Pipeline& pipe) {
+  ChainDirs d;
+  d.water_level = pipe.StageDir("water_level");
+  d.surface = pipe.StageDir("surface");
+  d.sections = pipe.StageDir("sections");
+  d.velocimetry = pipe.StageDir("velocimetry");
+  d.discharge = pipe.StageDir("discharge");
+  return d;
+}
+
+std::vector<ProfileLine> ProjectSectionLines(const Project& p) {
+  std::vector<ProfileLine> lines = ReadSectionLines(p.sections);
+  if (lines.empty()) ThrowInput("{}: no section lines", p.sections);
+  return lines;
+}
+
+RunResult RunProject(const Project& p, const PipelineRunOptions& run_options) {
+  ValidateProjectOptions(p);
+  EnsureDirectory(p.output_dir);
+  Pipeline pipe(p.output_dir);
+  const std::vector<ProfileLine> lines = ProjectSectionLines(p);
+  AddSurveyStages(pipe, p, lines);
+  const ChainDirs dirs = ChainDirs::Of(pipe);
+  AddVelocimetryStage(pipe, p, lines, dirs);
+  AddDischargeStage(pipe, p, lines, dirs);
   RunResult result;
   result.stages = pipe.Run(run_options);
   // ---- summary + report (always rebuilt: cheap, and it reflects every stage)

@@ -17,6 +17,7 @@
 
 #include "apps/pipeline.h"
 #include "apps/project.h"
+#include "bathymetry/section.h"
 #include "core/config.h"
 
 namespace rivermetry {
@@ -29,6 +30,25 @@ struct RunResult {
 };
 
 RunResult RunProject(const Project& project, const PipelineRunOptions& options);
+
+// The chain's stages, also for `rivermetry batch` (apps/batch.h), whose survey stages and per-video stages live in
+// different pipelines (folders). The folders the velocimetry and discharge stages read from: in `run` every one is a
+// stage of the same pipeline; in a batch's video pipeline, surface and sections are the survey pipeline's, and
+// `survey_key` (the survey stages' keys) then takes the place of the dependency on them in the stage keys.
+struct ChainDirs {
+  std::string water_level, surface, sections, velocimetry, discharge;
+  Json survey_key;  // null: surface and sections are stages of the same pipeline
+  static ChainDirs Of(const Pipeline& pipe);
+};
+// The project's section lines (InputError when the file holds none).
+std::vector<ProfileLine> ProjectSectionLines(const Project& p);
+// sfm, water_level, refraction, surface, sections (see above), into `pipe`'s folders. `p` and `lines` must outlive
+// the pipeline's Run.
+void AddSurveyStages(Pipeline& pipe, const Project& p, const std::vector<ProfileLine>& lines);
+// velocimetry: every video of `p` with its method (velocimetry/<video>/, velocities_all.csv).
+void AddVelocimetryStage(Pipeline& pipe, const Project& p, const std::vector<ProfileLine>& lines, const ChainDirs& dirs);
+// discharge: every section with a profile (discharge/<section>/, discharge_summary.json).
+void AddDischargeStage(Pipeline& pipe, const Project& p, const std::vector<ProfileLine>& lines, const ChainDirs& dirs);
 
 // Parses every stage's option block with the stage's own reader (unknown keys, wrong types and invalid
 // values are InputErrors naming the project file and key) without running anything.

@@ -2,4 +2,4 @@
 # (tests/CMakeLists.txt).
 rivermetry_add_module(NAME rivermetry_velocimetry DIR velocimetry
   PUBLIC_DEPS rivermetry_core
-  PRIVATE_DEPS rivermetry_bathymetry Ceres::ceres)
+  PRIVATE_DEPS rivermetry_bathymetry Ceres::ceres PkgConfig::LIBAV)

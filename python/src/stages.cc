@@ -16,11 +16,13 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include "apps/batch.h"
 #include "apps/project.h"
 #include "apps/run_project.h"
 #include "apps/option_flags.h"
 #include "apps/video_input_flags.h"
 #include "bathymetry/stages.h"
+#include "core/file_util.h"
 #include "core/geodesy.h"
 #include "discharge/discharge_stage.h"
 #include "python/src/common.h"
@@ -584,6 +586,67 @@ void BindStages(py::module_& m) {
       "(their cache key is their inputs and options); `only` re-runs just those stages (sfm, water_level,\n"
       "refraction, surface, sections, velocimetry, discharge), `force` re-runs them even when unchanged. The report\n"
       "holds report/summary.json's content, the HTML report's path and each stage's outcome.");
+  m.def(
+      "batch",
+      [](const fs::path& station, const std::string& step, const std::string& video, bool list_videos, bool force,
+         bool retry_failed, const std::string& engine, int cores, const std::string& profile, int jobs,
+         const py::object& progress) {
+        const Station s = ReadStation(station.string());
+        Json report;
+        if (list_videos) {
+          Json names = Json::array();
+          for (const auto& v : s.videos) names.push_back(v.name);
+          return ToPython("batch", StageOutput{s.output_dir, Json{{"videos", names}}, {}, {}});
+        }
+        if (step != "all" && step != "survey" && step != "video" && step != "collect")
+          ThrowInput("rivermetry.batch: step = '{}' (expected all, survey, video or collect)", step);
+        if (engine != "local" && engine != "snakemake")
+          ThrowInput("rivermetry.batch: engine = '{}' (expected local or snakemake)", engine);
+        if (step == "video" && video.empty()) ThrowInput("rivermetry.batch: step = 'video' needs video = NAME");
+        if (step != "video" && !video.empty()) ThrowInput("rivermetry.batch: video is for step = 'video'");
+        BatchOptions o;
+        o.force = force;
+        o.retry_failed = retry_failed;
+        auto to_json = [](const BatchResult& r) {
+          Json videos = Json::array();
+          for (const auto& v : r.videos) videos.push_back(v.record);
+          return Json{{"videos", videos},         {"ok", r.ok},
+                      {"failed", r.failed},       {"ran", r.ran},
+                      {"rating", r.rating},       {"timeseries_csv", r.timeseries_csv},
+                      {"report_html", r.report_html}};
+        };
+        CallWithProgress(progress, [&]() {
+          if (engine == "snakemake") {
+            if (step != "all") ThrowInput("rivermetry.batch: engine = 'snakemake' runs the whole batch (step = 'all')");
+            SnakemakeEngineOptions e;
+            e.cores = cores;
+            e.profile = profile;
+            e.jobs = jobs;
+            report = to_json(RunSnakemakeEngine(s, o, e));
+          } else if (step == "survey") {
+            RunSurveyStep(s, o);
+            report = LoadJsonFile(JoinPath(s.survey.output_dir, "done.json"));
+          } else if (step == "video") {
+            report = RunVideoStep(s, video, o).record;
+          } else {
+            report = to_json(step == "collect" ? RunCollectStep(s) : RunBatch(s, o));
+          }
+          return 0;
+        });
+        return ToPython("batch", StageOutput{s.output_dir, report, {}, {}});
+      },
+      py::arg("station"), py::kw_only(), py::arg("step") = "all", py::arg("video") = "",
+      py::arg("list_videos") = false, py::arg("force") = false, py::arg("retry_failed") = false,
+      py::arg("engine") = "local", py::arg("cores") = 2, py::arg("profile") = "", py::arg("jobs") = 0,
+      py::arg("progress") = py::none(),
+      "batch(station: str, *, step: str = 'all', video: str = '', list_videos: bool = False, force: bool = False, "
+      "retry_failed: bool = False, engine: str = 'local', cores: int = 2, profile: str = '', jobs: int = 0, "
+      "progress: typing.Callable[[str, int, int], None] | None = None) -> StageResult\n\n"
+      "A monitoring station, as `rivermetry batch` (examples/station.yaml, docs/station.md): the survey once, then\n"
+      "velocimetry and discharge per video (each cached in output_dir/videos/<name>/), then timeseries.csv, the\n"
+      "rating curve and report/station.html. step: all, survey, video (one, by name) or collect; list_videos: the\n"
+      "names only; engine 'snakemake' runs the videos as Snakemake jobs (cores, or a cluster profile and jobs). The\n"
+      "report holds every video's record (status, reason, level, Q, u(Q), 95 % interval ...).");
   m.def(
       "keywords",
       [](const std::string& stage) {

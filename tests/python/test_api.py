@@ -29,7 +29,7 @@ def test_every_cli_flag_is_a_keyword_and_back(function, command):
                                                                         sorted(keywords - (flags - twins)))
 
 
-@pytest.mark.parametrize("function,command", [("simulate", "simulate"), ("run", "run")])
+@pytest.mark.parametrize("function,command", [("simulate", "simulate"), ("run", "run"), ("batch", "batch")])
 def test_simulate_and_run_take_the_cli_flags(function, command):
     first = inspect.getdoc(getattr(rm, function)).splitlines()[0]
     params = set(re.findall(r"(\w+):", first[first.index("(") + 1:first.rindex(")")]))
@@ -88,7 +88,7 @@ def test_help_documents_inputs_options_and_units():
     assert "[--gcp-pixels]" in doc
     assert "m/s" in doc or "px" in doc
     for fn in ("sfm", "water_level", "refraction", "surface", "section", "ptv", "lspiv", "stiv", "discharge",
-               "calibrate", "simulate", "run"):
+               "calibrate", "simulate", "run", "batch"):
         assert len(inspect.getdoc(getattr(rm, fn))) > 200, fn
     for name in ("Camera", "Pose", "PointCloud", "TriangleMesh", "Gcps", "Velocities", "ProfileTable",
                  "DischargeReport", "StageResult"):
@@ -102,7 +102,7 @@ def test_type_stubs_parse_and_name_every_stage():
     functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     classes = {n.name for n in tree.body if isinstance(n, ast.ClassDef)}
     for fn in ("sfm", "water_level", "refraction", "surface", "section", "ptv", "lspiv", "stiv", "discharge",
-               "calibrate", "simulate", "run", "options"):
+               "calibrate", "simulate", "run", "batch", "options"):
         assert fn in functions, fn
     for c in ("Camera", "Pose", "PointCloud", "StageResult", "InputError", "ProcessingError", "DischargeReport"):
         assert c in classes, c

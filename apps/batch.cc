@@ -147,15 +147,17 @@ Json PickSection(const Station& s, const Json& discharge_summary, const std::vec
       }
       continue;
     }
-    if (best.is_null() || d.value("measured_share", 0.0) > best.value("measured_share", 0.0)) {
+    if (best.is_null() ||
+        d.value("measured_share_of_discharge", 0.0) > best.value("measured_share_of_discharge", 0.0)) {
       best = d;
       best_name = name;
     }
   }
   if (best.is_null()) {
     if (s.section != "best") {
-      *reason = secs.contains(s.section) && secs[s.section].contains("error")
-                    ? fmt::format("section {}: {}", s.section, secs[s.section]["error"].dump())
+      const Json err = secs.contains(s.section) ? secs[s.section].value("error", Json()) : Json();
+      *reason = !err.is_null()
+                    ? fmt::format("section {}: {}", s.section, err.is_string() ? err.get<std::string>() : err.dump())
                     : fmt::format("section {} gave no discharge (see discharge/)", s.section);
     } else {
       *reason = "no section gave a discharge (see discharge/)";
@@ -316,8 +318,8 @@ VideoOutcome RunVideoStep(const Station& s, const std::string& name, const Batch
                   {"discharge_m3s", q.value("discharge_m3s", Json())},
                   {"u_discharge_m3s", u.value("standard_uncertainty_m3s", Json())},
                   {"interval_95_m3s", u.value("interval_95_m3s", Json())},
-                  {"measured_share", q.value("measured_share", Json())},
-                  {"vectors_used", q.value("tracks_used", Json())},
+                  {"measured_share", q.value("measured_share_of_discharge", Json())},
+                  {"vectors_used", q.value("tracks", Json::object()).value("used", Json())},
                   {"warnings", q.value("warnings", Json::array())},
                   {"sections_not_used", outside},
                   {"velocimetry", vel},
@@ -384,6 +386,28 @@ void HydrographSvg(const std::vector<Json>& rows, double t0, const std::string& 
   }
   if (!tf.empty()) plot.AddPoints(tf, zf, "#d62728", 4.0, "failed video");
   plot.Save(path, 1000, 450);
+}
+
+// The gauge's levels against time with the levels the videos were given.
+void LevelsSvg(const Station& s, const std::vector<Json>& rows, double t0, const std::string& path) {
+  SvgPlot plot("Water level at the station", fmt::format("time (h from {})", FormatIsoTime(t0)), "level (m)");
+  if (!s.gauge_csv.empty()) {
+    const LevelSeries g = ReadLevelSeries(s.gauge_csv);
+    std::vector<double> t, h;
+    for (const auto& x : g.samples) {
+      t.push_back((x.time_unix_s - t0) / 3600.0);
+      h.push_back(x.level_m);
+    }
+    plot.AddLine(t, h, "#7f7f7f", 1.0, "gauge " + fs::path(s.gauge_csv).filename().string());
+  }
+  std::vector<double> t, h;
+  for (const auto& r : rows)
+    if (r.value("status", "") == "ok" && r.contains("time") && r["time"].is_string()) {
+      t.push_back((ParseIsoTime(r["time"].get<std::string>()).value_or(t0) - t0) / 3600.0);
+      h.push_back(r["level_m"].get<double>());
+    }
+  plot.AddPoints(t, h, "#1f77b4", 3.5, "level of each video");
+  plot.Save(path, 1000, 350);
 }
 
 }  // namespace
@@ -453,6 +477,8 @@ BatchResult RunCollectStep(const Station& s) {
     }
   const std::string hydro = JoinPath(report_dir, "hydrograph.svg");
   HydrographSvg(rows, t0, hydro);
+  const std::string levels_svg = JoinPath(report_dir, "levels.svg");
+  LevelsSvg(s, rows, t0, levels_svg);
   Report rep;
   rep.title = "Station report: " + s.name;
   rep.subtitle = fmt::format("rivermetry {} · station {} · CRS {}", RIVERMETRY_VERSION, s.file,
@@ -464,6 +490,7 @@ BatchResult RunCollectStep(const Station& s) {
                                        s.videos.size(), res.ok, res.failed, g.size()));
   if (!rating_note.empty()) sum.paragraphs.push_back(rating_note);
   sum.figures.push_back({hydro, "Discharge per video with its 95 % interval; failed videos in red on the time axis"});
+  sum.figures.push_back({levels_svg, "Water level: the gauge series and the level each video was given"});
   rep.sections.push_back(sum);
   ReportSection tab;
   tab.title = "Videos";

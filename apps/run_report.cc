@@ -145,9 +145,12 @@ Json BuildRunSummary(const Project& p, const std::vector<StageOutcome>& stages) 
         for (const char* k : {"discharge_m3s", "method", "discharge_mid_section_m3s", "discharge_mean_section_m3s",
                               "uncertainty", "water_level_m", "water_level_std_m", "velocity_coefficient_model",
                               "wetted_area_m2", "top_width_m", "mean_velocity_mps", "mean_surface_velocity_mps",
-                              "measured_share", "measured_stations", "filled_stations", "tracks_used", "sensitivity",
-                              "warnings"})
+                              "measured_stations", "filled_stations", "warnings"})
           if (d.contains(k)) dd[k] = d[k];
+        // discharge.json's names for these (discharge/discharge_output.cc)
+        if (d.contains("measured_share_of_discharge")) dd["measured_share"] = d["measured_share_of_discharge"];
+        if (d.contains("tracks") && d["tracks"].is_object()) dd["tracks_used"] = d["tracks"].value("used", Json());
+        if (d.contains("water_level_sensitivity")) dd["sensitivity"] = d["water_level_sensitivity"];
         e["discharge"] = dd;
         if (d.contains("discharge_m3s") && d["discharge_m3s"].is_number()) qs.push_back(d["discharge_m3s"]);
       }

@@ -1,0 +1,15 @@
+# Snakemake 7.21 profile: Slurm through the generic cluster interface (one sbatch per job, one Snakemake per
+# job, no srun; no need for accounting, sacct or $USER). docs/batch_engines.md.
+cluster: >-
+  mkdir -p logs/slurm &&
+  sbatch --parsable --job-name=smk-{rule} --cpus-per-task={threads} --mem={resources.mem_mb}
+  --time={resources.runtime} --output=logs/slurm/{rule}-%j.out
+cluster-status: slurm_status.py
+cluster-cancel: scancel
+jobs: 8
+max-status-checks-per-second: 2
+latency-wait: 15
+keep-going: true
+rerun-incomplete: true
+rerun-triggers: input
+printshellcmds: true

@@ -90,9 +90,12 @@ rule survey:
         "OMP_NUM_THREADS={threads} {RM} --step survey > {log} 2>&1"
 
 
+# ancient(): a survey marker that is only newer (rewritten or restored, same survey) does not rerun the videos;
+# Snakemake 7.21 compares mtimes whatever --rerun-triggers says (it skips an input whose content checksum it
+# recorded and finds unchanged). A survey that Snakemake itself reruns still reruns every video.
 rule video:
     input:
-        "survey/done.json",
+        ancient("survey/done.json"),
     output:
         "videos/{name}/done.json",
     log:

@@ -76,6 +76,9 @@ def load_station(path):
 
 
 def log(event, step, name=""):
+    if event == "start":  # into the step's own log (stderr): where it ran
+        print(f"rivermetry batch: {step} {name} on {socket.gethostname()} pid {os.getpid()} "
+              f"SLURM_JOB_ID={os.environ.get('SLURM_JOB_ID', '-')}", file=sys.stderr)
     path = os.environ.get("FAKE_RM_LOG")
     if path:
         with open(path, "a") as f:

@@ -178,23 +178,36 @@ def step_collect(out, videos):
 
 
 def engine_snakemake(station, out, cores, cluster):
-    """The command line the C++ `--engine snakemake` should run (see docs/batch_engines.md)."""
+    """The command line the C++ `--engine snakemake` should run (docs/batch_engines.md).
+
+    One `rivermetry batch` per output folder at a time (an flock the kernel drops when the process dies), so a
+    Snakemake lock left behind by a killed run is stale for sure and `--unlock` is safe before every run.
+    """
+    import fcntl
     here = os.path.dirname(os.path.abspath(__file__))
     snakefile = os.environ.get("RIVERMETRY_SNAKEFILE", os.path.join(here, "..", "..", "scripts", "station.smk"))
-    cmd = ["snakemake", "--snakefile", os.path.abspath(snakefile), "--directory", out,
-           "--config", f"station={os.path.abspath(station)}", f"rivermetry={os.path.abspath(sys.argv[0])}",
-           f"output_dir={out}",
-           "--keep-going", "--rerun-incomplete", "--rerun-triggers", "input", "--printshellcmds"]
-    if cluster == "slurm":
-        profile = os.path.join(os.path.dirname(os.path.abspath(snakefile)), "snakemake", "slurm")
-        cmd += ["--profile", profile]
-        if cores:
-            cmd += ["--jobs", str(cores)]
-    else:
-        cmd += ["--cores", str(cores or "all")]
-    print("+ " + " ".join(cmd), file=sys.stderr)
+    snakefile = os.path.abspath(snakefile)
     os.makedirs(out, exist_ok=True)
-    return subprocess.call(cmd)
+    lock = open(os.path.join(out, ".batch.lock"), "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        die(2, f"another `rivermetry batch` works on {out}")
+    base = ["snakemake", "--snakefile", snakefile, "--directory", out,
+            "--config", f"station={os.path.abspath(station)}", f"rivermetry={os.path.abspath(sys.argv[0])}",
+            f"output_dir={out}"]
+    run = ["--keep-going", "--rerun-incomplete", "--rerun-triggers", "input", "--printshellcmds"]
+    if cluster == "slurm":
+        run += ["--profile", os.path.join(os.path.dirname(snakefile), "snakemake", "slurm")]
+        if cores:
+            run += ["--jobs", str(cores)]
+    elif cluster:
+        die(2, f"--cluster {cluster}: only slurm")
+    else:
+        run += ["--cores", str(cores or "all")]
+    subprocess.run(base + ["--unlock"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    print("+ " + " ".join(base + run), file=sys.stderr)
+    return subprocess.call(base + run)
 
 
 def main(argv):

@@ -179,14 +179,15 @@ test_slurm() {
     -a "$(cat "$WORK/hostname.out" 2>/dev/null)" = "$(hostname)"
   check "srun -n1 true" srun -n1 true
   run_profile slurm
-  run_profile slurm-generic
+  run_profile slurm-executor
   (( started )) && "$ROOT/scripts/slurm_local.sh" stop
 }
 
 # measure: per-job overhead with one job at a time: (time from the survey's end to collect's start) / videos - work
 measure_one() {
   local name=$1; shift
-  local d=$WORK/m-$name L=$WORK/m-$name/calls.log s_end c_start
+  local d=$WORK/m-${name//[^a-z0-9]/_} s_end c_start
+  local L=$d/calls.log
   rm -rf "$d"; make_station "$d"; export FAKE_RM_LOG=$L
   smk "$d" "$@" > "$d/run.log" 2>&1 || { bad "$name run"; return; }
   s_end=$(awk '$1 == "end" && $2 == "survey" {print $4}' "$L")
@@ -200,8 +201,9 @@ test_measure() {
   eval "$("$ROOT/scripts/slurm_local.sh" env)"
   measure_one "snakemake --cores 1" --cores 1
   if "$ROOT/scripts/slurm_local.sh" status > /dev/null 2>&1; then
-    measure_one "profile slurm (--slurm), --jobs 1" --profile "$ROOT/scripts/snakemake/slurm" --jobs 1
-    measure_one "profile slurm-generic, --jobs 1" --profile "$ROOT/scripts/snakemake/slurm-generic" --jobs 1
+    measure_one "profile slurm, --jobs 1" --profile "$ROOT/scripts/snakemake/slurm" --jobs 1
+    CI=true measure_one "profile slurm, --jobs 1, CI=true" --profile "$ROOT/scripts/snakemake/slurm" --jobs 1
+    measure_one "profile slurm-executor, --jobs 1" --profile "$ROOT/scripts/snakemake/slurm-executor" --jobs 1
   else
     echo "(no local Slurm running: scripts/slurm_local.sh start)"
   fi

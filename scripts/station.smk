@@ -90,12 +90,13 @@ rule survey:
         "OMP_NUM_THREADS={threads} {RM} --step survey > {log} 2>&1"
 
 
-# ancient(): a survey marker that is only newer (rewritten or restored, same survey) does not rerun the videos;
-# Snakemake 7.21 compares mtimes whatever --rerun-triggers says (it skips an input whose content checksum it
-# recorded and finds unchanged). A survey that Snakemake itself reruns still reruns every video.
+# No ancient() on the survey marker: Snakemake 7.21 compares mtimes whatever --rerun-triggers says, but skips an
+# input whose content checksum it recorded when the job ran and finds unchanged, so a touched or identically
+# rewritten survey/done.json reruns nothing, a changed one (a new survey) reruns every video. (With ancient(),
+# 7.21 runs only the survey even under --forceall.)
 rule video:
     input:
-        ancient("survey/done.json"),
+        "survey/done.json",
     output:
         "videos/{name}/done.json",
     log:

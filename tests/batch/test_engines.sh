@@ -69,12 +69,16 @@ test_local() {
   check "the report names the failed video" grep -q 'failed: v3' "$d/out/report/station.html"
   results "$d" > "$WORK/local.sha"
 
-  say "2. a second run does nothing, also with every marker newer (touched; the survey's rewritten)"
-  touch "$d/out/survey/done.json" "$d/out/videos"/*/done.json
-  cp "$d/out/survey/done.json" "$d/survey.json"; echo '{"status": "ok", "rewritten": true}' > "$d/out/survey/done.json"
+  say "2. a second run does nothing, also with every marker newer (touched, or rewritten with the same bytes)"
+  touch "$d/out/videos"/*/done.json "$d/out/timeseries.csv"
+  cp "$d/out/survey/done.json" "$d/survey.json"; cat "$d/survey.json" > "$d/out/survey/done.json"
   : > "$L"; smk "$d" --cores 2 > "$d/run2.log" 2>&1; rc=$?
   check "exit 0, 'Nothing to be done'" test $rc -eq 0 -a "$(grep -c 'Nothing to be done' "$d/run2.log")" -eq 1
   check "no step ran" test -z "$(ran "$L")"
+  echo '{"status": "ok", "new_survey": true}' > "$d/out/survey/done.json"
+  smk "$d" --cores 2 -n > "$d/run2n.log" 2>&1
+  check "a changed survey marker would rerun all $N_VIDEOS videos (dry run)" \
+    test "$(grep -c 'Updated input files: survey/done.json' "$d/run2n.log")" -eq "$N_VIDEOS"
   cp "$d/survey.json" "$d/out/survey/done.json"
 
   say "3. a deleted done.json reruns that video and collect only"

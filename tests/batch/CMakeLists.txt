@@ -3,7 +3,7 @@
 # (or include(${CMAKE_SOURCE_DIR}/tests/batch/CMakeLists.txt)).
 # batch.snakemake_local: Snakemake on this machine (~25-40 s; skipped without snakemake).
 # batch.snakemake_slurm: opt-in, RIVERMETRY_SLURM_TESTS=1 in ctest's environment; starts a single-node Slurm
-# (scripts/slurm_local.sh, as root) unless one runs, runs both profiles (~3.5 min), stops it again.
+# (scripts/slurm_local.sh, as root) unless one runs, runs both profiles (~5 min here under load), stops it again.
 add_test(NAME batch.snakemake_local
          COMMAND ${CMAKE_CURRENT_LIST_DIR}/test_engines.sh local ${CMAKE_BINARY_DIR}/test_tmp/batch_local)
 set_tests_properties(batch.snakemake_local PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS batch)

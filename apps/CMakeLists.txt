@@ -14,3 +14,12 @@ target_link_libraries(rivermetry PRIVATE rivermetry_apps)
 # The installed binary keeps the link path (VTK/PCL need the openmpi library folder, which is not on the loader path).
 set_target_properties(rivermetry PROPERTIES INSTALL_RPATH_USE_LINK_PATH TRUE)
 install(TARGETS rivermetry RUNTIME DESTINATION bin)
+# The shipped Snakefile of `rivermetry batch --engine snakemake` (scripts/station.smk), compiled into the binary so
+# that an installed rivermetry finds it without a data folder.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/scripts/station.smk)
+file(READ ${CMAKE_SOURCE_DIR}/scripts/station.smk RIVERMETRY_STATION_SMK)
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/apps/station_smk.h
+     CONTENT "// Generated from scripts/station.smk by apps/CMakeLists.txt.\n#pragma once\nnamespace rivermetry {\ninline constexpr const char* kStationSnakefile = R\"SMK(@RIVERMETRY_STATION_SMK@)SMK\";\n}\n"
+     @ONLY)
+target_include_directories(rivermetry_apps PRIVATE ${CMAKE_BINARY_DIR}/generated)
+install(FILES ${CMAKE_SOURCE_DIR}/scripts/station.smk DESTINATION share/rivermetry)

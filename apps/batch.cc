@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "apps/pipeline.h"
+#include "apps/station_smk.h"
 #include "apps/report.h"
 #include "apps/run_project.h"
 #include "core/csv.h"
@@ -18,6 +19,7 @@
 #include "core/time_util.h"
 #include "core/water_level_file.h"
 #include "discharge/section_profile.h"
+#include "sfm/process.h"
 
 namespace fs = std::filesystem;
 
@@ -129,6 +131,28 @@ Json FailedRecord(const StationVideo& v, const std::string& reason) {
             {"method", v.video.method}};
   if (v.time_unix_s) r["time"] = FormatIsoTime(*v.time_unix_s);
   return r;
+}
+
+// Every video's outcome from its done.json (a missing one: not processed).
+std::vector<VideoOutcome> ReadOutcomes(const Station& s) {
+  std::vector<VideoOutcome> out;
+  for (const auto& v : s.videos) {
+    const std::string done = JoinPath(VideoDir(s, v.name), "done.json");
+    VideoOutcome o;
+    o.name = v.name;
+    if (FileExists(done)) {
+      o.record = LoadJsonFile(done);
+      o.status = o.record.value("status", "failed");
+      o.reason = o.record.value("reason", "");
+    } else {
+      o.status = "not processed";
+      o.reason = "no done.json: the video step has not run (or was interrupted)";
+      o.record = FailedRecord(v, o.reason);
+      o.record["status"] = o.status;
+    }
+    out.push_back(o);
+  }
+  return out;
 }
 
 // The discharge of one video: the station's section, or the best measured one.
@@ -418,23 +442,10 @@ BatchResult RunCollectStep(const Station& s) {
   EnsureDirectory(report_dir);
   OutputFolderLock lock(report_dir);
   std::vector<Json> rows;
-  for (const auto& v : s.videos) {
-    const std::string done = JoinPath(VideoDir(s, v.name), "done.json");
-    VideoOutcome o;
-    o.name = v.name;
-    if (FileExists(done)) {
-      o.record = LoadJsonFile(done);
-      o.status = o.record.value("status", "failed");
-      o.reason = o.record.value("reason", "");
-    } else {
-      o.status = "not processed";
-      o.reason = "no done.json: the video step has not run (or was interrupted)";
-      o.record = FailedRecord(v, o.reason);
-      o.record["status"] = o.status;
-    }
+  res.videos = ReadOutcomes(s);
+  for (const auto& o : res.videos) {
     (o.status == "ok" ? res.ok : res.failed)++;
     rows.push_back(o.record);
-    res.videos.push_back(o);
   }
   // Gaugings for the rating curve: every ok video with a positive Q and u(Q).
   const std::string gaugings_csv = JoinPath(s.output_dir, "gaugings.csv");
@@ -531,15 +542,66 @@ BatchResult RunBatch(const Station& s, const BatchOptions& options) {
   return r;
 }
 
-}  // namespace rivermetry
-
-namespace rivermetry {
 
 BatchResult RunSnakemakeEngine(const Station& s, const BatchOptions& options, const SnakemakeEngineOptions& engine) {
-  (void)s;
-  (void)options;
-  (void)engine;
-  ThrowProcessing("the snakemake engine is being written");
+  EnsureDirectory(s.output_dir);
+  // One batch per output folder: Snakemake's own lock left by a killed run is then surely stale (--unlock below).
+  OutputFolderLock lock(s.output_dir);
+  const std::string dir = JoinPath(s.output_dir, "snakemake");
+  EnsureDirectory(dir);
+  const std::string snakefile = JoinPath(dir, "station.smk");
+  if (!FileExists(snakefile) || ReadFileToString(snakefile) != kStationSnakefile) WriteFileAtomic(snakefile, kStationSnakefile);
+  std::error_code ec;
+  const std::string self = engine.executable.empty() ? fs::read_symlink("/proc/self/exe", ec).string() : engine.executable;
+  if (self.empty()) ThrowProcessing("batch: cannot find this program's path (/proc/self/exe) for the Snakemake jobs");
+  if (options.retry_failed)  // a failed video's done.json is current for Snakemake: remove it to run it again
+    for (const auto& o : ReadOutcomes(s))
+      if (o.status == "failed") fs::remove(JoinPath(VideoDir(s, o.name), "done.json"), ec);
+  std::vector<std::string> base = {"snakemake", "--snakefile", snakefile, "--directory", s.output_dir, "--config",
+                                   "station=" + fs::absolute(s.file).string(), "rivermetry=" + self,
+                                   "output_dir=" + s.output_dir};
+  if (options.force) base.push_back("step_args=--force");
+  std::vector<std::string> run = {"--keep-going", "--rerun-incomplete", "--rerun-triggers", "input", "--printshellcmds"};
+  if (options.force) run.push_back("--forceall");
+  if (!engine.profile.empty()) {
+    run.insert(run.end(), {"--profile", fs::absolute(engine.profile).string()});
+    if (engine.jobs > 0) run.insert(run.end(), {"--jobs", std::to_string(engine.jobs)});
+  } else {
+    run.insert(run.end(), {"--cores", std::to_string(engine.cores)});
+  }
+  ProcessOptions po;
+  po.timeout_s = 30 * 86400.0;
+  po.stdout_path = JoinPath(dir, "snakemake.log");
+  po.stderr_path = po.stdout_path;
+  std::vector<std::string> unlock = base;
+  unlock.push_back("--unlock");
+  ProcessOptions quiet = po;
+  quiet.stdout_path = quiet.stderr_path = JoinPath(dir, "unlock.log");
+  RunProcess(unlock, quiet);
+  std::vector<std::string> argv = base;
+  argv.insert(argv.end(), run.begin(), run.end());
+  LogInfo("batch: {} (log {})", FormatCommandLine(argv), po.stdout_path);
+  Progress progress("snakemake: videos done", static_cast<int64_t>(s.videos.size()), "videos");
+  po.on_poll = [&](double) {
+    int done = 0;
+    for (const auto& v : s.videos) done += FileExists(JoinPath(VideoDir(s, v.name), "done.json")) ? 1 : 0;
+    progress.Update(done);
+    CheckInterrupt();
+  };
+  const ProcessResult pr = RunProcess(argv, po);
+  progress.Finish();
+  if (!pr.ok()) {
+    // Some job could not run (a crash, the cluster): the report lists what is missing, then the error says so.
+    const BatchResult partial = RunCollectStep(s);
+    CheckProcessResult("batch --engine snakemake", argv, pr, po.stdout_path);
+    return partial;
+  }
+  BatchResult r;
+  r.videos = ReadOutcomes(s);
+  for (const auto& o : r.videos) (o.status == "ok" ? r.ok : r.failed)++;
+  r.timeseries_csv = JoinPath(s.output_dir, "timeseries.csv");
+  r.report_html = JoinPath(JoinPath(s.output_dir, "report"), "station.html");
+  return r;
 }
 
 }  // namespace rivermetry

@@ -10,6 +10,8 @@
 #   output_dir  the station's output folder (required; the workflow's working directory, so
 #               .snakemake/ metadata, locks and logs/ live there, one per station)
 #   {survey,video,collect}_threads, _mem_mb, _runtime   per-rule resources (defaults below; runtime in minutes)
+#   step_args   extra flags of every step (e.g. --force, which `rivermetry batch --engine snakemake --force` passes
+#               with --forceall)
 #
 # The video names come from `rivermetry batch <station> --list-videos`, run when the Snakefile is parsed
 # (also inside every cluster job, which parses it again: the command has to be quick and deterministic).
@@ -35,6 +37,8 @@ OUT = os.path.abspath(config["output_dir"])
 _rm = str(config.get("rivermetry", "rivermetry"))
 RIVERMETRY = os.path.abspath(_rm) if os.sep in _rm else _rm
 RM = f"{shlex.quote(RIVERMETRY)} batch {shlex.quote(STATION)}"
+if config.get("step_args"):
+    RM += " " + " ".join(shlex.quote(a) for a in str(config["step_args"]).split())
 
 
 def _list_videos():

@@ -83,3 +83,4 @@ if(RIVERMETRY_PYTHON)
   set_tests_properties(python.notebook PROPERTIES LABELS python TIMEOUT 1200 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/test_tmp/python/notebook")
 endif()
+add_subdirectory(batch)

@@ -91,6 +91,46 @@ VideoLevel LevelOf(const Station& s, const StationVideo& v, const LevelSeries* g
   return l;
 }
 
+// What a video's result depends on: its key (see batch.h) and its level.
+struct VideoPlan {
+  VideoLevel level;
+  Json key;
+};
+
+VideoPlan PlanVideo(const Station& s, const StationVideo& v, const LevelSeries* gauge, const Json& survey_key) {
+  VideoPlan p;
+  if (v.problem.empty()) p.level = LevelOf(s, v, gauge);
+  p.key = {{"revision", kResultsRevision},
+           {"video", FileStamp(v.video.file)},
+           {"camera", FileStamp(v.video.camera)},
+           {"gcp_observations", FileStamp(v.video.gcp_observations)},
+           {"pose", FileStamp(v.video.pose)},
+           {"method", v.video.method},
+           {"intrinsics", v.video.intrinsics},
+           {"moving", v.video.moving},
+           {"problem", v.problem},
+           {"level", {{"m", p.level.level_m}, {"u_m", p.level.u_m}, {"reason", p.level.reason}}},
+           {"survey", survey_key},
+           {"section", s.section},
+           {"options",
+            {{"ptv", YamlToJson(s.survey.ptv)},
+             {"lspiv", YamlToJson(s.survey.lspiv)},
+             {"stiv", YamlToJson(s.survey.stiv)},
+             {"discharge", YamlToJson(s.survey.discharge)}}}};
+  return p;
+}
+
+// Whether the done.json at `done` records this key (and, with retry_failed, an ok status); its content in *old.
+bool RecordIsCurrent(const std::string& done, const Json& key, const BatchOptions& options, Json* old) {
+  if (options.force || !FileExists(done)) return false;
+  try {
+    *old = LoadJsonFile(done);
+  } catch (const InputError&) {
+    return false;
+  }
+  return old->value("key", Json()) == key && (old->value("status", "") == "ok" || !options.retry_failed);
+}
+
 // The survey's section profiles (name -> profile CSV).
 std::vector<std::pair<std::string, std::string>> SectionProfiles(const Station& s) {
   std::vector<std::pair<std::string, std::string>> out;
@@ -214,7 +254,8 @@ void RunSurveyStep(const Station& s, const BatchOptions& options) {
       const Json m = LoadJsonFile(JoinPath(pipe.StageDir(name), "stage.json"));
       stages[name] = {{"key", m.value("key", "")}, {"run_id", m.value("run_id", "")}};
     }
-    WriteJsonFile(done, {{"status", "ok"}, {"stages", stages}, {"finished", FormatIsoTime(NowUnixSeconds())}});
+    // Deterministic content (Snakemake reruns the videos when the marker's content changes, not its time).
+    WriteJsonFile(done, {{"status", "ok"}, {"stages", stages}});
   }
 }
 
@@ -236,36 +277,16 @@ VideoOutcome RunVideoStep(const Station& s, const std::string& name, const Batch
   // The level first: it is part of the key.
   std::unique_ptr<LevelSeries> gauge;
   if (v.level_from == "gauge" && v.problem.empty()) gauge = std::make_unique<LevelSeries>(ReadLevelSeries(s.gauge_csv));
-  const VideoLevel level = v.problem.empty() ? LevelOf(s, v, gauge.get()) : VideoLevel{};
-  Json key = {{"revision", kResultsRevision},
-              {"video", FileStamp(v.video.file)},
-              {"camera", FileStamp(v.video.camera)},
-              {"gcp_observations", FileStamp(v.video.gcp_observations)},
-              {"pose", FileStamp(v.video.pose)},
-              {"method", v.video.method},
-              {"intrinsics", v.video.intrinsics},
-              {"moving", v.video.moving},
-              {"problem", v.problem},
-              {"level", {{"m", level.level_m}, {"u_m", level.u_m}, {"reason", level.reason}}},
-              {"survey", survey_key},
-              {"section", s.section},
-              {"options",
-               {{"ptv", YamlToJson(s.survey.ptv)},
-                {"lspiv", YamlToJson(s.survey.lspiv)},
-                {"stiv", YamlToJson(s.survey.stiv)},
-                {"discharge", YamlToJson(s.survey.discharge)}}}};
-  if (!options.force && FileExists(done)) {
-    try {
-      const Json old = LoadJsonFile(done);
-      if (old.value("key", Json()) == key && (old.value("status", "") == "ok" || !options.retry_failed)) {
-        out.record = old;
-        out.status = old.value("status", "failed");
-        out.reason = old.value("reason", "");
-        LogInfo("video '{}': unchanged ({}), skipped", v.name, out.status);
-        return out;
-      }
-    } catch (const InputError&) {
-    }
+  const VideoPlan plan = PlanVideo(s, v, gauge.get(), survey_key);
+  const VideoLevel& level = plan.level;
+  const Json& key = plan.key;
+  Json old;
+  if (RecordIsCurrent(done, key, options, &old)) {
+    out.record = old;
+    out.status = old.value("status", "failed");
+    out.reason = old.value("reason", "");
+    LogInfo("video '{}': unchanged ({}), skipped", v.name, out.status);
+    return out;
   }
   std::error_code ec;
   fs::remove(done, ec);  // no stale marker while it runs
@@ -357,7 +378,7 @@ VideoOutcome RunVideoStep(const Station& s, const std::string& name, const Batch
   } catch (const std::exception& e) {
     record = FailedRecord(v, e.what());
   }
-  record["seconds"] = timer.Seconds();
+  LogInfo("video '{}': {} in {:.1f} s", v.name, record.value("status", ""), timer.Seconds());
   record["key"] = key;
   return finish(record);
 }
@@ -554,9 +575,23 @@ BatchResult RunSnakemakeEngine(const Station& s, const BatchOptions& options, co
   std::error_code ec;
   const std::string self = engine.executable.empty() ? fs::read_symlink("/proc/self/exe", ec).string() : engine.executable;
   if (self.empty()) ThrowProcessing("batch: cannot find this program's path (/proc/self/exe) for the Snakemake jobs");
-  if (options.retry_failed)  // a failed video's done.json is current for Snakemake: remove it to run it again
-    for (const auto& o : ReadOutcomes(s))
-      if (o.status == "failed") fs::remove(JoinPath(VideoDir(s, o.name), "done.json"), ec);
+  // Snakemake sees only whether a video's done.json exists: remove the markers whose inputs, settings, level or
+  // options changed since (and, with --retry-failed, the failed ones), so that exactly those run again.
+  if (FileExists(JoinPath(SurveyDir(s), "done.json"))) {
+    const Json survey_key = SurveyKey(s);
+    std::unique_ptr<LevelSeries> gauge;
+    if (!s.gauge_csv.empty()) gauge = std::make_unique<LevelSeries>(ReadLevelSeries(s.gauge_csv));
+    int stale = 0;
+    for (const auto& v : s.videos) {
+      const std::string done = JoinPath(VideoDir(s, v.name), "done.json");
+      Json old;
+      if (FileExists(done) && !RecordIsCurrent(done, PlanVideo(s, v, gauge.get(), survey_key).key, options, &old)) {
+        fs::remove(done, ec);
+        ++stale;
+      }
+    }
+    if (stale > 0) LogInfo("batch: {} videos changed since their last run (or failed, with --retry-failed): run again", stale);
+  }
   std::vector<std::string> base = {"snakemake", "--snakefile", snakefile, "--directory", s.output_dir, "--config",
                                    "station=" + fs::absolute(s.file).string(), "rivermetry=" + self,
                                    "output_dir=" + s.output_dir};

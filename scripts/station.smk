@@ -72,10 +72,13 @@ wildcard_constraints:
 localrules: all
 
 
-# Every video's marker is a target too: Snakemake does not rebuild a missing intermediate file whose consumer
-# (collect) is up to date, so without them a deleted done.json would not rerun its video.
+# Every video's marker and the survey's are targets too: Snakemake does not rebuild a missing intermediate file whose
+# consumer (collect) is up to date, so without them a deleted done.json would not rerun its step. `rivermetry batch
+# --engine snakemake` removes the markers of the videos whose inputs changed before it starts Snakemake; the
+# survey's marker is rewritten only when a survey stage ran, with the same content when nothing changed.
 rule all:
     input:
+        "survey/done.json",
         expand("videos/{name}/done.json", name=VIDEOS),
         "timeseries.csv",
         "report/station.html",

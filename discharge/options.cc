@@ -2,6 +2,7 @@
 // of `rivermetry discharge`, the project file's `discharge:` keys, options.json and the Python keywords.
 #include "core/options.h"
 #include "discharge/discharge.h"
+#include "discharge/rating_curve.h"
 #include "discharge/velocity_coefficient.h"
 
 namespace rivermetry::discharge {
@@ -51,6 +52,55 @@ void DescribeOptions(OptionGroup g, DischargeOptions& o) {
   g.Add("max_subsection_share", &o.max_subsection_share, "warn when one vertical carries more than this share of Q");
   g.Add("min_verticals", &o.min_verticals, "warn when fewer wet verticals");
   g.Add("max_filled_share", &o.max_filled_share, "warn when filled stations carry more than this share of Q");
+}
+
+void DescribeOptions(OptionGroup g, RatingOptions& o) {
+  g.AddChoice("controls", &o.controls, {"auto", "1", "2", "3"},
+              "number of controls of the segmented power law (auto: lowest BIC among the counts the gaugings allow)");
+  g.Add("min_gaugings_per_control", &o.min_gaugings_per_control,
+        "auto: k controls are tried only with at least this many usable gaugings per control");
+  g.Add("control_types", &o.control_types,
+        "control types from low to high stage, comma-separated: section, channel, overbank (empty: 1 = channel; 2 = "
+        "section,channel; 3 = section,channel,overbank)");
+  g.Add("channel_exponent_prior_mean", &o.channel_exponent_prior_mean,
+        "prior mean of the exponent b of a channel or overbank control (Manning, wide channel: 5/3)")
+      .Flag("channel-exponent");
+  g.Add("channel_exponent_prior_std", &o.channel_exponent_prior_std,
+        "prior standard deviation of a channel or overbank control's exponent")
+      .Flag("channel-exponent-std");
+  g.Add("min_exponent", &o.min_exponent, "lower bound of every exponent b (a section control's flat prior)");
+  g.Add("max_exponent", &o.max_exponent, "upper bound of every exponent b");
+  g.Add("h0_prior_offset_m", &o.h0_prior_offset_m,
+        "with a profile: prior mean of h0 of the first control = lowest bed point + this, m")
+      .Flag("h0-offset");
+  g.Add("h0_prior_std_m", &o.h0_prior_std_m, "with a profile: prior standard deviation of h0 of the first control, m")
+      .Flag("h0-std");
+  g.AddChoice("remnant_error", &o.remnant_error, {"none", "proportional"},
+              "remnant (structural) error: none, or proportional to Q (gamma Q, gamma estimated)")
+      .Flag("remnant");
+  g.Add("max_remnant", &o.max_remnant, "upper bound of gamma (flat prior on [0, max])");
+  g.Add("outlier_threshold", &o.outlier_threshold,
+        "a gauging is an outlier beyond this |externally studentised residual| (standard uncertainties)");
+  g.Add("exclude_outliers", &o.exclude_outliers, "exclude outliers from the fit (else only flag them)")
+      .FlagSetsFalse("keep-outliers");
+  g.Add("max_outlier_share", &o.max_outlier_share, "at most this share of the gaugings is excluded as outliers");
+  g.Add("mcmc_chains", &o.mcmc_chains, "MCMC chains (R-hat needs 2 or more)").Flag("chains");
+  g.Add("mcmc_samples", &o.mcmc_samples, "MCMC iterations kept per chain (after burn-in)").Flag("samples");
+  g.Add("mcmc_burn_in", &o.mcmc_burn_in, "MCMC burn-in iterations per chain (proposal adapted, then dropped)")
+      .Flag("burn-in");
+  g.Add("seed", &o.seed, "MCMC seed (same seed, same result)");
+  g.Add("band_samples", &o.band_samples, "posterior samples used for the 95 % band");
+  g.Add("grid_points", &o.grid_points, "points of the curve's h grid");
+  g.Add("grid_extension", &o.grid_extension,
+        "the grid extends this share of the gauged range beyond it on each side (extrapolation, marked)");
+  g.Add("max_rhat", &o.max_rhat, "warn when a parameter's Gelman-Rubin R-hat exceeds this");
+}
+
+Json RatingOptions::ToJson() const {
+  RatingOptions copy = *this;
+  OptionTable t;
+  DescribeOptions(t.Root(), copy);
+  return t.ToJson();
 }
 
 Json DischargeOptions::ToJson() const {

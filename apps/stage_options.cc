@@ -2,6 +2,7 @@
 
 #include "bathymetry/stages.h"
 #include "discharge/discharge.h"
+#include "discharge/rating_curve.h"
 #include "refraction/refraction_stage.h"
 #include "sfm/calibration.h"
 #include "sfm/sfm_pipeline.h"
@@ -32,6 +33,7 @@ const std::vector<StageOptionsSpec>& StageOptionsSpecs() {
       Spec<LspivStageOptions>("lspiv", "lspiv", "LspivStageOptions"),
       Spec<StivStageOptions>("stiv", "stiv", "StivStageOptions"),
       Spec<discharge::DischargeOptions>("discharge", "discharge", "discharge::DischargeOptions"),
+      Spec<discharge::RatingOptions>("rating", "", "discharge::RatingOptions"),
       Spec<CalibrateStageOptions>("calibrate", "", "CalibrateStageOptions"),
   };
   return specs;

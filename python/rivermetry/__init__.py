@@ -1,7 +1,7 @@
 """rivermetry: photogrammetry-first river hydrometry from Python.
 
 The C++ stages of the `rivermetry` command line (sfm, refraction, water_level, surface, section, ptv, lspiv,
-stiv, discharge, calibrate, simulate, run) and its data types (Camera, Pose, PointCloud, TriangleMesh, GCPs,
+stiv, discharge, rating, calibrate, simulate, run) and its data types (Camera, Pose, PointCloud, TriangleMesh, GCPs,
 tracks, profiles, discharge results) with numpy arrays in and out. Every stage takes its options as keyword
 arguments with the names and defaults of the CLI flags (``rivermetry.options("ptv")`` lists them), releases
 the GIL while it runs, reports progress to an optional ``progress(label, done, total)`` callback and stops on

@@ -10,7 +10,7 @@ from . import _rivermetry as _native
 # Python function -> CLI subcommand, in the order of the chain.
 STAGES = [("sfm", "sfm"), ("water_level", "water-level"), ("refraction", "refraction"), ("surface", "surface"),
           ("section", "section"), ("ptv", "ptv"), ("lspiv", "lspiv"), ("stiv", "stiv"), ("discharge", "discharge"),
-          ("calibrate", "calibrate")]
+          ("rating", "rating"), ("calibrate", "calibrate")]
 
 
 def _cell(text):

@@ -23,6 +23,7 @@
 #include "bathymetry/stages.h"
 #include "core/geodesy.h"
 #include "discharge/discharge_stage.h"
+#include "discharge/rating_stage.h"
 #include "python/src/common.h"
 #include "refraction/refraction_stage.h"
 #include "sfm/calibration.h"
@@ -271,6 +272,10 @@ struct DischargeCall {
   std::vector<std::string> profiles;
   std::string out, config;
 };
+struct RatingCall {
+  discharge::RatingStageInputs in;
+  std::string out, config;
+};
 struct CalibrateCall {
   std::string video, images, pattern, out, config;
 };
@@ -499,6 +504,23 @@ void BindStages(py::module_& m) {
           return s;
         },
         [](const std::string& path, discharge::DischargeOptions* o) { *o = discharge::ReadDischargeConfigFile(path); });
+  }
+  {
+    using C = RatingCall;
+    DefStage<C, discharge::RatingOptions>(
+        m, "rating", "rating",
+        "Stage-discharge rating curve from gaugings: segmented power law (1 to 3 controls), Bayesian 95 % band, "
+        "residuals and outliers per gauging (rating.json, rating_curve.csv, gaugings_residuals.csv, rating.svg).",
+        {PathIn<C>("gaugings", [](C& c) -> std::string& { return c.in.gaugings_csv; }),
+         PathIn<C>("profile", [](C& c) -> std::string& { return c.in.profile_csv; }),
+         PathIn<C>("section", [](C& c) -> std::string& { return c.in.section_id; }),
+         PathIn<C>("out", [](C& c) -> std::string& { return c.out; })},
+        [](C& c, discharge::RatingOptions& o) {
+          o.Check();
+          const discharge::RatingReport r = discharge::RunRatingStage(c.in, o, c.out);
+          return StageOutput{c.out, r.ToJson(), {}, {}};
+        },
+        [](const std::string& path, discharge::RatingOptions* o) { *o = discharge::ReadRatingConfigFile(path); });
   }
   {
     using C = CalibrateCall;

@@ -68,6 +68,10 @@ void MakeValid(const std::string& command, OptionTable& t) {
     set("coregistration.detector", "orb");
   }
   if (command == "discharge") set("coefficient.roughness_z0_m", 0.001);
+  if (command == "rating") {
+    set("control_types", "section,channel,overbank");  // "_x" names no control type
+    set("max_rhat", 1.1);                               // 0.9 x 1.05 would be below 1
+  }
   if (command == "calibrate") {
     set("pattern_cols", 9);  // an odd + even pattern for the deformable board model
     set("pattern_rows", 6);

@@ -147,7 +147,7 @@ def test_ctrl_c_kills_colmap(tmp, survey):
 
 
 STAGE_FUNCTIONS = ["sfm", "water_level", "refraction", "surface", "section", "ptv", "lspiv", "stiv", "discharge",
-                   "calibrate"]
+                   "rating", "calibrate"]
 
 
 def required_inputs(fn, tmp):

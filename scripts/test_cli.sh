@@ -116,4 +116,12 @@ YAML
 else
   echo "skip: run on a locked output folder (no flock tool)"
 fi
+# rating: a bad gaugings CSV names file, line, column and value; few gaugings; a bad option value; then a fit.
+printf 'h_m,Q_m3s,u_Q_m3s\n100.3,1.2,0.04\n100.5,abc,0.05\n100.9,4.1,0.1\n' > "$tmp/g_bad.csv"
+expect 1 "g_bad.csv:3: column 'Q_m3s': 'abc' is not a number" rating --gaugings "$tmp/g_bad.csv" --out "$tmp/rating"
+printf 'h_m,Q_m3s,u_Q_m3s\n100.3,1.2,0.04\n100.5,2.1,0.05\n' > "$tmp/g_two.csv"
+expect 1 "2 usable gaugings; at least 3" rating --gaugings "$tmp/g_two.csv" --out "$tmp/rating"
+expect 1 "controls: 4 not in" rating --gaugings "$tmp/g_two.csv" --controls 4 --out "$tmp/rating"
+printf 'h_m,Q_m3s,u_Q_percent\n100.2,0.82,3\n100.35,2.0,3\n100.5,3.7,3\n100.7,6.8,3\n100.9,10.6,3\n101.1,14.7,3\n101.3,19.6,3\n' > "$tmp/g_ok.csv"
+expect 0 "1 control.*7 of 7 gaugings used" rating --gaugings "$tmp/g_ok.csv" --samples 1000 --burn-in 500 --out "$tmp/rating"
 exit $fail

@@ -246,6 +246,33 @@ TEST(RatingCurve, TheProfileSetsThePriorOfH0) {
   }
 }
 
+// u(h) enters each gauging's total standard uncertainty through the curve's slope: s^2 = u(Q)^2 + (Q'(h) u(h))^2
+// (no remnant error); and gaugings scattered at 8 % with a stated u(Q) of 2 % give an estimated remnant error
+// gamma near sqrt(8^2 - 2^2) % = 7.7 %, with the total band wider than the parametric one.
+TEST(RatingCurve, StageUncertaintyAndRemnantErrorEnterTheFit) {
+  RatingOptions o;
+  o.controls = "1";
+  o.remnant_error = "none";
+  std::vector<Gauging> g = Synthetic(kOne, 1, 12, 0.03, 41);
+  for (auto& x : g) x.u_h_m = 0.01;
+  const RatingReport r = FitRatingCurve(g, o);
+  for (const auto& gr : r.gaugings) {
+    const double h = gr.gauging.h_m, dq = (r.DischargeAt(h + 1e-6) - r.DischargeAt(h - 1e-6)) / 2e-6;
+    EXPECT_NEAR(gr.total_std_m3s, std::hypot(gr.gauging.u_q_m3s, dq * 0.01), 1e-6 * gr.total_std_m3s);
+    EXPECT_GT(gr.total_std_m3s, 1.01 * gr.gauging.u_q_m3s);  // Q' u(h) / Q = b u(h) / (h - h0): 1.2-8 % here
+  }
+  o.remnant_error = "proportional";
+  std::vector<Gauging> scattered = Synthetic(kOne, 1, 40, 0.08, 43);
+  for (auto& x : scattered) x.u_q_m3s *= 0.25;  // stated 2 %, actual scatter 8 %
+  const RatingReport rr = FitRatingCurve(scattered, o);
+  EXPECT_NEAR(rr.gamma_map, std::sqrt(0.08 * 0.08 - 0.02 * 0.02), 0.025);
+  EXPECT_EQ(rr.gaugings_used, 40);
+  const CurvePoint& mid = rr.curve[rr.curve.size() / 2];
+  EXPECT_GT(mid.total_p975_m3s - mid.total_p025_m3s, 2 * (mid.p975_m3s - mid.p025_m3s));
+  std::printf("[ rating remnant ] gamma %.4f (scatter 8 %%, stated 2 %%), total / parametric band width %.2f\n",
+              rr.gamma_map, (mid.total_p975_m3s - mid.total_p025_m3s) / (mid.p975_m3s - mid.p025_m3s));
+}
+
 TEST(RatingCurve, SameSeedSameResult) {
   RatingOptions o;
   o.controls = "1";

@@ -75,6 +75,9 @@ void DescribeOptions(OptionGroup g, RatingOptions& o) {
       .Flag("h0-offset");
   g.Add("h0_prior_std_m", &o.h0_prior_std_m, "with a profile: prior standard deviation of h0 of the first control, m")
       .Flag("h0-std");
+  g.Add("max_h0_depth_m", &o.max_h0_depth_m,
+        "without a profile: h0 of the first control is at most this far below the lowest gauged stage, m")
+      .Flag("max-h0-depth");
   g.AddChoice("remnant_error", &o.remnant_error, {"none", "proportional"},
               "remnant (structural) error: none, or proportional to Q (gamma Q, gamma estimated)")
       .Flag("remnant");

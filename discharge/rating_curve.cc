@@ -107,6 +107,7 @@ struct Problem {
   std::vector<double> h, q, u2, uh;  // used gaugings
   std::vector<ControlType> types;
   double h_max_bound = 0;           // h0_1 < this (lowest used stage)
+  double h0_depth = kInf;           // without an h0 prior: h0_1 >= h_max_bound - h0_depth
   double kappa_lo = 0, kappa_hi = 0;  // breakpoint support
   double b_lo = 0.5, b_hi = 5;
   double gamma_hi = 0.5;
@@ -118,7 +119,7 @@ struct Problem {
   int n() const { return static_cast<int>(h.size()); }
 
   bool Valid(const double* x) const {
-    if (!(x[0] < h_max_bound)) return false;
+    if (!(x[0] < h_max_bound) || (!h0_prior && !(x[0] >= h_max_bound - h0_depth))) return false;
     for (int c = 0; c < k; ++c) {
       const double b = x[3 * c + 2];
       if (!(b >= b_lo && b <= b_hi) || !std::isfinite(x[3 * c + 1])) return false;
@@ -366,7 +367,9 @@ std::vector<Eigen::VectorXd> Starts(const Problem& P, const Eigen::VectorXd* one
     if (P.h0_prior) {
       for (double f : {0.0, -1.0, 1.0, -2.0}) h0s.push_back(std::min(P.h0_mean + f * P.h0_std, h_min - 1e-3 * range));
     }
-    for (double f : {0.003, 0.02, 0.1, 0.3, 0.7, 1.5, 3.0}) h0s.push_back(h_min - f * range);
+    for (double f : {0.003, 0.02, 0.1, 0.3, 0.7, 1.5, 3.0})
+      if (P.h0_prior || f * range < P.h0_depth) h0s.push_back(h_min - f * range);
+    if (h0s.empty()) h0s.push_back(h_min - 0.5 * P.h0_depth);
     for (double h0 : h0s) {
       // Weighted log-log line ln Q = c + b ln(h - h0), weights (Q/u)^2.
       double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
@@ -650,6 +653,7 @@ void RatingOptions::Check() const {
                   "channel_exponent_prior_mean", channel_exponent_prior_mean);
   RM_CHECK_OPTION(std::isfinite(h0_prior_offset_m), "h0_prior_offset_m", h0_prior_offset_m);
   RM_CHECK_OPTION(h0_prior_std_m > 0, "h0_prior_std_m", h0_prior_std_m);
+  RM_CHECK_OPTION(max_h0_depth_m > 0, "max_h0_depth_m", max_h0_depth_m);
   RM_CHECK_OPTION(remnant_error == "none" || remnant_error == "proportional", "remnant_error", remnant_error);
   RM_CHECK_OPTION(max_remnant > 0 && max_remnant <= 2, "max_remnant", max_remnant);
   RM_CHECK_OPTION(outlier_threshold > 0, "outlier_threshold", outlier_threshold);
@@ -713,11 +717,17 @@ RatingReport FitRatingCurve(const std::vector<Gauging>& gaugings, const RatingOp
   base.remnant = o.remnant_error == "proportional";
   base.b_lo = o.min_exponent, base.b_hi = o.max_exponent, base.gamma_hi = o.max_remnant;
   base.h0_prior = has_bed, base.h0_mean = h0_mean, base.h0_std = o.h0_prior_std_m;
+  base.h0_depth = o.max_h0_depth_m;
   base.bch_mean = o.channel_exponent_prior_mean, base.bch_std = o.channel_exponent_prior_std;
   std::vector<double> sorted_h;
   for (int i : user_used) sorted_h.push_back(gaugings[i].h_m);
   std::sort(sorted_h.begin(), sorted_h.end());
   const int nu = static_cast<int>(sorted_h.size());
+  int distinct = 1;
+  for (int i = 1; i < nu; ++i) distinct += sorted_h[i] - sorted_h[i - 1] >= 1e-3;
+  if (distinct < 3)
+    ThrowInput("rating: the {} usable gaugings are at {} distinct stage(s) (1 mm apart); a curve needs at least 3", nu,
+               distinct);
   // Breakpoints flat between the 3rd-lowest and 3rd-highest stage (each segment keeps gaugings to fit it).
   base.kappa_lo = sorted_h[std::min(nu - 1, 2)];
   base.kappa_hi = sorted_h[std::max(0, nu - 3)];

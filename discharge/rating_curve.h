@@ -21,7 +21,8 @@
 // least-squares fit.
 //
 // Priors (defaults documented in RatingOptions and docs/discharge.md): h0_1 ~ N(lowest bed of the section
-// profile, h0_prior_std_m) when a profile is given, else flat below the lowest gauged stage; b_k of a channel
+// profile, h0_prior_std_m) when a profile is given, else flat up to max_h0_depth_m below the lowest gauged stage;
+// b_k of a channel
 // or overbank control ~ N(1.67, 0.2) (Manning, wide rectangular channel), of a section control flat in
 // [min_exponent, max_exponent]; a_k flat on (0, inf); breakpoints flat in the gauged range (ordered); gamma flat
 // in [0, max_remnant]. Hard bounds: h0_1 below every used gauging's stage, exponents in [min, max].
@@ -89,6 +90,9 @@ struct RatingOptions {
   // h0 of the first control with a section profile: N(lowest bed + h0_prior_offset_m, h0_prior_std_m), m.
   double h0_prior_offset_m = 0.0;
   double h0_prior_std_m = 0.05;
+  // Without a profile, h0 of the first control is flat in [lowest used stage - max_h0_depth_m, lowest used stage)
+  // (a bound keeps the posterior proper when the gaugings show little curvature), m.
+  double max_h0_depth_m = 5.0;
   // Remnant (structural) error: "none" or "proportional" (standard deviation gamma Q(h), gamma estimated).
   std::string remnant_error = "proportional";
   // Upper bound of gamma (flat prior on [0, max_remnant]).
@@ -198,8 +202,9 @@ struct RatingReport {
 };
 
 // Fits the curve. `lowest_bed_m` (finite: from a section profile) sets the prior of h0_1. InputError for fewer
-// than 3 usable gaugings, non-finite or non-positive values, a stage at or below lowest_bed_m - 3 h0_prior_std_m,
-// or more controls than gaugings allow; ProcessingError if no fit is found.
+// than 3 usable gaugings or fewer than 3 distinct stages (1 mm apart), non-finite or non-positive values, a stage at
+// or below lowest_bed_m - 3 h0_prior_std_m, or more controls than gaugings allow; ProcessingError if no fit is
+// found.
 RatingReport FitRatingCurve(const std::vector<Gauging>& gaugings, const RatingOptions& options,
                             double lowest_bed_m = std::numeric_limits<double>::quiet_NaN());
 

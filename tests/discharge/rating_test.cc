@@ -158,6 +158,10 @@ TEST(RatingCurve, FewGaugingsKeepOneControl) {
   RatingOptions o;
   o.controls = "3";
   EXPECT_THROW(FitRatingCurve(Synthetic(kTwo, 2, 9, 0.03, 7), o), InputError);  // 9 parameters, 9 gaugings
+  // Five gaugings at two stages: no curve.
+  std::vector<Gauging> two_stages = Synthetic(kOne, 1, 5, 0.03, 8);
+  for (size_t i = 0; i < two_stages.size(); ++i) two_stages[i].h_m = i % 2 ? 100.5 : 100.9;
+  EXPECT_THROW(FitRatingCurve(two_stages, RatingOptions()), InputError);
 }
 
 // One gauging 30 % too high (10 u): flagged, excluded, and the curve is the fit without it.

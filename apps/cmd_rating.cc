@@ -51,12 +51,13 @@ void SetupRating(CLI::App* sub) {
     for (const auto& c : r.control)
       params += fmt::format("; {} a = {:.4g}, b = {:.3f}, h0 = {:.3f} m", discharge::ControlTypeName(c.type), c.a, c.b,
                             c.h0_m);
-    std::cout << fmt::format("{} control(s) ({}){}; {} of {} gaugings used ({} outliers), gauged range [{:.3f}, {:.3f}] "
-                             "m, max R-hat {:.3f}, {} warnings; wrote {}\n",
-                             r.controls, r.controls_choice, params, r.gaugings_used, r.gaugings_total,
-                             std::count_if(r.gaugings.begin(), r.gaugings.end(),
-                                           [](const discharge::GaugingResidual& g) { return g.outlier; }),
-                             r.h_min_m, r.h_max_m, r.mcmc.max_rhat, r.warnings.size(), a->out);
+    std::cout << fmt::format(
+        "{} control(s) ({}){}; {} of {} gaugings used ({} outliers), gauged range [{:.3f}, {:.3f}] "
+        "m, max R-hat {:.3f}, {} warnings; wrote {}\n",
+        r.controls, r.controls_choice, params, r.gaugings_used, r.gaugings_total,
+        std::count_if(r.gaugings.begin(), r.gaugings.end(),
+                      [](const discharge::GaugingResidual& g) { return g.outlier; }),
+        r.h_min_m, r.h_max_m, r.mcmc.max_rhat, r.warnings.size(), a->out);
   });
 }
 

@@ -380,7 +380,8 @@ RatingReport FitRatingCurve(const std::vector<Gauging>& gaugings, const RatingOp
 
   // Gauged range and residuals.
   rep.h_min_m = kInf, rep.h_max_m = -kInf;
-  for (int i : fit.used) rep.h_min_m = std::min(rep.h_min_m, gaugings[i].h_m), rep.h_max_m = std::max(rep.h_max_m, gaugings[i].h_m);
+  for (int i : fit.used)
+    rep.h_min_m = std::min(rep.h_min_m, gaugings[i].h_m), rep.h_max_m = std::max(rep.h_max_m, gaugings[i].h_m);
   rep.gaugings_used = static_cast<int>(fit.used.size());
   rep.chi2 = 0;
   for (int i = 0; i < rep.gaugings_total; ++i) {
@@ -397,10 +398,21 @@ RatingReport FitRatingCurve(const std::vector<Gauging>& gaugings, const RatingOp
     gr.standardised = gr.residual_m3s / gr.total_std_m3s;
     gr.studentised = fit.studentised[i];
     gr.outlier = std::isfinite(gr.studentised) && std::abs(gr.studentised) > o.outlier_threshold;
-    if (!gaugings[i].use) gr.status = "excluded_by_user", gr.outlier = false;
-    else if (excluded) gr.status = "outlier";
-    else if (gr.outlier) gr.status = "outlier_kept";
-    else gr.status = "used";
+    if (!gaugings[i].use) {
+      gr.status = "excluded_by_user", gr.outlier = false;
+      gr.reason = "use = 0 in the input";
+    } else if (excluded) {
+      gr.status = "outlier";
+      gr.reason = fmt::format("externally studentised residual {:.2f} beyond +-{}: excluded", gr.studentised,
+                              o.outlier_threshold);
+    } else if (gr.outlier) {
+      gr.status = "outlier_kept";
+      gr.reason = fmt::format(
+          "externally studentised residual {:.2f} beyond +-{}: kept ({})", gr.studentised, o.outlier_threshold,
+          o.exclude_outliers ? "max_outlier_share or the gaugings needed reached" : "exclude_outliers off");
+    } else {
+      gr.status = "used";
+    }
     if (used) rep.chi2 += gr.standardised * gr.standardised;
     rep.gaugings.push_back(gr);
   }

@@ -145,6 +145,7 @@ struct GaugingResidual {
   Gauging gauging;
   bool used = false;           // in the final fit
   std::string status;          // "used", "outlier" (excluded), "outlier_kept", "excluded_by_user"
+  std::string reason;          // why it is not used or flagged (empty when used)
   double q_fit_m3s = 0;        // curve at the mode
   double residual_m3s = 0;     // Q - Q_fit
   double total_std_m3s = 0;    // s_i: u(Q), remnant and u(h) combined

@@ -29,9 +29,9 @@ std::vector<double> Offsets(const double* x, int k) {
 
 // Weighted residuals (data / s_i, then Gaussian priors) for fixed variances.
 Eigen::VectorXd Residuals(const Problem& P, const Eigen::VectorXd& x, const std::vector<double>& s) {
-  const int np = (P.h0_prior ? 1 : 0) + static_cast<int>(std::count_if(P.types.begin(), P.types.end(), [](ControlType t) {
-                   return t != ControlType::kSection;
-                 }));
+  const int np =
+      (P.h0_prior ? 1 : 0) + static_cast<int>(std::count_if(P.types.begin(), P.types.end(),
+                                                            [](ControlType t) { return t != ControlType::kSection; }));
   Eigen::VectorXd r(P.n() + np);
   for (int i = 0; i < P.n(); ++i) r[i] = (P.q[i] - EvalX(x.data(), P.k, P.h[i]).q) / s[i];
   int j = P.n();

@@ -128,6 +128,7 @@ Json RatingReport::ToJson() const {
                   {"u_h_m", g.gauging.u_h_m},
                   {"source", g.gauging.source},
                   {"status", g.status},
+                  {"reason", g.reason},
                   {"used", g.used},
                   {"Q_fit_m3s", g.q_fit_m3s},
                   {"residual_m3s", g.residual_m3s},
@@ -166,7 +167,7 @@ std::vector<std::string> GaugingResidualsHeader() {
           "u_Q_m3s",      "u_h_m",         "Q_fit_m3s",
           "residual_m3s", "total_std_m3s", "standardised_residual",
           "studentised_residual", "outlier", "status",
-          "source"};
+          "reason",       "source"};
 }
 
 std::string RatingPlotSvg(const RatingReport& r) {
@@ -226,7 +227,7 @@ void WriteRatingOutputs(const RatingReport& r, const std::string& dir) {
                     fmt::format("{:.6g}", g.q_fit_m3s), fmt::format("{:.6g}", g.residual_m3s),
                     fmt::format("{:.6g}", g.total_std_m3s), fmt::format("{:.4f}", g.standardised),
                     std::isfinite(g.studentised) ? fmt::format("{:.4f}", g.studentised) : std::string(),
-                    g.outlier ? "1" : "0", g.status, g.gauging.source});
+                    g.outlier ? "1" : "0", g.status, g.reason, g.gauging.source});
   WriteCsv(JoinPath(dir, "gaugings_residuals.csv"), GaugingResidualsHeader(), rows);
   WriteFileAtomic(JoinPath(dir, "rating.svg"), RatingPlotSvg(r));
 }

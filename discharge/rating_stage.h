@@ -36,7 +36,7 @@ void WriteRatingOutputs(const RatingReport& report, const std::string& out_dir);
 // rating_curve.csv: h_m,Q_m3s,Q_median_m3s,p025_m3s,p975_m3s,total_p025_m3s,total_p975_m3s,extrapolated.
 std::vector<std::string> RatingCurveHeader();
 // gaugings_residuals.csv: time,h_m,Q_m3s,u_Q_m3s,u_h_m,Q_fit_m3s,residual_m3s,total_std_m3s,standardised_residual,
-// studentised_residual,outlier,status,source.
+// studentised_residual,outlier,status,reason,source.
 std::vector<std::string> GaugingResidualsHeader();
 std::string RatingPlotSvg(const RatingReport& report);
 
@@ -46,7 +46,8 @@ RatingReport RunRatingStage(const RatingStageInputs& inputs, const RatingOptions
 // Gaugings in memory (the batch runner's own list); `profile` (may be null) gives the prior of h0. Writes the same
 // files; `inputs` is recorded in options.json under "inputs".
 RatingReport RunRatingStage(const std::vector<Gauging>& gaugings, const SectionProfile* profile,
-                            const RatingOptions& options, const std::string& out_dir, const Json& inputs = Json::object());
+                            const RatingOptions& options, const std::string& out_dir,
+                            const Json& inputs = Json::object());
 
 // A --config YAML: its `rating:` mapping when it has one, else the whole file (keys as in options.json).
 RatingOptions ReadRatingConfigFile(const std::string& path);

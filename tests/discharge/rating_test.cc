@@ -180,6 +180,7 @@ TEST(RatingCurve, AnOutlierIsFlaggedAndDoesNotBiasTheFit) {
       EXPECT_EQ(rd.gaugings[i].status, "outlier");
       EXPECT_FALSE(rd.gaugings[i].used);
       EXPECT_GT(rd.gaugings[i].studentised, 5.0);
+      EXPECT_NE(rd.gaugings[i].reason.find("beyond +-3: excluded"), std::string::npos) << rd.gaugings[i].reason;
     }
   }
   EXPECT_EQ(flagged, 1);

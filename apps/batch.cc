@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
 
 #include "apps/pipeline.h"
 #include "apps/station_smk.h"
@@ -15,9 +18,11 @@
 #include "core/file_util.h"
 #include "core/level_series.h"
 #include "core/log.h"
+#include "core/options.h"
 #include "core/svg_plot.h"
 #include "core/time_util.h"
 #include "core/water_level_file.h"
+#include "discharge/rating_stage.h"
 #include "discharge/section_profile.h"
 #include "sfm/process.h"
 
@@ -389,19 +394,92 @@ std::string Num(const Json& v, int prec = 3) {
   return v.is_number() ? fmt::format("{:.{}f}", v.get<double>(), prec) : std::string();
 }
 
-// The rating curve fitted to the gaugings (the ok videos); its summary, or null with the reason in *note.
-Json FitStationRating(const Station& s, const std::string& gaugings_csv, int gaugings, const std::string& out_dir,
-                      std::string* note) {
-  (void)s;
-  (void)gaugings_csv;
-  (void)out_dir;
-  *note = fmt::format("{} gaugings: the rating curve is not fitted yet", gaugings);
-  return Json();
+// The rating curve fitted to the gaugings (the ok videos), into <output_dir>/rating/; null with the reason in *note
+// when it cannot be fitted (too few gaugings or stages). The prior of h0 comes from the station's section (with
+// `section: best`, the section most videos used).
+std::optional<discharge::RatingReport> FitStationRating(const Station& s, const std::vector<Json>& rows,
+                                                        std::string* note) {
+  std::vector<discharge::Gauging> g;
+  std::map<std::string, int> section_uses;
+  for (const auto& r : rows) {
+    if (r.value("status", "") != "ok" || !(r.value("u_discharge_m3s", 0.0) > 0) || !(r.value("discharge_m3s", 0.0) > 0))
+      continue;
+    discharge::Gauging x;
+    x.time = r.value("time", Json("")).is_string() ? r.value("time", "") : "";
+    x.h_m = r["level_m"].get<double>();
+    x.u_h_m = r.value("u_level_m", 0.0);
+    x.q_m3s = r["discharge_m3s"].get<double>();
+    x.u_q_m3s = r["u_discharge_m3s"].get<double>();
+    x.source = r.value("name", "");
+    g.push_back(x);
+    ++section_uses[r.value("section", "")];
+  }
+  std::string section = s.section;
+  if (section == "best") {
+    int most = 0;
+    for (const auto& [name, n] : section_uses)
+      if (n > most) {
+        most = n;
+        section = name;
+      }
+  }
+  std::unique_ptr<discharge::SectionProfile> profile;
+  for (const auto& [name, csv] : SectionProfiles(s))
+    if (name == section) profile = std::make_unique<discharge::SectionProfile>(discharge::ReadProfileCsv(csv));
+  discharge::RatingOptions o;
+  ReadOptionsYaml(YamlReader(s.rating, s.file, "rating"), &o);
+  o.Check();
+  try {
+    discharge::RatingReport r = discharge::RunRatingStage(
+        g, profile.get(), o, JoinPath(s.output_dir, "rating"),
+        {{"gaugings", "the station's videos (gaugings.csv)"}, {"h0_prior_section", profile ? section : ""}});
+    *note = fmt::format("Rating curve: {} control{} ({}), fitted to {} of {} gaugings over {:.3f}–{:.3f} m{}.",
+                        r.controls, r.controls > 1 ? "s" : "", r.controls_choice, r.gaugings_used, r.gaugings_total,
+                        r.h_min_m, r.h_max_m,
+                        profile ? fmt::format("; prior of h0 from section {}", section) : std::string());
+    return r;
+  } catch (const InputError& e) {
+    *note = fmt::format("No rating curve from {} gaugings: {}", g.size(), e.what());
+  } catch (const Interrupted&) {
+    throw;
+  } catch (const InternalError&) {
+    throw;
+  } catch (const ProcessingError& e) {
+    *note = fmt::format("No rating curve: {}", e.what());
+  }
+  return std::nullopt;
 }
 
 // Q against time (hours from the first video), with the 95 % intervals and the failed videos marked on the axis.
-void HydrographSvg(const std::vector<Json>& rows, double t0, const std::string& path) {
+// With a rating curve and a gauge, the curve applied to the gauge's levels too (dashed beyond the gauged range).
+void HydrographSvg(const Station& s, const std::vector<Json>& rows, double t0,
+                   const std::optional<discharge::RatingReport>& rating, const std::string& path) {
   SvgPlot plot("Discharge at the station", fmt::format("time (h from {})", FormatIsoTime(t0)), "Q (m³/s)");
+  if (rating && !s.gauge_csv.empty()) {
+    const LevelSeries g = ReadLevelSeries(s.gauge_csv);
+    std::vector<double> t, q;
+    bool inside_prev = true;
+    auto flush = [&](bool inside) {
+      if (t.size() > 1)
+        plot.AddLine(t, q, inside ? "#2ca02c" : "#98df8a", 1.5, inside ? "rating curve at the gauge's levels" : "",
+                     !inside);
+      t.clear();
+      q.clear();
+    };
+    for (const auto& x : g.samples) {
+      const bool inside = x.level_m >= rating->h_min_m && x.level_m <= rating->h_max_m;
+      if (inside != inside_prev && !t.empty()) {
+        const double tl = t.back(), ql = q.back();
+        flush(inside_prev);
+        t.push_back(tl);
+        q.push_back(ql);
+      }
+      inside_prev = inside;
+      t.push_back((x.time_unix_s - t0) / 3600.0);
+      q.push_back(rating->DischargeAt(x.level_m));
+    }
+    flush(inside_prev);
+  }
   std::vector<double> t, q, tf, zf;
   for (const auto& r : rows) {
     if (!r.contains("time") || !r["time"].is_string()) continue;
@@ -469,16 +547,12 @@ BatchResult RunCollectStep(const Station& s) {
     rows.push_back(o.record);
   }
   // Gaugings for the rating curve: every ok video with a positive Q and u(Q).
-  const std::string gaugings_csv = JoinPath(s.output_dir, "gaugings.csv");
-  std::vector<std::vector<std::string>> g;
-  for (const auto& r : rows)
-    if (r.value("status", "") == "ok" && r.value("u_discharge_m3s", 0.0) > 0 && r.value("discharge_m3s", 0.0) > 0)
-      g.push_back({r.value("time", ""), r.value("name", ""), Num(r["level_m"], 4), Num(r["u_level_m"], 4),
-                   Num(r["discharge_m3s"], 5), Num(r["u_discharge_m3s"], 5)});
-  WriteCsv(gaugings_csv, {"time", "video", "h_m", "u_h_m", "Q_m3s", "u_Q_m3s"}, g);
   std::string rating_note;
-  res.rating = FitStationRating(s, gaugings_csv, static_cast<int>(g.size()), JoinPath(s.output_dir, "rating"),
-                                &rating_note);
+  const std::optional<discharge::RatingReport> rating = FitStationRating(s, rows, &rating_note);
+  if (rating) res.rating = rating->ToJson();
+  std::map<std::string, const discharge::GaugingResidual*> in_rating;  // video -> its gauging in the fit
+  if (rating)
+    for (const auto& x : rating->gaugings) in_rating[x.gauging.source] = &x;
   // The time series.
   res.timeseries_csv = JoinPath(s.output_dir, "timeseries.csv");
   std::vector<std::vector<std::string>> ts;
@@ -495,10 +569,17 @@ BatchResult RunCollectStep(const Station& s) {
                   iv.is_array() ? Num(iv[1], 4) : "", r.value("method", ""), r.value("section", Json("")).is_string() ? r.value("section", "") : "",
                   Num(r.value("vectors_used", Json()), 0), Num(r.value("measured_share", Json()), 3), flags,
                   r.value("reason", "")});
+    const auto it = in_rating.find(r.value("name", ""));
+    ts.back().push_back(it == in_rating.end() ? "" : it->second->status);
+    ts.back().push_back(it == in_rating.end() ? "" : Num(Json(it->second->standardised), 2));
+    ts.back().push_back(rating && r.value("level_m", Json()).is_number()
+                            ? Num(Json(rating->DischargeAt(r["level_m"].get<double>())), 4)
+                            : "");
   }
   WriteCsv(res.timeseries_csv,
            {"time", "video", "status", "level_m", "u_level_m", "level_source", "Q_m3s", "u_Q_m3s", "Q_p025_m3s",
-            "Q_p975_m3s", "method", "section", "vectors_used", "measured_share", "flags", "reason"},
+            "Q_p975_m3s", "method", "section", "vectors_used", "measured_share", "flags", "reason", "rating",
+            "rating_standardised_residual", "Q_rating_m3s"},
            ts);
   // Pictures and the report.
   double t0 = 0;
@@ -508,7 +589,7 @@ BatchResult RunCollectStep(const Station& s) {
       break;
     }
   const std::string hydro = JoinPath(report_dir, "hydrograph.svg");
-  HydrographSvg(rows, t0, hydro);
+  HydrographSvg(s, rows, t0, rating, hydro);
   const std::string levels_svg = JoinPath(report_dir, "levels.svg");
   LevelsSvg(s, rows, t0, levels_svg);
   Report rep;
@@ -518,12 +599,38 @@ BatchResult RunCollectStep(const Station& s) {
   ReportSection sum;
   sum.title = "Summary";
   sum.paragraphs.push_back(fmt::format("{} videos: {} with a discharge, {} failed or not processed. Time series: "
-                                       "timeseries.csv; gaugings used for the rating curve: gaugings.csv ({}).",
-                                       s.videos.size(), res.ok, res.failed, g.size()));
-  if (!rating_note.empty()) sum.paragraphs.push_back(rating_note);
+                                       "timeseries.csv (its column `rating` says how each gauging entered the curve).",
+                                       s.videos.size(), res.ok, res.failed));
+  sum.paragraphs.push_back(rating_note);
   sum.figures.push_back({hydro, "Discharge per video with its 95 % interval; failed videos in red on the time axis"});
   sum.figures.push_back({levels_svg, "Water level: the gauge series and the level each video was given"});
   rep.sections.push_back(sum);
+  if (rating) {
+    ReportSection rs;
+    rs.title = "Rating curve";
+    rs.paragraphs.push_back(rating_note);
+    ReportTable pt{"Parameters (posterior: mode, median, standard deviation, 95 % interval, R-hat)",
+                   {"parameter", "mode", "median", "std", "95 % interval", "R-hat"},
+                   {}};
+    for (const auto& x : rating->parameters)
+      pt.rows.push_back({x.name, fmt::format("{:.4g}", x.map), fmt::format("{:.4g}", x.median),
+                         fmt::format("{:.3g}", x.std), fmt::format("{:.4g} – {:.4g}", x.p025, x.p975),
+                         fmt::format("{:.3f}", x.rhat)});
+    rs.tables.push_back(pt);
+    ReportTable gt{"Gaugings (one per video with a discharge)",
+                   {"video", "time", "h (m)", "Q (m³/s)", "u(Q)", "Q of the curve", "standardised residual", "status"},
+                   {}};
+    for (const auto& x : rating->gaugings)
+      gt.rows.push_back({x.gauging.source, x.gauging.time, fmt::format("{:.3f}", x.gauging.h_m),
+                         fmt::format("{:.4f}", x.gauging.q_m3s), fmt::format("{:.4f}", x.gauging.u_q_m3s),
+                         fmt::format("{:.4f}", x.q_fit_m3s), fmt::format("{:+.2f}", x.standardised),
+                         x.status + (x.reason.empty() ? "" : ": " + x.reason)});
+    rs.tables.push_back(gt);
+    for (const auto& w : rating->warnings) rs.paragraphs.push_back("Warning: " + w);
+    rs.figures.push_back({JoinPath(s.output_dir, "rating/rating.svg"),
+                          "Rating curve with its 95 % band, the gaugings with their 95 % intervals, the gauged range"});
+    rep.sections.push_back(rs);
+  }
   ReportSection tab;
   tab.title = "Videos";
   ReportTable t{"One row per video (each video's own report is linked below)",

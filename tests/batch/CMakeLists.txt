@@ -11,3 +11,11 @@ add_test(NAME batch.snakemake_slurm
          COMMAND ${CMAKE_CURRENT_LIST_DIR}/test_engines.sh slurm ${CMAKE_BINARY_DIR}/test_tmp/batch_slurm)
 set_tests_properties(batch.snakemake_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS "batch;slurm"
                      RUN_SERIAL TRUE)
+# station.batch: the real rivermetry on the virtual river's station preset (tests/batch/test_station.py): accuracy per
+# video and of the rating curve against the truth, adding videos, a killed batch, the Snakemake engine.
+if(Python_EXECUTABLE)
+  add_test(NAME station.batch
+           COMMAND ${Python_EXECUTABLE} -m pytest -q -s -p no:cacheprovider ${CMAKE_CURRENT_LIST_DIR}/test_station.py)
+  set_tests_properties(station.batch PROPERTIES LABELS batch TIMEOUT 1800 ENVIRONMENT
+    "RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_STATION_DIR=${CMAKE_BINARY_DIR}/test_tmp/station")
+endif()

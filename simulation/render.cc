@@ -149,7 +149,9 @@ Eigen::Vector3d Appearance::Albedo(double easting, double northing, double z, do
   }
 
   Eigen::Vector3d colour;
-  if (z < level) {
+  // Material by the bed geometry (the channel bed lies below water_level_m, the banks above it): at another
+  // stage (SceneOptions::stage_offset_m) exposed gravel stays gravel and flooded grass stays grass.
+  if (z < so.water_level_m) {
     // Gravel bed: sand base, pebbles of two sizes.
     const double n1 = Fbm(x, y, footprint_m, salt + 1000u, 0.03, 7);
     colour = Mix(Eigen::Vector3d(0.62, 0.55, 0.42), Eigen::Vector3d(0.42, 0.40, 0.36), 0.5 + 0.5 * n1);

@@ -11,6 +11,10 @@ namespace rivermetry {
 namespace {
 
 constexpr double kBumpDecayM = 0.7;   // distance over which the bank micro-relief fades in from the edge
+// Bound on |grad bump| / bank_bump_m: 0.6 * |(0.9, 0.7)-weighted| <= 0.6 * 0.9 plus 0.4 * |(1.9, -1.3)| = 0.921
+// gives 1.461; the fade-in term adds at most bump / 0.7 m = 1.43 bank_bump_m as a convex combination.
+constexpr double kBumpSlopeBound = 1.47;
+constexpr double kStagePanelM = 2.5;   // stage path: Gauss panels across the wet width at most this wide
 
 // Gauss-Legendre nodes/weights on [-1, 1] (Newton on the Legendre polynomial).
 struct GaussRule {
@@ -47,6 +51,56 @@ const GaussRule& Rule8() {
   static const GaussRule r(8);
   return r;
 }
+const GaussRule& Rule12() {
+  static const GaussRule r(12);
+  return r;
+}
+
+// Integral of fn over [a, b] with the 12-point rule on panels at most kStagePanelM wide, after the change
+// of variable x = a + (b - a) t^2 (3 - 2 t): it clusters the nodes at both ends, where the integrand
+// depth^(5/3) vanishes like distance^(5/3) (water edges) or has a kink (level-0 edges), and restores the
+// rule's fast convergence there.
+template <typename F>
+double IntegrateStage(F&& fn, double a, double b) {
+  if (!(b > a)) return 0.0;
+  const GaussRule& g = Rule12();
+  const int panels = std::max(1, int(std::ceil((b - a) / kStagePanelM)));
+  const double h = 1.0 / panels, w = b - a;
+  double sum = 0.0;
+  for (int p = 0; p < panels; ++p) {
+    const double lo = p * h;
+    for (size_t i = 0; i < g.x.size(); ++i) {
+      const double t = lo + 0.5 * h * (g.x[i] + 1.0);
+      sum += g.w[i] * fn(a + w * t * t * (3.0 - 2.0 * t)) * 6.0 * t * (1.0 - t);
+    }
+  }
+  return 0.5 * h * w * sum;
+}
+
+// Root of g on [lo, hi] where g(lo) and g(hi) have opposite signs (Illinois regula falsi), to 1e-12 m.
+template <typename G>
+double SolveBracketed(G&& g, double lo, double hi) {
+  double glo = g(lo), ghi = g(hi);
+  if (glo == 0.0) return lo;
+  if (ghi == 0.0) return hi;
+  int side = 0;
+  for (int it = 0; it < 200 && std::abs(hi - lo) > 1e-12; ++it) {
+    double m = (lo * ghi - hi * glo) / (ghi - glo);
+    if (!(m > std::min(lo, hi) && m < std::max(lo, hi))) m = 0.5 * (lo + hi);
+    const double gm = g(m);
+    if (gm == 0.0) return m;
+    if ((gm < 0) == (glo < 0)) {
+      lo = m, glo = gm;
+      if (side == 1) ghi *= 0.5;
+      side = 1;
+    } else {
+      hi = m, ghi = gm;
+      if (side == -1) glo *= 0.5;
+      side = -1;
+    }
+  }
+  return 0.5 * (lo + hi);
+}
 
 // Integral of fn over [a, b] with `panels` panels of the 8-point rule.
 template <typename F>
@@ -81,6 +135,13 @@ void SceneOptions::Check() const {
   RM_CHECK_OPTION(discharge_m3s > 0 && discharge_m3s <= 1e5, "discharge_m3s", discharge_m3s);
   RM_CHECK_OPTION(velocity_coefficient > 0.3 && velocity_coefficient <= 1.0, "velocity_coefficient",
                   velocity_coefficient);
+  RM_CHECK_OPTION(std::isfinite(stage_offset_m) && stage_offset_m > MinStageOffsetM(),
+                  "stage_offset_m (the water must stay >= 5 cm deep at the shallowest thalweg)", stage_offset_m);
+  RM_CHECK_OPTION(stage_offset_m < BankFullOffsetM(), "stage_offset_m (below the bank-full offset)", stage_offset_m);
+}
+
+double SceneOptions::BankFullOffsetM() const {
+  return floodplain_height_m * std::sqrt(1.0 - kBumpSlopeBound * bank_bump_m / bank_slope) - bank_bump_m;
 }
 
 bool RefractDirection(const Eigen::Vector3d& direction, const Eigen::Vector3d& normal, double n1, double n2,
@@ -103,6 +164,20 @@ VirtualRiver::VirtualRiver(const SceneOptions& options) : options_(options) {
   std::mt19937_64 rng(options_.seed);
   for (double& p : phase_) p = 2.0 * kPi * double(rng() >> 11) * (1.0 / 9007199254740992.0);
   BuildShapeTable();
+  level_ = options_.water_level_m + options_.stage_offset_m;
+  if (!AtReferenceStage()) {
+    // The water must cover the thalweg of every tabulated section (the table's knots: its interpolant
+    // stays within ~1e-6 m of them).
+    double min_dmax = 1e300, s_min = 0;
+    for (size_t i = 0; i < table_.size(); ++i)
+      if (table_[i].dmax < min_dmax) min_dmax = table_[i].dmax, s_min = table_s0_ + i * kTableStepM;
+    if (!(options_.stage_offset_m > -(min_dmax - 0.01)))
+      ThrowInput("invalid option stage_offset_m = {} (the level {:.4f} m is below the deepest bed point {:.4f} m of "
+                 "the section at s = {:.2f} m: the river would run dry)",
+                 options_.stage_offset_m, level_, options_.water_level_m - min_dmax, s_min);
+  }
+  rating_k_ = options_.discharge_m3s / Conveyance(RatingSection(), options_.water_level_m);
+  discharge_ = AtReferenceStage() ? options_.discharge_m3s : RatingDischarge(level_);
 }
 
 Eigen::Vector2d VirtualRiver::ToRiver(double easting, double northing) const {
@@ -160,12 +235,23 @@ VirtualRiver::Shape VirtualRiver::ShapeAt(double s) const {
 }
 
 void VirtualRiver::WaterEdges(double s, double* n_lo, double* n_hi) const {
+  if (!AtReferenceStage()) {
+    const StageSection st = StageAt(s);
+    *n_lo = st.n_lo;
+    *n_hi = st.n_hi;
+    return;
+  }
   const Shape sh = ShapeAt(s);
   *n_lo = sh.n_lo;
   *n_hi = sh.n_hi;
 }
 
 Eigen::Vector3d VirtualRiver::WaterEdgePoint(double s, int side) const {
+  if (!AtReferenceStage()) {
+    const StageSection st = StageAt(s);
+    const Eigen::Vector2d en = FromRiver(s, side < 0 ? st.n_lo : st.n_hi);
+    return {en.x(), en.y(), WaterLevel()};
+  }
   const Shape sh = ShapeAt(s);
   const Eigen::Vector2d en = FromRiver(s, side < 0 ? sh.n_lo : sh.n_hi);
   return {en.x(), en.y(), WaterLevel()};
@@ -178,7 +264,10 @@ double VirtualRiver::DepthRiver(const Shape& sh, double n) const {
 }
 
 double VirtualRiver::BedRiver(double s, double n, double easting, double northing) const {
-  const Shape sh = ShapeAt(s);
+  return BedFromShape(ShapeAt(s), n, easting, northing);
+}
+
+double VirtualRiver::BedFromShape(const Shape& sh, double n, double easting, double northing) const {
   if (n > sh.n_lo && n < sh.n_hi) return options_.water_level_m - DepthRiver(sh, n);
   const double d = n >= sh.n_hi ? n - sh.n_hi : sh.n_lo - n;
   const double h = options_.floodplain_height_m;
@@ -196,7 +285,99 @@ double VirtualRiver::BedElevation(double easting, double northing) const {
 
 double VirtualRiver::Depth(double easting, double northing) const {
   const Eigen::Vector2d sn = ToRiver(easting, northing);
+  if (!AtReferenceStage()) {
+    const StageSection st = StageAt(sn.x());
+    if (sn.y() <= st.n_lo || sn.y() >= st.n_hi) return 0.0;
+    return std::max(0.0, level_ - BedFromShape(st.sh, sn.y(), easting, northing));
+  }
   return DepthRiver(ShapeAt(sn.x()), sn.y());
+}
+
+// ---- Stage path.
+
+VirtualRiver::StageSection VirtualRiver::StageAt(double s) const {
+  StageSection st;
+  st.sh = ShapeAt(s);
+  st.s = s;
+  const Shape& sh = st.sh;
+  auto g = [&](double n) {
+    const Eigen::Vector2d en = FromRiver(s, n);
+    return BedFromShape(sh, n, en.x(), en.y()) - level_;
+  };
+  const double offset = options_.stage_offset_m;
+  if (offset < 0) {
+    // Two roots of Dmax f(xi) = -offset, one on each side of the thalweg xi* = a / (a + b).
+    const double n_star = sh.n_lo + (sh.n_hi - sh.n_lo) * sh.a / (sh.a + sh.b);
+    st.n_lo = SolveBracketed(g, sh.n_lo, n_star);
+    st.n_hi = SolveBracketed(g, n_star, sh.n_hi);
+  } else {
+    // First crossing of the bank: the bank height above water_level_m is at least offset at d_max
+    // (H tanh(slope d / H) - bump >= offset), and rises monotonically up to it (offset < bank-full).
+    const double h = options_.floodplain_height_m;
+    const double x = std::min(1.0 - 1e-15, (offset + options_.bank_bump_m) / h);
+    const double d_max = h / options_.bank_slope * std::atanh(x) + 1e-9;
+    st.n_lo = SolveBracketed(g, sh.n_lo - d_max, sh.n_lo);
+    st.n_hi = SolveBracketed(g, sh.n_hi, sh.n_hi + d_max);
+  }
+  return st;
+}
+
+double VirtualRiver::StageDepth(const StageSection& st, double n) const {
+  if (n <= st.n_lo || n >= st.n_hi) return 0.0;
+  const Eigen::Vector2d en = FromRiver(st.s, n);
+  return std::max(0.0, level_ - BedFromShape(st.sh, n, en.x(), en.y()));
+}
+
+void VirtualRiver::StageFluxIntegrals(const StageSection& st, double n, double* j, double* j_total) const {
+  // Pieces of the wet width between the kinks of the bed (the level-0 edges, when the water is above them).
+  double cuts[4];
+  int nc = 0;
+  cuts[nc++] = st.n_lo;
+  if (st.sh.n_lo > st.n_lo && st.sh.n_lo < st.n_hi) cuts[nc++] = st.sh.n_lo;
+  if (st.sh.n_hi > st.n_lo && st.sh.n_hi < st.n_hi) cuts[nc++] = st.sh.n_hi;
+  cuts[nc++] = st.n_hi;
+  auto f = [&](double nn) { return std::pow(StageDepth(st, nn), 5.0 / 3.0); };
+  double total = 0.0, partial = 0.0;
+  for (int k = 0; k + 1 < nc; ++k) {
+    const double piece = IntegrateStage(f, cuts[k], cuts[k + 1]);
+    if (n >= cuts[k + 1]) partial += piece;
+    else if (n > cuts[k]) partial += IntegrateStage(f, cuts[k], n);
+    total += piece;
+  }
+  *j = partial;
+  *j_total = total;
+}
+
+double VirtualRiver::StageStreamFunction(double s, double n) const {
+  const StageSection st = StageAt(s);
+  if (n <= st.n_lo) return 0.0;
+  if (n >= st.n_hi) return discharge_;
+  double j, jt;
+  StageFluxIntegrals(st, n, &j, &jt);
+  return discharge_ * j / jt;
+}
+
+SectionLine VirtualRiver::RatingSection() const {
+  const double s = 0.5 * options_.reach_length_m;
+  const Shape sh = ShapeAt(s);
+  const double h = options_.floodplain_height_m;
+  const double x = std::min(1.0 - 1e-12, (options_.BankFullOffsetM() + options_.bank_bump_m) / h);
+  const double reach_out = h / options_.bank_slope * std::atanh(x) + 1.0;  // beyond the bank-full edges
+  return {"rating", FromRiver(s, sh.n_lo - reach_out), FromRiver(s, sh.n_hi + reach_out)};
+}
+
+double VirtualRiver::CeaseToFlowLevel() const {
+  const Shape sh = ShapeAt(0.5 * options_.reach_length_m);
+  const double xs = sh.a / (sh.a + sh.b);
+  return options_.water_level_m - sh.dmax * sh.fmax_inv * std::pow(xs, sh.a) * std::pow(1.0 - xs, sh.b);
+}
+
+double VirtualRiver::RatingDischarge(double level_m) const {
+  if (!std::isfinite(level_m)) ThrowInput("rating curve: level {} m is not a number", level_m);
+  if (level_m > BankFullLevel())
+    ThrowInput("rating curve: level {:.4f} m is above bank-full {:.4f} m", level_m, BankFullLevel());
+  if (level_m <= CeaseToFlowLevel()) return 0.0;
+  return rating_k_ * Conveyance(RatingSection(), level_m);
 }
 
 double VirtualRiver::MinElevation() const { return options_.water_level_m - options_.max_depth_m; }
@@ -218,11 +399,24 @@ double VirtualRiver::CumulativeFlux(const Shape& sh, double xi) const {
 }
 
 double VirtualRiver::StreamFunction(double s, double n) const {
+  if (!AtReferenceStage()) return StageStreamFunction(s, n);
   const Shape sh = ShapeAt(s);
   return options_.discharge_m3s * CumulativeFlux(sh, (n - sh.n_lo) / (sh.n_hi - sh.n_lo));
 }
 
 Eigen::Vector2d VirtualRiver::SurfaceVelocityRiver(double s, double n) const {
+  if (!AtReferenceStage()) {
+    const StageSection st = StageAt(s);
+    const double h = StageDepth(st, n);
+    if (h <= 1e-6) return Eigen::Vector2d::Zero();
+    double j, jt;
+    StageFluxIntegrals(st, st.n_hi, &j, &jt);
+    const double alpha = options_.velocity_coefficient;
+    const double u_s = discharge_ * std::pow(h, 2.0 / 3.0) / (alpha * jt);  // q_s = d psi / dn = Q h^(5/3) / J
+    const double ds = 1e-4;
+    const double dpsi_ds = (StageStreamFunction(s + ds, n) - StageStreamFunction(s - ds, n)) / (2.0 * ds);
+    return {u_s, -dpsi_ds / (alpha * h)};
+  }
   const Shape sh = ShapeAt(s);
   const double h = DepthRiver(sh, n);
   if (h <= 1e-6) return Eigen::Vector2d::Zero();
@@ -249,7 +443,7 @@ TerrainHit VirtualRiver::IntersectRay(const Ray& ray_in_world, bool refract) con
   TerrainHit out;
   const Eigen::Vector3d o = ray_in_world.origin;
   const Eigen::Vector3d d0 = ray_in_world.direction.normalized();
-  const double level = options_.water_level_m;
+  const double level = level_;
   constexpr double kSlopeBound = 1.5;  // bound on the terrain slope (bank <= ~0.7, bed <= ~0.8)
   constexpr double kMinStep = 0.004;
   constexpr double kMaxT = 1e5;
@@ -313,8 +507,14 @@ TerrainHit VirtualRiver::IntersectRay(const Ray& ray_in_world, bool refract) con
       const Eigen::Vector3d p = o + t_water * d0;
       const double h_len = std::hypot(d0.x(), d0.y()) * (t_water - t_start);
       const Eigen::Vector2d sn = ToRiver(p.x(), p.y());
-      const Shape sh = ShapeAt(sn.x());
-      over_water_only = std::min(sn.y() - sh.n_lo, sh.n_hi - sn.y()) > 1.5 * h_len + 1e-3;
+      if (AtReferenceStage()) {
+        const Shape sh = ShapeAt(sn.x());
+        over_water_only = std::min(sn.y() - sh.n_lo, sh.n_hi - sn.y()) > 1.5 * h_len + 1e-3;
+      } else {
+        // The edges at another stage also follow the bank's micro-relief: |dn_edge / ds| stays below ~1.
+        const StageSection st = StageAt(sn.x());
+        over_water_only = std::min(sn.y() - st.n_lo, st.n_hi - sn.y()) > 3.0 * h_len + 1e-3;
+      }
     }
     if (!over_water_only && march(o, d0, t_start, t_water, &t_hit) && t_hit < t_water) {
       out.hit = true;
@@ -453,13 +653,11 @@ std::vector<std::pair<double, double>> WetIntervals(F&& below, double length) {
 }
 }  // namespace
 
-SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_level_m) const {
+SectionTruth VirtualRiver::SectionGeometry(const SectionLine& line, double water_level_m) const {
   const Eigen::Vector2d ab = line.b - line.a;
   const double length = ab.norm();
   if (!(length > 0.0)) ThrowInput("section {}: end points coincide", line.id);
   const Eigen::Vector2d u = ab / length;
-  Eigen::Vector2d normal(-u.y(), u.x());
-  if (normal.dot(dir_s_) < 0) normal = -normal;
   auto at = [&](double l) { return Eigen::Vector2d(line.a + l * u); };
   auto bed = [&](double l) {
     const Eigen::Vector2d p = at(l);
@@ -485,6 +683,40 @@ SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_lev
         l0, l1, panels);
     for (int i = 0; i <= 2000; ++i) t.max_depth_m = std::max(t.max_depth_m, water_level_m - bed(l0 + (l1 - l0) * i / 2000.0));
   }
+  if (t.wetted_perimeter_m > 0) t.hydraulic_radius_m = t.wetted_area_m2 / t.wetted_perimeter_m;
+  if (t.top_width_m > 0) t.mean_depth_m = t.wetted_area_m2 / t.top_width_m;
+  return t;
+}
+
+double VirtualRiver::Conveyance(const SectionLine& line, double water_level_m) const {
+  const Eigen::Vector2d ab = line.b - line.a;
+  const double length = ab.norm();
+  if (!(length > 0.0)) ThrowInput("section {}: end points coincide", line.id);
+  const Eigen::Vector2d u = ab / length;
+  auto depth = [&](double l) {
+    const Eigen::Vector2d p = line.a + l * u;
+    return std::max(0.0, water_level_m - BedElevation(p.x(), p.y()));
+  };
+  double sum = 0.0;
+  for (const auto& interval : WetIntervals([&](double l) { return depth(l) > 0.0; }, length)) {
+    const int panels = std::max(8, int(std::ceil((interval.second - interval.first) / 0.02)));
+    sum += Integrate([&](double l) { return std::pow(depth(l), 5.0 / 3.0); }, interval.first, interval.second, panels);
+  }
+  return sum;
+}
+
+SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_level_m) const {
+  SectionTruth t = SectionGeometry(line, water_level_m);
+  const Eigen::Vector2d ab = line.b - line.a;
+  const double length = ab.norm();
+  const Eigen::Vector2d u = ab / length;
+  Eigen::Vector2d normal(-u.y(), u.x());
+  if (normal.dot(dir_s_) < 0) normal = -normal;
+  auto at = [&](double l) { return Eigen::Vector2d(line.a + l * u); };
+  auto bed = [&](double l) {
+    const Eigen::Vector2d p = at(l);
+    return BedElevation(p.x(), p.y());
+  };
   // Discharge of the true flow (true level).
   const auto wet_true = WetIntervals([&](double l) { return bed(l) < WaterLevel(); }, length);
   for (const auto& interval : wet_true) {
@@ -497,8 +729,6 @@ SectionTruth VirtualRiver::TrueSection(const SectionLine& line, double water_lev
         },
         l0, l1, panels);
   }
-  if (t.wetted_perimeter_m > 0) t.hydraulic_radius_m = t.wetted_area_m2 / t.wetted_perimeter_m;
-  if (t.top_width_m > 0) t.mean_depth_m = t.wetted_area_m2 / t.top_width_m;
   if (t.wetted_area_m2 > 0) t.mean_velocity_m_s = t.discharge_m3s / t.wetted_area_m2;
   return t;
 }

@@ -23,6 +23,26 @@
 // integral of f^(5/3)): q_s = d psi/dn, q_n = -d psi/ds, so the flux through ANY line from bank to bank is Q.
 // The surface velocity is q / (alpha depth); alpha = velocity_coefficient is the depth-averaged / surface
 // velocity ratio the truth states. Zero outside the water.
+//
+// STAGES. The bed and banks above are defined once, at water_level_m. SceneOptions::stage_offset_m puts the
+// water that far above (below) it over the SAME bed and banks (a gauging station's reach at other stages):
+//   level = water_level_m + stage_offset_m,  depth = level - bed between the water edges, 0 outside;
+// the edges are where the bed/bank surface meets the level, found by root finding at each s (below
+// water_level_m: the two roots of Dmax f(xi) = -offset; above it: the first crossing of the bank from the
+// channel, unique because the bank provably rises monotonically up to the bank-full stage, see
+// SceneOptions::BankFullOffsetM). The velocity follows the same principle with the depth at that stage:
+//   psi(s, n) = Q(level) J(s, n) / J(s, n_hi(s)),  J(s, n) = integral from n_lo(s) to n of depth^(5/3) dn'
+// (Gauss-Legendre, split at the kinks where the water crosses the level-0 edges), so u_s = Q depth^(2/3) /
+// (alpha J(s, n_hi)) exactly and u_n = -(d psi/ds) / (alpha depth) (central difference), and the flux through
+// every bank-to-bank line is Q(level) to quadrature accuracy. Q(level) is the true rating curve
+// (RatingDischarge): Manning with one roughness at the reference section (s = reach_length_m / 2), applied
+// per vertical as the velocity law does (q = alpha u_s depth ~ depth^(5/3)):
+//   Q(h) = K integral over the section of (h - bed)^(5/3) dl,  K such that Q(water_level_m) = discharge_m3s,
+// which is K' A R^(2/3) for a wide channel. (The lumped K A R^(2/3) with R = A / wetted perimeter is not
+// monotone here: just below water_level_m the channel's flat fringe, depth ~ distance^a with a > 1, adds
+// perimeter without area, and Q(water_level_m - 1 mm) came out 0.22 % above Q(water_level_m).) Zero at and
+// below the section's lowest bed point h0. With stage_offset_m = 0 every function takes the analytic path
+// above, bit for bit.
 #pragma once
 
 #include <cstdint>
@@ -49,10 +69,21 @@ struct SceneOptions {
   double bank_slope = 0.5;               // rise per metre of the bank at the water edge
   double floodplain_height_m = 1.2;      // height of the floodplain above the water level (asymptotic)
   double bank_bump_m = 0.06;             // amplitude of the smooth micro-relief on the banks
-  double discharge_m3s = 2.0;            // true discharge
+  double discharge_m3s = 2.0;            // true discharge (at water_level_m; other stages: the rating curve)
   double velocity_coefficient = 0.85;    // alpha = depth-averaged velocity / surface velocity
   uint64_t seed = 1;                     // phases of the along-reach shape variation
+  // The water stands this far above (negative: below) water_level_m; bed and banks stay those defined at
+  // water_level_m. Between -(0.7 max_depth_m - 0.05) (the water stays >= 5 cm deep at the shallowest
+  // thalweg, which is >= 0.7 max_depth_m below water_level_m) and BankFullOffsetM() (exclusive).
+  double stage_offset_m = 0.0;
   void Check() const;                    // throws InputError naming the field and value
+  // Bank-full: the highest offset the banks provably contain. The bank's height above water_level_m at
+  // distance d beyond the level-0 edge is H tanh(slope d / H) + bump (1 - exp(-d / 0.7 m)); the bump term's
+  // slope along n is at least -1.47 bank_bump_m (gradient bound of its sinusoids), so the bank rises
+  // monotonically while slope sech^2 > 1.47 bump, i.e. up to a height of at least
+  // H sqrt(1 - 1.47 bump / slope) - bump, and never comes back below it. Defaults: 1.029 m.
+  double BankFullOffsetM() const;
+  double MinStageOffsetM() const { return -(0.7 * max_depth_m - 0.05); }
 };
 
 // A cross-section line between two points on the banks (world E, N).
@@ -114,15 +145,25 @@ class VirtualRiver {
   Eigen::Vector2d FlowDirection() const { return dir_s_; }   // unit (E, N) of +s
   Eigen::Vector2d AcrossDirection() const { return dir_n_; } // unit (E, N) of +n
 
-  // Water edges in the river frame at station s: n_lo (negative) and n_hi (positive).
+  // Water edges in the river frame at station s: n_lo (negative) and n_hi (positive), at the scene's stage.
   void WaterEdges(double s, double* n_lo, double* n_hi) const;
   // World (E, N) of the water edge at s (side -1: n_lo, +1: n_hi); its height is the water level.
   Eigen::Vector3d WaterEdgePoint(double s, int side) const;
 
-  double WaterLevel() const { return options_.water_level_m; }
-  Plane WaterPlane() const { return Plane::Horizontal(options_.water_level_m); }
+  // The stage: water_level_m + stage_offset_m.
+  double WaterLevel() const { return level_; }
+  Plane WaterPlane() const { return Plane::Horizontal(level_); }
   double RefractiveIndex() const { return options_.refractive_index; }
-  double Discharge() const { return options_.discharge_m3s; }
+  // True discharge at the scene's stage: RatingDischarge(WaterLevel()) (exactly discharge_m3s at offset 0).
+  double Discharge() const { return discharge_; }
+  // The true rating curve Q(h) (see STAGES above); 0 at and below h0. Throws InputError above bank-full.
+  double RatingDischarge(double level_m) const;
+  // Its parameters: K (m^(1/3)/s, Q = K integral (h - bed)^(5/3) dl), the reference section (perpendicular to the axis at
+  // s = reach_length_m / 2, bank to bank beyond bank-full), h0 = its lowest bed point, the bank-full level.
+  double RatingCoefficient() const { return rating_k_; }
+  SectionLine RatingSection() const;
+  double CeaseToFlowLevel() const;
+  double BankFullLevel() const { return options_.water_level_m + options_.BankFullOffsetM(); }
   double VelocityCoefficient() const { return options_.velocity_coefficient; }
 
   double BedElevation(double easting, double northing) const;   // bed (under water) or bank surface z
@@ -149,6 +190,8 @@ class VirtualRiver {
   // Cross sections: four perpendicular to the axis (XS1..XS4) and one oblique (XS5), bank to bank.
   std::vector<SectionLine> TruthSections() const;
   SectionTruth TrueSection(const SectionLine& line, double water_level_m) const;
+  // The geometry part of TrueSection only (discharge and mean velocity left 0): cheap, any level.
+  SectionTruth SectionGeometry(const SectionLine& line, double water_level_m) const;
   SectionTruth TrueSection(const SectionLine& line) const { return TrueSection(line, WaterLevel()); }
   // Samples the line every `step_m` (plus both end points).
   std::vector<SectionSample> SampleSection(const SectionLine& line, double step_m) const;
@@ -164,9 +207,26 @@ class VirtualRiver {
   Shape ShapeAt(double s) const;                // Catmull-Rom interpolation of the table
   double DepthRiver(const Shape& sh, double n) const;
   double BedRiver(double s, double n, double easting, double northing) const;
+  double BedFromShape(const Shape& sh, double n, double easting, double northing) const;
   double CumulativeFlux(const Shape& sh, double xi) const;  // G(s, xi) in [0, 1]
+  // Stage path (stage_offset_m != 0).
+  struct StageSection {  // the wet part of the cross-section at s
+    Shape sh;
+    double s, n_lo, n_hi;
+  };
+  bool AtReferenceStage() const { return options_.stage_offset_m == 0.0; }
+  StageSection StageAt(double s) const;
+  double StageDepth(const StageSection& st, double n) const;
+  // J(s, n) (integral of depth^(5/3) from n_lo to n) and J(s, n_hi).
+  void StageFluxIntegrals(const StageSection& st, double n, double* j, double* j_total) const;
+  double StageStreamFunction(double s, double n) const;
+  // Integral of depth^(5/3) along the line at the level (m^(8/3)): the rating curve's conveyance.
+  double Conveyance(const SectionLine& line, double water_level_m) const;
 
   SceneOptions options_;
+  double level_ = 0;
+  double discharge_ = 0;
+  double rating_k_ = 0;
   Eigen::Vector2d dir_s_, dir_n_;
   double phase_[12];
   double table_s0_ = 0;

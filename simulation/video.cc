@@ -263,7 +263,14 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
   const double dt = 1.0 / options.frame_rate_hz;
   const double level = river.WaterLevel();
   const double L = river.options().reach_length_m;
-  const double half = 0.5 * river.options().mean_width_m * 1.3;
+  // Across-channel half extent of the velocity lookup and the glare births: the water at the river's stage
+  // (wider than the level-0 channel at high stages).
+  double half = 0.5 * river.options().mean_width_m * 1.3;
+  for (double s = -10.0; s <= L + 10.0; s += 0.5) {
+    double n_lo, n_hi;
+    river.WaterEdges(s, &n_lo, &n_hi);
+    half = std::max(half, std::max(-n_lo, n_hi) + 0.2);
+  }
   const VelocityLookup vel(river, -10.0, L + 10.0, -half, half, 0.1);
   const WaterTile tile(options.seed, 4.0, 256);
   SimRandom rng(options.seed ^ 0x91a7e5ull);

@@ -1,4 +1,4 @@
-// `rivermetry simulate --preset small|reach|texture --out DIR [--seed N]`: the virtual river survey with exact
+// `rivermetry simulate --preset small|reach|texture|station --out DIR [--seed N]`: the virtual river survey with exact
 // truth (photos, GCPs, GNSS, water lines, videos, truth.json). See simulation/survey.h, docs/simulation.md.
 #include <iostream>
 #include <memory>
@@ -8,6 +8,7 @@
 #include "apps/command.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "simulation/station.h"
 #include "simulation/survey.h"
 
 namespace rivermetry {
@@ -28,8 +29,9 @@ void SetupSimulate(CLI::App* sub) {
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--preset", a->preset,
-                  "small (tests, < 1 min), reach (demo, ~1 cm GSD, 1080p video) or texture (small photos, 4 s "
-                  "1080p texture-only videos without particles, for LSPIV/STIV)")
+                  "small (tests, < 1 min), reach (demo, ~1 cm GSD, 1080p video), texture (small photos, 4 s "
+                  "1080p texture-only videos without particles, for LSPIV/STIV) or station (the small survey, then "
+                  "10 fixed-camera videos at 5 stages, gauge, rating curve, station.yaml)")
       ->capture_default_str();
   sub->add_option("--out", a->out, "output directory")->required();
   sub->add_option("--seed", a->seed, "random seed (same seed, same bytes)")->capture_default_str();
@@ -53,6 +55,18 @@ void SetupSimulate(CLI::App* sub) {
     if (duration->count()) q.duration_s = a->duration_s;
     if (content->count()) q.video_content = a->video_content;
     if (renewal->count()) q.texture_renewal_s = a->texture_renewal_s;
+    if (q.preset == "station") {
+      const StationReport r = GenerateStation(StationOptionsOf(q), a->out);
+      std::string levels;
+      for (const StationVideoTruth& v : r.videos)
+        levels += fmt::format(" {:.2f}", v.level_m);
+      std::cout << fmt::format(
+          "simulate: preset station -> {}: {} videos at levels (m){}, {} gauge readings, {} GCP observations, "
+          "bank-full {:.3f} m, {:.1f} s total ({:.1f} s survey, {:.1f} s videos)\n",
+          r.out_dir, r.videos.size(), levels, r.gauge_readings, r.gcp_observations, r.bank_full_level_m,
+          r.seconds_total, r.seconds_survey, r.seconds_videos);
+      return;
+    }
     const SurveyOptions o = SurveyOptionsOf(q);
     const SurveyReport r = GenerateSurvey(o, a->out);
     std::cout << fmt::format(

@@ -244,7 +244,12 @@ SurveyOptions SurveyPreset(const std::string& name) {
     o.video.particles.count = 0;
     return o;
   }
-  ThrowInput("unknown simulation preset '{}' (known: small, reach, texture)", name);
+  if (name == "station") {
+    // The survey day of the gauging station (simulation/station.h): the small survey without videos.
+    o.videos = false;
+    return o;
+  }
+  ThrowInput("unknown simulation preset '{}' (known: small, reach, texture, station)", name);
 }
 
 std::vector<VideoViewOptions> DefaultVideoViews(const VirtualRiver& river, const SurveyOptions& o) {

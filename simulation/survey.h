@@ -68,7 +68,8 @@ struct SurveyOptions {
 // "small" (tests: 12 photos 640x480, 2.5 s 640x360 clips), "reach" (demo: ~34 photos 1600x1200 at
 // ~1 cm GSD, 20 s 1920x1080 25 fps clips) or "texture" (the small survey's photos, 4 s 1920x1080 25 fps
 // texture-only clips, no particles: video.content = "texture", renewal video.texture.renewal_s = 1 s).
-// Throws InputError for other names.
+// "station": the survey day of the gauging station (the small survey without videos; the station's videos
+// come from GenerateStation, simulation/station.h). Throws InputError for other names.
 SurveyOptions SurveyPreset(const std::string& name);
 
 // The two video views of a survey: "fixed" (oblique, on the n_lo bank 4 m from the water, 5 m above the

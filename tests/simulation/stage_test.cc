@@ -66,8 +66,11 @@ TEST_P(Stage, BedIsTheLevelZeroBedAtRandomWetAndDryPoints) {
     const double depth = river.Depth(en.x(), en.y());
     (depth > 0 ? wet : dry) += 1;
     // Depth is the level above the bed where wet.
-    if (depth > 0) EXPECT_NEAR(depth, river.WaterLevel() - river.BedElevation(en.x(), en.y()), 1e-12);
-    else EXPECT_GE(river.BedElevation(en.x(), en.y()), river.WaterLevel() - 1e-12);
+    if (depth > 0) {
+      EXPECT_NEAR(depth, river.WaterLevel() - river.BedElevation(en.x(), en.y()), 1e-12);
+    } else {
+      EXPECT_GE(river.BedElevation(en.x(), en.y()), river.WaterLevel() - 1e-12);
+    }
   }
   EXPECT_GT(wet, 20);
   EXPECT_GT(dry, 20);
@@ -227,7 +230,9 @@ TEST(RatingCurve, BankFullIsWhereTheBanksStillContainTheWater) {
         const Eigen::Vector2d en = river.FromRiver(s, side < 0 ? n_lo - d : n_hi + d);
         const double z = river.BedElevation(en.x(), en.y());
         EXPECT_GT(z, river.WaterLevel());
-        if (z < o.water_level_m + o.BankFullOffsetM()) EXPECT_GT(z, prev);
+        if (z < o.water_level_m + o.BankFullOffsetM()) {
+          EXPECT_GT(z, prev);
+        }
         prev = z;
       }
     }

@@ -168,8 +168,11 @@ TEST_F(ReducedStation, GcpObservationsAreDryVisibleGcpsAtTheirTrueProjections) {
     const auto dry = v["dry_gcps"].get<std::vector<std::string>>();
     for (const std::string& id : ids) EXPECT_NE(std::find(dry.begin(), dry.end(), id), dry.end()) << id;
     // Every dry GCP the survey day saw is seen (the water never hides a dry target from above).
-    for (const std::string& id : survey_day)
-      if (gcp_of(id).point_in_world.z() > level + o.gcp_dry_margin_m) EXPECT_TRUE(ids.count(id)) << id;
+    for (const std::string& id : survey_day) {
+      if (gcp_of(id).point_in_world.z() > level + o.gcp_dry_margin_m) {
+        EXPECT_TRUE(ids.count(id)) << id;
+      }
+    }
     // Every video's dry list is exactly the GCPs above its water by the margin; the same pose in every video.
     size_t n_dry = 0;
     for (const Gcp& c : reference.Gcps()) n_dry += c.point_in_world.z() > level + o.gcp_dry_margin_m;
@@ -204,6 +207,9 @@ TEST(StationOptions, BadValuesAreInputErrorsNamingTheField) {
   q.preset = "station";
   q.videos = false;
   EXPECT_THROW(StationOptionsOf(q), InputError);
+  q.videos = true;
+  EXPECT_THROW(SurveyOptionsOf(q), InputError);  // the station is not one survey
+  EXPECT_EQ(StationOptionsOf(q).survey.scene.water_level_m, SceneOptions().water_level_m);
 }
 
 TEST(UtcTime, RoundTrips) {

@@ -27,6 +27,7 @@
 #include "refraction/refraction_stage.h"
 #include "sfm/calibration.h"
 #include "sfm/sfm_pipeline.h"
+#include "simulation/station.h"
 #include "simulation/survey.h"
 #include "velocimetry/lspiv_stage.h"
 #include "velocimetry/ptv_stage.h"
@@ -532,6 +533,22 @@ void BindStages(py::module_& m) {
         q.duration_s = duration;
         q.video_content = video_content;
         q.texture_renewal_s = texture_renewal_s;
+        if (preset == "station") {
+          const StationOptions so = StationOptionsOf(q);
+          const StationReport r = CallWithProgress(progress, [&]() { return GenerateStation(so, out.string()); });
+          Json levels = Json::array(), discharges = Json::array();
+          for (const StationVideoTruth& v : r.videos) levels.push_back(v.level_m), discharges.push_back(v.discharge_m3s);
+          return ToPython("simulate", StageOutput{r.out_dir, Json{{"preset", "station"},
+                                       {"videos", r.videos.size()},
+                                       {"levels_m", levels},
+                                       {"discharges_m3s", discharges},
+                                       {"gauge_readings", r.gauge_readings},
+                                       {"gcp_observations", r.gcp_observations},
+                                       {"bank_full_level_m", r.bank_full_level_m},
+                                       {"seconds_survey", r.seconds_survey},
+                                       {"seconds_videos", r.seconds_videos},
+                                       {"seconds_total", r.seconds_total}}, {}, {}});
+        }
         const SurveyOptions o = SurveyOptionsOf(q);
         const SurveyReport r = CallWithProgress(progress, [&]() { return GenerateSurvey(o, out.string()); });
         return ToPython("simulate", StageOutput{r.out_dir, Json{{"preset", o.preset},
@@ -553,8 +570,9 @@ void BindStages(py::module_& m) {
       "video_content: str = '', texture_renewal_s: float | None = None, progress: typing.Callable[[str, int, int], "
       "None] | None = None) -> StageResult\n\n"
       "Generate the virtual river survey with exact truth (photos, GCPs, GNSS, water lines, videos, truth.json),\n"
-      "as `rivermetry simulate`. preset: small (tests, < 1 min), reach (demo, ~1 cm GSD, 1080p video) or texture\n"
-      "(4 s 1080p texture-only videos, for LSPIV/STIV); same seed, same bytes. water_level (m), discharge (m^3/s),\n"
+      "as `rivermetry simulate`. preset: small (tests, < 1 min), reach (demo, ~1 cm GSD, 1080p video), texture\n"
+      "(4 s 1080p texture-only videos, for LSPIV/STIV) or station (the small survey, then 10 fixed-camera videos at\n"
+      "5 stages, gauge.csv, the true rating curve, station.yaml; ~2 min); same seed, same bytes. water_level (m), discharge (m^3/s),\n"
       "duration (s, videos) override the preset; video_content 'particles' or 'texture'; texture_renewal_s: time\n"
       "over which texture-only water is renewed (s).");
   m.def(

@@ -186,6 +186,7 @@ class VirtualRiver {
   TerrainHit IntersectRay(const Ray& ray_in_world, bool refract = true) const;
 
   // Ground control points: 10 targets on both banks (GCP01..GCP10), GCP03 and GCP08 marked as check points.
+  // Placed from the level-0 edges: the same targets at every stage (high stages flood the near ones).
   std::vector<Gcp> Gcps() const;
   // Cross sections: four perpendicular to the axis (XS1..XS4) and one oblique (XS5), bank to bank.
   std::vector<SectionLine> TruthSections() const;

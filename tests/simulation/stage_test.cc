@@ -125,6 +125,35 @@ TEST_P(Stage, SurfaceVelocityIsManningLikeAcrossTheSection) {
   EXPECT_EQ(river.SurfaceVelocity(dry.x(), dry.y()).norm(), 0.0);
 }
 
+TEST_P(Stage, RaysSeeTheWaterAtTheNewLevelOverFloodedBanksAndNotOverExposedBed) {
+  // Vertical rays from 10 m above: through the water surface at the stage wherever the point is wet
+  // (flooded bank at high stages), straight onto the bed where it is dry (exposed bed at low stages).
+  const VirtualRiver river(AtOffset(GetParam()));
+  const VirtualRiver ref{SceneOptions{}};
+  int flooded_bank = 0, exposed_bed = 0;
+  for (double s = 3.0; s < 38.0; s += 2.9) {
+    double n_lo, n_hi, r_lo, r_hi;
+    river.WaterEdges(s, &n_lo, &n_hi);
+    ref.WaterEdges(s, &r_lo, &r_hi);
+    for (double n = std::min(n_lo, r_lo) - 0.3; n <= std::max(n_hi, r_hi) + 0.3; n += 0.173) {
+      const Eigen::Vector2d en = river.FromRiver(s, n);
+      const double bed = river.BedElevation(en.x(), en.y());
+      const TerrainHit hit = river.IntersectRay({Eigen::Vector3d(en.x(), en.y(), river.WaterLevel() + 10.0),
+                                                 -Eigen::Vector3d::UnitZ()});
+      ASSERT_TRUE(hit.hit);
+      EXPECT_NEAR(hit.point_in_world.z(), bed, 1e-6);
+      const bool wet = river.Depth(en.x(), en.y()) > 0;
+      EXPECT_EQ(hit.underwater, wet) << "s = " << s << " n = " << n;
+      if (wet) {
+        EXPECT_NEAR(hit.water_entry_in_world.z(), river.WaterLevel(), 1e-12);
+      }
+      flooded_bank += wet && (n < r_lo || n > r_hi);
+      exposed_bed += !wet && n > r_lo && n < r_hi;
+    }
+  }
+  EXPECT_GT(GetParam() > 0 ? flooded_bank : exposed_bed, 10);
+}
+
 INSTANTIATE_TEST_SUITE_P(Offsets, Stage, ::testing::Values(-0.3, 0.3, 0.8));
 
 TEST(Stage, StagePathConvergesToTheAnalyticPathAtZeroOffset) {

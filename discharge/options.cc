@@ -65,6 +65,9 @@ void DescribeOptions(OptionGroup g, RatingOptions& o) {
   g.Add("channel_exponent_prior_mean", &o.channel_exponent_prior_mean,
         "prior mean of the exponent b of a channel or overbank control (Manning, wide channel: 5/3)")
       .Flag("channel-exponent");
+  g.Add("exponent_prior_from_profile", &o.exponent_prior_from_profile,
+        "with a section profile, the channel exponent's prior mean is its Manning conveyance's log-log slope over the "
+        "gauged range instead of channel_exponent_prior_mean");
   g.Add("channel_exponent_prior_std", &o.channel_exponent_prior_std,
         "prior standard deviation of a channel or overbank control's exponent")
       .Flag("channel-exponent-std");

@@ -84,6 +84,10 @@ struct RatingOptions {
   // Exponent prior of channel and overbank controls: N(mean, std) (Manning, wide channel: 5/3).
   double channel_exponent_prior_mean = 1.67;
   double channel_exponent_prior_std = 0.2;
+  // With a section profile: the prior mean of the channel control's exponent is instead the log-log slope of the
+  // section's Manning conveyance K(h) = integral of (h - z)^(5/3) over the wet width against h - h0 over the gauged
+  // range (ConveyanceExponent; a rectangle gives 5/3, a triangle 8/3, a natural section's widening in between).
+  bool exponent_prior_from_profile = true;
   // Hard bounds of every exponent b_k (a section control's prior is flat between them).
   double min_exponent = 0.5;
   double max_exponent = 5.0;
@@ -187,6 +191,8 @@ struct RatingReport {
   std::string remnant_error;
   double gamma_map = 0;
   bool h0_prior_from_profile = false;
+  bool exponent_prior_from_profile = false;  // the channel exponent's prior mean came from the section (below)
+  double channel_exponent_prior_mean = 1.67; // the prior mean used
   double h0_prior_mean_m = std::numeric_limits<double>::quiet_NaN();
   double h_min_m = 0, h_max_m = 0;           // gauged range (used gaugings)
   int gaugings_total = 0, gaugings_used = 0;

@@ -117,6 +117,7 @@ Json RatingReport::ToJson() const {
   j["correlation"] = {{"names", parameter_names}, {"matrix", EigenToJson(correlation)}};
   j["remnant_error"] = {{"model", remnant_error}, {"gamma_map", gamma_map}};
   j["h0_prior"] = {{"from_profile", h0_prior_from_profile}, {"mean_m", Num(h0_prior_mean_m)}};
+  j["channel_exponent_prior"] = {{"from_profile", exponent_prior_from_profile}, {"mean", channel_exponent_prior_mean}};
   j["gauged_range_m"] = {h_min_m, h_max_m};
   j["gaugings"] = {{"total", gaugings_total}, {"used", gaugings_used}, {"chi2", chi2}};
   Json gs = Json::array();
@@ -232,13 +233,78 @@ void WriteRatingOutputs(const RatingReport& r, const std::string& dir) {
   WriteFileAtomic(JoinPath(dir, "rating.svg"), RatingPlotSvg(r));
 }
 
+double ConveyanceExponent(const SectionProfile& profile, double h0_m, double h_lo_m, double h_hi_m) {
+  if (!(h_lo_m > h0_m) || !(h_hi_m >= h_lo_m))
+    ThrowInput("rating: conveyance exponent over [{}, {}] m needs stages above h0 = {} m", h_lo_m, h_hi_m, h0_m);
+  const auto& pts = profile.points();
+  auto conveyance = [&](double h) {
+    // exact for a linear bed between profile points: the depth is linear, its 5/3 power integrated by Simpson on
+    // 16 sub-intervals per segment part (the wet part of a segment cut at the water line)
+    double k = 0;
+    for (size_t i = 1; i < pts.size(); ++i) {
+      double s0 = pts[i - 1].station_m, s1 = pts[i].station_m;
+      double d0 = h - pts[i - 1].point_in_world.z(), d1 = h - pts[i].point_in_world.z();
+      if (s1 <= s0 || (d0 <= 0 && d1 <= 0)) continue;
+      if (d0 < 0) {
+        s0 += (s1 - s0) * (-d0) / (d1 - d0);
+        d0 = 0;
+      } else if (d1 < 0) {
+        s1 = s0 + (s1 - s0) * d0 / (d0 - d1);
+        d1 = 0;
+      }
+      // integral of (d0 + (d1 - d0) t)^(5/3) (s1 - s0) dt over [0, 1], in closed form
+      const double len = s1 - s0;
+      k += std::abs(d1 - d0) < 1e-12 ? len * std::pow(d0, 5.0 / 3.0)
+                                     : len * (std::pow(d1, 8.0 / 3.0) - std::pow(d0, 8.0 / 3.0)) / (8.0 / 3.0 * (d1 - d0));
+    }
+    return k;
+  };
+  const int n = 40;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (int i = 0; i < n; ++i) {
+    const double h = h_lo_m + (h_hi_m - h_lo_m) * i / (n - 1);
+    const double k = conveyance(h);
+    if (!(k > 0)) ThrowInput("rating: section '{}' is dry at {:.3f} m", profile.id(), h);
+    const double x = std::log(h - h0_m), y = std::log(k);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+  }
+  const double den = n * sxx - sx * sx;
+  if (!(std::abs(den) > 1e-300)) return 5.0 / 3.0;  // one stage only: the wide-channel value
+  return (n * sxy - sx * sy) / den;
+}
+
 RatingReport RunRatingStage(const std::vector<Gauging>& gaugings, const SectionProfile* profile,
                             const RatingOptions& options, const std::string& out_dir, const Json& inputs) {
   options.Check();
   const double bed = profile ? profile->LowestBed() : std::numeric_limits<double>::quiet_NaN();
   LogInfo("rating: {} gaugings{}", gaugings.size(),
           profile ? fmt::format(", section '{}' (lowest bed {:.3f} m: prior of h0)", profile->id(), bed) : "");
-  const RatingReport r = FitRatingCurve(gaugings, options, bed);
+  RatingOptions o = options;
+  double b_geo = std::numeric_limits<double>::quiet_NaN();
+  if (profile && options.exponent_prior_from_profile) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const auto& g : gaugings)
+      if (g.use && g.h_m > bed) {
+        lo = std::min(lo, g.h_m);
+        hi = std::max(hi, g.h_m);
+      }
+    if (lo < hi) {
+      b_geo = ConveyanceExponent(*profile, bed + options.h0_prior_offset_m, lo, hi);
+      if (b_geo > options.min_exponent && b_geo < options.max_exponent) {
+        o.channel_exponent_prior_mean = b_geo;
+        LogInfo("rating: section '{}': Manning conveyance exponent {:.3f} over [{:.3f}, {:.3f}] m: prior mean of the "
+                "channel exponent", profile->id(), b_geo, lo, hi);
+      } else {
+        b_geo = std::numeric_limits<double>::quiet_NaN();
+      }
+    }
+  }
+  RatingReport r = FitRatingCurve(gaugings, o, bed);
+  r.exponent_prior_from_profile = std::isfinite(b_geo);
+  r.channel_exponent_prior_mean = o.channel_exponent_prior_mean;
   WriteRatingOutputs(r, out_dir);
   Json eff;
   eff["inputs"] = inputs;

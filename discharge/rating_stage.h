@@ -49,6 +49,12 @@ RatingReport RunRatingStage(const std::vector<Gauging>& gaugings, const SectionP
                             const RatingOptions& options, const std::string& out_dir,
                             const Json& inputs = Json::object());
 
+// The log-log slope of the section's Manning conveyance K(h) = integral of max(0, h - z)^(5/3) d(station) against
+// h - h0_m, least squares over 40 stages evenly spread in [h_lo_m, h_hi_m]: the exponent a channel control of this
+// section has with one roughness and slope (5/3 for a rectangle, 8/3 for a triangle). InputError when h_lo_m <= h0_m
+// or the section is dry at h_lo_m.
+double ConveyanceExponent(const SectionProfile& profile, double h0_m, double h_lo_m, double h_hi_m);
+
 // A --config YAML: its `rating:` mapping when it has one, else the whole file (keys as in options.json).
 RatingOptions ReadRatingConfigFile(const std::string& path);
 

@@ -95,6 +95,11 @@ StationOptions StationPreset() {
   StationOptions o;
   o.survey.preset = "station";
   o.survey.videos = false;
+  // The survey photos at twice the small preset's resolution (2.4 cm instead of 4.8 cm on the water): the station's
+  // discharge depends on its bathymetry at every stage.
+  o.survey.image_width = 1280;
+  o.survey.image_height = 960;
+  o.survey.focal_px = 1040.0;
   return o;
 }
 

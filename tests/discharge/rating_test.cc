@@ -374,5 +374,30 @@ TEST(RatingStage, BadCsvsAreInputErrorsNamingFileAndLine) {
   EXPECT_FALSE(FileExists(dir + "/out/rating.json"));
 }
 
+// The conveyance exponent against closed forms: a rectangular channel's K is W (h - z0)^(5/3), a symmetric triangle's
+// (h - z0)^(8/3) times a constant, so their log-log slopes are 5/3 and 8/3 exactly.
+TEST(RatingStage, ConveyanceExponentOfARectangleAndATriangle) {
+  auto profile = [](std::vector<std::pair<double, double>> sz) {
+    std::vector<ProfilePoint> pts;
+    for (const auto& [s, z] : sz) pts.push_back({s, Eigen::Vector3d(1000 + s, 2000, z)});
+    return SectionProfile::FromPoints("test", pts, "test profile");
+  };
+  // vertical walls 3 m high, flat bed at 10 m, 8 m wide
+  const SectionProfile rect = profile({{0, 13}, {0.0, 10}, {8, 10}, {8, 13}});
+  EXPECT_NEAR(ConveyanceExponent(rect, 10.0, 10.2, 12.5), 5.0 / 3.0, 1e-9);
+  const SectionProfile tri = profile({{0, 13}, {6, 10}, {12, 13}});
+  EXPECT_NEAR(ConveyanceExponent(tri, 10.0, 10.2, 12.5), 8.0 / 3.0, 1e-9);
+  // A trapezoid lies in between: 5/3 near its flat bed, rising towards 8/3 as the banks take over.
+  const SectionProfile trap = profile({{0, 13}, {3, 10}, {9, 10}, {12, 13}});
+  const double low = ConveyanceExponent(trap, 10.0, 10.01, 10.05), mid = ConveyanceExponent(trap, 10.0, 11.0, 11.5),
+               high = ConveyanceExponent(trap, 10.0, 12.0, 12.9);
+  EXPECT_GT(low, 5.0 / 3.0);
+  EXPECT_LT(low, 1.68);
+  EXPECT_GT(mid, low);
+  EXPECT_GT(high, mid);
+  EXPECT_LT(high, 8.0 / 3.0);
+  EXPECT_THROW(ConveyanceExponent(rect, 10.0, 9.9, 12.0), InputError);
+}
+
 }  // namespace
 }  // namespace rivermetry::discharge

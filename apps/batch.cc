@@ -432,7 +432,7 @@ std::optional<discharge::RatingReport> FitStationRating(const Station& s, const 
   try {
     discharge::RatingReport r = discharge::RunRatingStage(
         g, profile.get(), o, JoinPath(s.output_dir, "rating"),
-        {{"gaugings", "the station's videos (gaugings.csv)"}, {"h0_prior_section", profile ? section : ""}});
+        {{"gaugings", "the station's videos with a discharge (timeseries.csv)"}, {"h0_prior_section", profile ? section : ""}});
     *note = fmt::format("Rating curve: {} control{} ({}), fitted to {} of {} gaugings over {:.3f}–{:.3f} m{}.",
                         r.controls, r.controls > 1 ? "s" : "", r.controls_choice, r.gaugings_used, r.gaugings_total,
                         r.h_min_m, r.h_max_m,

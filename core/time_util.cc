@@ -1,6 +1,5 @@
 #include "core/time_util.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -139,10 +138,6 @@ std::string FormatIsoTime(double unix_s) {
   const int h = static_cast<int>(rem / 3600), mi = static_cast<int>(rem % 3600 / 60), s = static_cast<int>(rem % 60);
   if (ms == 0) return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}Z", y, m, d, h, mi, s);
   return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}.{:03d}Z", y, m, d, h, mi, s, ms);
-}
-
-double NowUnixSeconds() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 namespace {

@@ -16,8 +16,6 @@ std::optional<double> ParseIsoTime(const std::string& text);
 double ParseIsoTimeOrThrow(const std::string& text, const std::string& what);
 // "2026-06-01T12:00:00Z", or with milliseconds ("...:00.250Z") when the time has a fraction.
 std::string FormatIsoTime(double unix_s);
-// The system clock now, as Unix seconds.
-double NowUnixSeconds();
 
 // A time read from a text (e.g. a file stem) by a strftime-style pattern: %Y %m %d %H %M %S and %j (day of the year)
 // as numbers of exactly 4/2/2/2/2/2/3 digits, %% for '%', every other character literal; '*' in the pattern matches

@@ -295,3 +295,39 @@ def test_run_project_then_the_cli_finds_every_stage_unchanged(chain, cli):
     xs4 = next(s for s in r.report["summary"]["sections"] if s["id"] == "XS4")
     q_true = truth["discharge_m3s"]
     assert abs(xs4["discharge"]["discharge_m3s"] - q_true) / q_true < 0.10, xs4["discharge"]["discharge_m3s"]
+
+
+def test_batch_station_from_python_then_the_cli_finds_it_unchanged(chain, cli):
+    """rivermetry.batch on a station of the virtual river (its fixed video, and the same file listed again: that
+    one is recorded failed with the reason, not an error); the CLI afterwards runs nothing and lists the same
+    videos."""
+    S, truth = chain["survey"], chain["truth"]
+    (ROOT / "sections.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"name": s["id"]},
+         "geometry": {"type": "LineString", "coordinates": [s["a"], s["b"]]}} for s in truth["sections"]]}))
+    fixed = next(v for v in truth["videos"] if not v.get("jittered"))
+    model = sorted((chain["out"] / "sfm" / "colmap" / "sparse").iterdir())[0]
+    entry = "    camera: {S}/%s\n    gcp_observations: {S}/%s\n    level_m: %.3f\n    level_std_m: 0.005\n" % (
+        fixed["camera_file"], fixed["gcp_observations"], truth["water_level_m"])
+    text = ("name: python station\ncrs: %s\noutput_dir: station_out\nsection: XS4\n"
+            "survey:\n  inputs: {photos: {S}/photos, camera: {S}/cameras/survey_camera.yaml, gcps: {S}/gcps.csv, "
+            "gcp_observations: {S}/gcp_observations.csv, waterline_observations: {S}/waterline_observations.csv, "
+            "sections: sections.geojson}\n  sfm: {input_model: %s}\n"
+            "  surface: {dem: {cell_size_m: 0.2, max_gap_fill_m: 1.0}}\n"
+            "videos:\n  - file: {S}/%s\n    time: 2026-06-01T10:00:00Z\n%s"
+            "  - file: {S}/%s\n    name: again\n    time: 2026-06-01T10:15:00Z\n%s") % (
+        truth["crs"], model, fixed["video"], entry, fixed["video"], entry)
+    station = ROOT / "station.yaml"
+    station.write_text(text.replace("{S}", str(S)))
+    r = rm.batch(station)
+    videos = {v["name"]: v for v in r.report["videos"]}
+    assert r.report["ok"] == 1 and r.report["failed"] == 1, r.report
+    assert "the same file as video" in videos["again"]["reason"], videos["again"]
+    ok = videos[pathlib.Path(fixed["video"]).stem]
+    assert ok["status"] == "ok" and ok["section"] == "XS4", ok
+    assert abs(ok["discharge_m3s"] / truth["discharge_m3s"] - 1) < 0.10, ok["discharge_m3s"]
+    assert "timeseries.csv" in r.files and "report/station.html" in r.files
+    p = run_cli(cli, "batch", station)
+    assert "(0 run now)" in p.stdout, p.stdout
+    assert run_cli(cli, "batch", station, "--list-videos").stdout.split() == \
+        rm.batch(station, list_videos=True).report["videos"]

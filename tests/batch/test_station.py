@@ -201,3 +201,36 @@ def test_the_snakemake_engine_gives_the_same_results(first_run):
     assert "rule video" in log and "(100%) done" in log, log[-2000:]
     print("snakemake engine: 4 videos in %.1f s (first local batch: %d videos in %.1f s)"
           % (seconds, first_run["videos"], first_run["seconds"]))
+
+
+@pytest.mark.skipif(os.environ.get("RIVERMETRY_SLURM_TESTS") != "1",
+                    reason="set RIVERMETRY_SLURM_TESTS=1 (starts a single-node Slurm: scripts/slurm_local.sh, as root)")
+def test_the_snakemake_engine_on_a_single_node_slurm_gives_the_same_results(first_run):
+    root = pathlib.Path(__file__).resolve().parents[2]
+    script = root / "scripts" / "slurm_local.sh"
+    started = subprocess.run(["bash", str(script), "status"], capture_output=True).returncode != 0
+    if started:
+        subprocess.run(["bash", str(script), "start"], check=True)
+    try:
+        env = dict(os.environ)
+        env.update(line.split("=", 1) for line in
+                   subprocess.run(["bash", str(script), "env"], capture_output=True, text=True, check=True)
+                   .stdout.replace("export ", "").split())
+        ref = rows(first_run["out"] / "timeseries.csv")
+        out = WORK / "out_slurm"
+        copy_survey(first_run["out"], out)
+        f = station_file("station_slurm.yaml", out, subset_glob())
+        t0 = time.time()
+        run("batch", f, "--engine", "snakemake", "--profile", root / "scripts" / "snakemake" / "slurm", "--jobs", "2",
+            env=env)
+        seconds = time.time() - t0
+        got = rows(out / "timeseries.csv")
+        assert len(got) == 4
+        for name, r in got.items():
+            for col in ("status", "level_m", "Q_m3s", "u_Q_m3s", "Q_p025_m3s", "Q_p975_m3s", "vectors_used"):
+                assert r[col] == ref[name][col], (name, col)
+        assert len(list((out / "logs" / "slurm").glob("video-*.out"))) == 4
+        print("single-node Slurm: 4 videos + collect as Slurm jobs in %.1f s" % seconds)
+    finally:
+        if started:
+            subprocess.run(["bash", str(script), "stop"])

@@ -243,25 +243,22 @@ void RunSurveyStep(const Station& s, const BatchOptions& options) {
   ValidateProjectOptions(s.survey);
   EnsureDirectory(SurveyDir(s));
   const std::string done = JoinPath(SurveyDir(s), "done.json");
-  {
-    Pipeline pipe(SurveyDir(s));
-    const std::vector<ProfileLine> lines = ProjectSectionLines(s.survey);
-    AddSurveyStages(pipe, s.survey, lines);
-    PipelineRunOptions ro;
-    ro.force = options.force;
-    std::error_code ec;
-    const std::vector<StageOutcome> outcomes = pipe.Run(ro);
-    bool any_ran = false;
-    for (const auto& o : outcomes) any_ran = any_ran || !o.skipped;
-    if (!any_ran && FileExists(done)) return;  // unchanged: keep the marker (its time too, for Snakemake)
-    Json stages = Json::object();
-    for (const char* name : kSurveyStages) {
-      const Json m = LoadJsonFile(JoinPath(pipe.StageDir(name), "stage.json"));
-      stages[name] = {{"key", m.value("key", "")}, {"run_id", m.value("run_id", "")}};
-    }
-    // Deterministic content (Snakemake reruns the videos when the marker's content changes, not its time).
-    WriteJsonFile(done, {{"status", "ok"}, {"stages", stages}});
+  Pipeline pipe(SurveyDir(s));
+  const std::vector<ProfileLine> lines = ProjectSectionLines(s.survey);
+  AddSurveyStages(pipe, s.survey, lines);
+  PipelineRunOptions ro;
+  ro.force = options.force;
+  const std::vector<StageOutcome> outcomes = pipe.Run(ro);
+  bool any_ran = false;
+  for (const auto& o : outcomes) any_ran = any_ran || !o.skipped;
+  if (!any_ran && FileExists(done)) return;  // unchanged: the marker stays as it is (its time too, for Snakemake)
+  Json stages = Json::object();
+  for (const char* name : kSurveyStages) {
+    const Json m = LoadJsonFile(JoinPath(pipe.StageDir(name), "stage.json"));
+    stages[name] = {{"key", m.value("key", "")}, {"run_id", m.value("run_id", "")}};
   }
+  // Deterministic content (Snakemake reruns the videos when the marker's content changes, not its time).
+  WriteJsonFile(done, {{"status", "ok"}, {"stages", stages}});
 }
 
 VideoOutcome RunVideoStep(const Station& s, const std::string& name, const BatchOptions& options) {
@@ -293,6 +290,9 @@ VideoOutcome RunVideoStep(const Station& s, const std::string& name, const Batch
     LogInfo("video '{}': unchanged ({}), skipped", v.name, out.status);
     return out;
   }
+  // The video's folder is locked from here on, outside the try below: a second process on the same video (an
+  // orphaned cluster job) is refused (ProcessingError, exit 2) without touching the first one's record.
+  Pipeline pipe(dir);
   std::error_code ec;
   fs::remove(done, ec);  // no stale marker while it runs
   out.ran = true;
@@ -326,7 +326,6 @@ VideoOutcome RunVideoStep(const Station& s, const std::string& name, const Batch
       p.output_dir = dir;
       p.videos = {v.video};
       for (const char* st : {"sfm", "refraction", "surface", "sections"}) LinkSurveyFolder(dir, SurveyDir(s), st);
-      Pipeline pipe(dir);
       const WaterLevelFile wl{level.level_m, level.u_m, level.source};
       pipe.AddStage({"water_level", {}, {}, WaterLevelFileToJson(wl), [wl](StageContext& ctx) {
                        WriteWaterLevelFile(JoinPath(ctx.dir, "water_level.json"), wl);

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 
+#include "bathymetry/stages.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -178,6 +179,17 @@ Station ReadStation(const std::string& path) {
   if (!(s.gauge_max_gap_s > 0)) ThrowInput("{}: levels.max_gap_s = {} must be positive", path, s.gauge_max_gap_s);
   if (!(s.gauge_tolerance_s >= 0)) ThrowInput("{}: levels.tolerance_s = {} must be >= 0", path, s.gauge_tolerance_s);
   s.section = root.Optional<std::string>("section", "best");
+  if (s.section != "best") {
+    std::string names;
+    bool found = false;
+    for (const auto& l : ReadSectionLines(s.survey.sections)) {
+      names += (names.empty() ? "" : ", ") + l.name;
+      found = found || l.name == s.section;
+    }
+    if (!found)
+      ThrowInput("{}: section = '{}' is not a section of {} (sections: {}; or best)", path, s.section,
+                 s.survey.sections, names);
+  }
   s.rating = root.Has("rating") ? YAML::Clone(doc["rating"]) : YAML::Node();
 
   if (!root.Has("videos") || !doc["videos"].IsSequence() || doc["videos"].size() == 0)

@@ -298,31 +298,47 @@ def test_run_project_then_the_cli_finds_every_stage_unchanged(chain, cli):
 
 
 def test_batch_station_from_python_then_the_cli_finds_it_unchanged(chain, cli):
-    """rivermetry.batch on a station of the virtual river (its fixed video, and the same file listed again: that
-    one is recorded failed with the reason, not an error); the CLI afterwards runs nothing and lists the same
-    videos."""
+    """rivermetry.batch on a station of the virtual river: its fixed video gives a discharge; the same file listed
+    again, a copy dated by its container after the gauge's last reading, and the UAV video at a level above the
+    surveyed sections are each recorded failed with the reason (not an error). The CLI afterwards runs nothing and
+    lists the same videos."""
+    import shutil
+    if shutil.which("ffmpeg") is None:
+        pytest.skip("the ffmpeg program is not installed")
     S, truth = chain["survey"], chain["truth"]
     (ROOT / "sections.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"name": s["id"]},
          "geometry": {"type": "LineString", "coordinates": [s["a"], s["b"]]}} for s in truth["sections"]]}))
     fixed = next(v for v in truth["videos"] if not v.get("jittered"))
+    uav = next(v for v in truth["videos"] if v.get("jittered"))
+    dated = ROOT / "dated.mp4"
+    subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-i", str(S / fixed["video"]), "-c", "copy", "-metadata",
+                    "creation_time=2026-06-01T12:00:00Z", str(dated)], check=True)
+    (ROOT / "gauge.csv").write_text("time,level_m,u_level_m\n2026-06-01T09:00:00Z,%.3f,0.004\n"
+                                    "2026-06-01T11:00:00Z,%.3f,0.004\n" % (truth["water_level_m"], truth["water_level_m"]))
     model = sorted((chain["out"] / "sfm" / "colmap" / "sparse").iterdir())[0]
-    entry = "    camera: {S}/%s\n    gcp_observations: {S}/%s\n    level_m: %.3f\n    level_std_m: 0.005\n" % (
-        fixed["camera_file"], fixed["gcp_observations"], truth["water_level_m"])
-    text = ("name: python station\ncrs: %s\noutput_dir: station_out\nsection: XS4\n"
+    def entry(v, level="    level_m: %.3f\n    level_std_m: 0.005\n" % truth["water_level_m"]):
+        return "    camera: {S}/%s\n    gcp_observations: {S}/%s\n%s" % (v["camera_file"], v["gcp_observations"], level)
+    text = ("name: python station\ncrs: %s\noutput_dir: station_out\nsection: XS4\nlevels: {gauge: gauge.csv}\n"
             "survey:\n  inputs: {photos: {S}/photos, camera: {S}/cameras/survey_camera.yaml, gcps: {S}/gcps.csv, "
             "gcp_observations: {S}/gcp_observations.csv, waterline_observations: {S}/waterline_observations.csv, "
             "sections: sections.geojson}\n  sfm: {input_model: %s}\n"
             "  surface: {dem: {cell_size_m: 0.2, max_gap_fill_m: 1.0}}\n"
             "videos:\n  - file: {S}/%s\n    time: 2026-06-01T10:00:00Z\n%s"
-            "  - file: {S}/%s\n    name: again\n    time: 2026-06-01T10:15:00Z\n%s") % (
-        truth["crs"], model, fixed["video"], entry, fixed["video"], entry)
+            "  - file: {S}/%s\n    name: again\n    time: 2026-06-01T10:15:00Z\n%s"
+            "  - file: %s\n    time: {from: container}\n%s"
+            "  - file: {S}/%s\n    time: 2026-06-01T10:30:00Z\n    moving: true\n%s") % (
+        truth["crs"], model, fixed["video"], entry(fixed), fixed["video"], entry(fixed), dated, entry(fixed, ""),
+        uav["video"], entry(uav, "    level_m: 105.0\n"))
     station = ROOT / "station.yaml"
     station.write_text(text.replace("{S}", str(S)))
     r = rm.batch(station)
     videos = {v["name"]: v for v in r.report["videos"]}
-    assert r.report["ok"] == 1 and r.report["failed"] == 1, r.report
+    assert r.report["ok"] == 1 and r.report["failed"] == 3, r.report
     assert "the same file as video" in videos["again"]["reason"], videos["again"]
+    assert videos["dated"]["time"] == "2026-06-01T12:00:00Z", videos["dated"]
+    assert "after the gauge series" in videos["dated"]["reason"], videos["dated"]
+    assert "would need extrapolating" in videos[pathlib.Path(uav["video"]).stem]["reason"]
     ok = videos[pathlib.Path(fixed["video"]).stem]
     assert ok["status"] == "ok" and ok["section"] == "XS4", ok
     assert abs(ok["discharge_m3s"] / truth["discharge_m3s"] - 1) < 0.10, ok["discharge_m3s"]

@@ -457,11 +457,14 @@ void HydrographSvg(const Station& s, const std::vector<Json>& rows, double t0,
   if (rating && !s.gauge_csv.empty()) {
     const LevelSeries g = ReadLevelSeries(s.gauge_csv);
     std::vector<double> t, q;
-    bool inside_prev = true;
+    bool inside_prev = true, legend_in = false, legend_out = false;
     auto flush = [&](bool inside) {
-      if (t.size() > 1)
-        plot.AddLine(t, q, inside ? "#2ca02c" : "#98df8a", 1.5, inside ? "rating curve at the gauge's levels" : "",
-                     !inside);
+      if (t.size() > 1) {
+        bool& shown = inside ? legend_in : legend_out;
+        plot.AddLine(t, q, inside ? "#2ca02c" : "#98df8a", 1.5,
+                     shown ? "" : (inside ? "curve at the gauge" : "curve, extrapolated"), !inside);
+        shown = true;
+      }
       t.clear();
       q.clear();
     };
@@ -503,8 +506,7 @@ void HydrographSvg(const Station& s, const std::vector<Json>& rows, double t0,
       ts.push_back(t[i]);
       qs.push_back(q[i]);
     }
-    plot.AddLine(ts, qs, "#1f77b4", 1.0, "", true);
-    plot.AddPoints(ts, qs, "#1f77b4", 3.5, "Q per video (bar: 95 % interval)");
+    plot.AddPoints(ts, qs, "#1f77b4", 3.5, "Q per video, 95 %");
   }
   if (!tf.empty()) plot.AddPoints(tf, zf, "#d62728", 4.0, "failed video");
   plot.Save(path, 1000, 450);

@@ -124,4 +124,15 @@ expect 1 "2 usable gaugings; at least 3" rating --gaugings "$tmp/g_two.csv" --ou
 expect 1 "controls: 4 not in" rating --gaugings "$tmp/g_two.csv" --controls 4 --out "$tmp/rating"
 printf 'h_m,Q_m3s,u_Q_percent\n100.2,0.82,3\n100.35,2.0,3\n100.5,3.7,3\n100.7,6.8,3\n100.9,10.6,3\n101.1,14.7,3\n101.3,19.6,3\n' > "$tmp/g_ok.csv"
 expect 0 "1 control.*7 of 7 gaugings used" rating --gaugings "$tmp/g_ok.csv" --samples 1000 --burn-in 500 --out "$tmp/rating"
+# batch: a station file's errors name the file and the key; a video step before the survey says what to run first.
+mkdir -p "$tmp/st/photos" "$tmp/st/videos"
+: > "$tmp/st/gcps.csv"; : > "$tmp/st/gcp_observations.csv"; : > "$tmp/st/waterline_observations.csv"
+: > "$tmp/st/sections.geojson"; : > "$tmp/st/cam.yaml"; echo a > "$tmp/st/videos/cam_20260601T000000Z.mp4"
+printf 'survey:\n  inputs: {photos: photos, gcps: gcps.csv, gcp_observations: gcp_observations.csv, waterline_observations: waterline_observations.csv, sections: sections.geojson}\nvideos:\n  - glob: videos/*.mp4\n    time: {from: filename, pattern: "cam_%%Y%%m%%dT%%H%%M%%SZ"}\n    camera: cam.yaml\n    pose: cam.yaml\n    level_m: 100.3\n' > "$tmp/st/station.yaml"
+expect 0 "cam_20260601T000000Z" batch "$tmp/st/station.yaml" --list-videos
+expect 1 "the survey has not completed.*--step survey" batch "$tmp/st/station.yaml" --step video --video cam_20260601T000000Z
+expect 1 "no video named 'nope'" batch "$tmp/st/station.yaml" --step video --video nope
+sed 's/pattern: "cam_/patern: "cam_/' "$tmp/st/station.yaml" > "$tmp/st/typo.yaml"
+expect 1 "typo.yaml:5: unknown key 'videos\[0\].time.patern'" batch "$tmp/st/typo.yaml"
+expect 1 "step: frobnicate not in" batch "$tmp/st/station.yaml" --step frobnicate
 exit $fail

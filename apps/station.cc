@@ -9,10 +9,12 @@
 
 #include "bathymetry/stages.h"
 #include "core/csv.h"
+#include "core/options.h"
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/log.h"
 #include "core/time_util.h"
+#include "discharge/rating_curve.h"
 #include "velocimetry/video_metadata.h"
 
 namespace fs = std::filesystem;
@@ -191,6 +193,11 @@ Station ReadStation(const std::string& path) {
                  s.survey.sections, names);
   }
   s.rating = root.Has("rating") ? YAML::Clone(doc["rating"]) : YAML::Node();
+  {  // checked now, not when the first collect step reads it
+    discharge::RatingOptions ro;
+    ReadOptionsYaml(YamlReader(s.rating, path, "rating"), &ro);
+    ro.Check();
+  }
 
   if (!root.Has("videos") || !doc["videos"].IsSequence() || doc["videos"].size() == 0)
     ThrowInput("{}: videos must be a non-empty list of entries (file: or glob:)", path);

@@ -27,6 +27,9 @@ std::string ExampleStation(const std::string& name) {
     WriteFileAtomic(dir + "/" + f, "clip " + std::to_string(k++));
   for (const char* f : {"cameras/cam1.yaml", "cam1_gcps.csv"}) WriteFileAtomic(dir + "/" + f, "");
   WriteFileAtomic(dir + "/gauge.csv", "time,level_m,u_level_m\n2026-06-01T10:00:00Z,100.30,0.003\n");
+  WriteFileAtomic(dir + "/sections.geojson",
+                  R"({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"name": "XS1"},)"
+                  R"( "geometry": {"type": "LineString", "coordinates": [[0, 0], [10, 0]]}}]})");
   return dir;
 }
 
@@ -138,6 +141,8 @@ TEST(Station, BadStationFilesNameTheKey) {
       {"  - glob: videos/cam1_*.mp4 ", "  - glob: videos/cam1_*.mp4\n    file: x.mp4 ", "videos[0] needs exactly one of file: and glob:"},
       {"    photos: photos\n", "", "(block 'survey'): inputs.photos is required"},
       {"  std_m: 0.005 ", "  std_m: -1 ", "levels.std_m = -1 must be >= 0"},
+      {"  controls: auto", "  controls: many", "rating.controls"},
+      {"section: best ", "section: XS9 ", "section = 'XS9' is not a section of"},
   };
   for (const auto& c : cases) {
     const std::string dir = ExampleStation("station_bad");

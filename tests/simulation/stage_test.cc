@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "tests/simulation/trapezoid_discharge.h"
 #include "simulation/scene.h"
 
 namespace rivermetry {
@@ -17,20 +18,7 @@ SceneOptions AtOffset(double offset_m) {
   return o;
 }
 
-// Trapezoid over n of alpha * u_s * depth at station s (independent of the library's Gauss rules).
-double TrapezoidDischarge(const VirtualRiver& river, double s, int n_samples) {
-  double n_lo, n_hi;
-  river.WaterEdges(s, &n_lo, &n_hi);
-  double sum = 0.0;
-  const double h = (n_hi - n_lo) / n_samples;
-  for (int i = 0; i <= n_samples; ++i) {
-    const double n = n_lo + i * h;
-    const Eigen::Vector2d en = river.FromRiver(s, n);
-    const double f = river.VelocityCoefficient() * river.Depth(en.x(), en.y()) * river.SurfaceVelocityRiver(s, n).x();
-    sum += (i == 0 || i == n_samples ? 0.5 : 1.0) * f;
-  }
-  return sum * h;
-}
+using testing::TrapezoidDischarge;
 
 class Stage : public ::testing::TestWithParam<double> {};
 

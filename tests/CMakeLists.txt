@@ -84,3 +84,14 @@ if(RIVERMETRY_PYTHON)
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RIVERMETRY_NOTEBOOK_OUT=${CMAKE_BINARY_DIR}/test_tmp/python/notebook")
 endif()
 add_subdirectory(batch)
+
+# The long entries first (CTest starts tests by COST when it has no timings of its own yet, as on a fresh clone), so
+# that `ctest -j 2` keeps both cores busy to the end; seconds measured here (station.batch: tests/batch/CMakeLists.txt).
+foreach(_t_cost velocimetry_tests:120 sfm_tests:95 python.stages:70 python.notebook:50 apps_tests:40)
+  string(REPLACE ":" ";" _tc ${_t_cost})
+  list(GET _tc 0 _t)
+  list(GET _tc 1 _c)
+  if(TEST ${_t})
+    set_tests_properties(${_t} PROPERTIES COST ${_c})
+  endif()
+endforeach()

@@ -16,6 +16,6 @@ set_tests_properties(batch.snakemake_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOU
 if(Python_EXECUTABLE)
   add_test(NAME station.batch
            COMMAND ${Python_EXECUTABLE} -m pytest -q -s -p no:cacheprovider ${CMAKE_CURRENT_LIST_DIR}/test_station.py)
-  set_tests_properties(station.batch PROPERTIES LABELS batch TIMEOUT 1800 ENVIRONMENT
+  set_tests_properties(station.batch PROPERTIES LABELS batch TIMEOUT 1800 COST 85 ENVIRONMENT
     "RIVERMETRY_BIN=$<TARGET_FILE:rivermetry>;RIVERMETRY_STATION_DIR=${CMAKE_BINARY_DIR}/test_tmp/station")
 endif()

@@ -632,17 +632,27 @@ BatchResult RunCollectStep(const Station& s) {
                           "Rating curve with its 95 % band, the gaugings with their 95 % intervals, the gauged range"});
     rep.sections.push_back(rs);
   }
-  ReportSection tab;
+  ReportSection tab, notes;
+  notes.title = "Warnings and failures";
   tab.title = "Videos";
-  ReportTable t{"One row per video (each video's own report is linked below)",
-                {"time", "video", "status", "level (m)", "Q (m³/s)", "u(Q)", "95 % interval", "method", "section",
-                 "vectors", "reason / flags"},
+  ReportTable t{"One row per video (its warnings, or why it failed, in the next section; its own report is linked below)",
+                {"time", "video", "status", "level (m)", "Q (m³/s)", "95 % interval", "section", "vectors",
+                 "measured share", "warnings"},
                 {}};
   for (size_t i = 0; i < rows.size(); ++i) {
     const auto& r = rows[i];
     const auto& row = ts[i];
-    t.rows.push_back({row[0], row[1], row[2], row[3], row[6], row[7], row[8].empty() ? "" : row[8] + " – " + row[9],
-                      row[10], row[11], row[12], row[15].empty() ? row[14] : row[15]});
+    const Json share = r.value("measured_share", Json());
+    const size_t warnings = r.value("warnings", Json::array()).size() + r.value("sections_not_used", Json::array()).size();
+    t.rows.push_back({row[0], row[1], row[2], row[3], row[6], row[8].empty() ? "" : row[8] + " – " + row[9], row[11],
+                      row[12],
+                      share.is_number() ? fmt::format("{:.0f} %", 100 * share.get<double>()) : std::string(),
+                      warnings > 0 ? std::to_string(warnings) : std::string()});
+    // A failed video's reason, and an ok video's warnings, in full in the next section.
+    if (r.value("status", "") != "ok")
+      notes.paragraphs.push_back(fmt::format("{} ({}): {}: {}", row[1], row[0], row[2], row[15]));
+    else if (!row[14].empty())
+      notes.paragraphs.push_back(fmt::format("{} ({}): {}", row[1], row[0], row[14]));
     if (r.value("status", "") == "ok")
       tab.links.emplace_back(fmt::format("{} ({}): its report", r.value("name", ""), row[0]),
                              fs::path(JoinPath(VideoDir(s, r.value("name", "")), "report/report.html"))
@@ -651,6 +661,7 @@ BatchResult RunCollectStep(const Station& s) {
   }
   tab.tables.push_back(t);
   rep.sections.push_back(tab);
+  if (!notes.paragraphs.empty()) rep.sections.push_back(notes);
   res.report_html = JoinPath(report_dir, "station.html");
   rep.Write(res.report_html);
   LogInfo("station '{}': {} videos, {} with a discharge, {} failed; {}", s.name, s.videos.size(), res.ok, res.failed,

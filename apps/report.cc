@@ -59,7 +59,7 @@ std::string Report::RenderHtml() const {
       "padding:.3em 0}\nth,td{border:1px solid #ccc;padding:.3em .6em;text-align:right}\nth{background:#eef4f8}\n"
       "td:first-child,th:first-child{text-align:left}\nfigure{margin:1em 0}\nfigure img,figure svg{max-width:100%;"
       "height:auto;border:1px solid #ddd}\nfigcaption{color:#555;font-size:.9em}\npre{background:#f6f6f6;padding:.8em;"
-      "overflow-x:auto;font-size:.8em;max-height:30em}\n.missing{color:#b00}\nnav a{margin-right:1em}\n</style>"
+      "overflow-x:auto;font-size:.8em;max-height:30em}\n.tw{overflow-x:auto}\n.missing{color:#b00}\nnav a{margin-right:1em}\n</style>"
       "</head><body>\n";
   h += "<h1>" + XmlEscape(title) + "</h1>\n<p class=\"sub\">" + XmlEscape(subtitle) + "</p>\n<nav>";
   for (size_t i = 0; i < sections.size(); ++i)
@@ -70,7 +70,7 @@ std::string Report::RenderHtml() const {
     h += "<section id=\"s" + std::to_string(i) + "\"><h2>" + XmlEscape(s.title) + "</h2>\n";
     for (const auto& p : s.paragraphs) h += "<p>" + XmlEscape(p) + "</p>\n";
     for (const auto& t : s.tables) {
-      h += "<table><caption>" + XmlEscape(t.caption) + "</caption><tr>";
+      h += "<div class=\"tw\"><table><caption>" + XmlEscape(t.caption) + "</caption><tr>";
       for (const auto& c : t.header) h += "<th>" + XmlEscape(c) + "</th>";
       h += "</tr>\n";
       for (const auto& r : t.rows) {
@@ -78,7 +78,7 @@ std::string Report::RenderHtml() const {
         for (const auto& c : r) h += "<td>" + XmlEscape(c) + "</td>";
         h += "</tr>\n";
       }
-      h += "</table>\n";
+      h += "</table></div>\n";
     }
     if (!s.links.empty()) {
       h += "<ul class=\"links\">\n";

@@ -2,8 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <ctime>
+#include <optional>
 #include <filesystem>
 
 #include "core/config.h"
@@ -13,6 +12,7 @@
 #include "core/file_util.h"
 #include "core/geodesy.h"
 #include "core/log.h"
+#include "core/time_util.h"
 #include "simulation/random.h"
 
 namespace fs = std::filesystem;
@@ -46,27 +46,21 @@ double LevelAt(const std::vector<int64_t>& t, const std::vector<double>& level, 
   return level[i] + (level[i + 1] - level[i]) * 0.5 * (1.0 - std::cos(kPi * tau));
 }
 
+// The start time as whole seconds since 1970 (core/time_util.h's ISO 8601 reader).
+int64_t StartTimeOf(const std::string& text) {
+  const std::optional<double> t = ParseIsoTime(text);
+  if (!t) ThrowInput("invalid option start_time = {} (requires an ISO 8601 time, e.g. 2026-06-01T00:00:00Z)", text);
+  return std::llround(*t);
+}
+
+// "20260601T061500Z": the ISO time without its separators, for file names.
+std::string CompactTime(int64_t seconds) {
+  std::string t = FormatIsoTime(double(seconds));
+  t.erase(std::remove_if(t.begin(), t.end(), [](char c) { return c == '-' || c == ':'; }), t.end());
+  return t;
+}
+
 }  // namespace
-
-int64_t ParseUtcTime(const std::string& text, const std::string& field) {
-  int y, mo, d, h, mi, s;
-  char z = 0;
-  if (std::sscanf(text.c_str(), "%4d-%2d-%2dT%2d:%2d:%2d%c", &y, &mo, &d, &h, &mi, &s, &z) != 7 || z != 'Z' ||
-      text.size() != 20 || mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || s > 60)
-    ThrowInput("invalid option {} = {} (requires an ISO 8601 UTC time YYYY-mm-ddTHH:MM:SSZ)", field, text);
-  std::tm tm{};
-  tm.tm_year = y - 1900, tm.tm_mon = mo - 1, tm.tm_mday = d, tm.tm_hour = h, tm.tm_min = mi, tm.tm_sec = s;
-  return int64_t(timegm(&tm));
-}
-
-std::string FormatUtcTime(int64_t seconds, const char* format) {
-  const std::time_t t = std::time_t(seconds);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof buf, format, &tm);
-  return buf;
-}
 
 void StationOptions::Check() const {
   survey.Check();
@@ -80,7 +74,7 @@ void StationOptions::Check() const {
                                stage_offsets_m[i]);
   }
   RM_CHECK_OPTION(videos_per_level == 1 || videos_per_level == 2, "videos_per_level", videos_per_level);
-  ParseUtcTime(start_time, "start_time");
+  StartTimeOf(start_time);
   RM_CHECK_OPTION(video_interval_h > 0 && video_interval_h <= 24 * 366, "video_interval_h", video_interval_h);
   RM_CHECK_OPTION(gauge_interval_min >= 1.0 / 60 && gauge_interval_min <= 24 * 60, "gauge_interval_min",
                   gauge_interval_min);
@@ -173,7 +167,7 @@ StationReport GenerateStation(const StationOptions& options_in, const std::strin
   std::vector<double> offsets(o.stage_offsets_m);
   if (o.videos_per_level == 2)
     for (auto it = o.stage_offsets_m.rbegin(); it != o.stage_offsets_m.rend(); ++it) offsets.push_back(*it);
-  const int64_t t0 = ParseUtcTime(o.start_time, "start_time");
+  const int64_t t0 = StartTimeOf(o.start_time);
   std::vector<int64_t> times;
   std::vector<double> levels;
   for (size_t i = 0; i < offsets.size(); ++i) {
@@ -211,7 +205,7 @@ StationReport GenerateStation(const StationOptions& options_in, const std::strin
     so.stage_offset_m = offsets[i];
     const VirtualRiver river(so);
     const Appearance appearance(river, o.survey.appearance);
-    const std::string stem = "station_" + FormatUtcTime(times[i], "%Y%m%dT%H%M%SZ");
+    const std::string stem = "station_" + CompactTime(times[i]);
     VideoViewOptions v = view;
     v.name = stem;
     VideoOptions vo = o.survey.video;
@@ -228,7 +222,7 @@ StationReport GenerateStation(const StationOptions& options_in, const std::strin
 
     StationVideoTruth t;
     t.file = "videos/" + stem + ".mp4";
-    t.time = FormatUtcTime(times[i]);
+    t.time = FormatIsoTime(double(times[i]));
     t.stage_offset_m = offsets[i];
     t.level_m = river.WaterLevel();
     t.discharge_m3s = river.Discharge();
@@ -262,7 +256,7 @@ StationReport GenerateStation(const StationOptions& options_in, const std::strin
     const int64_t step = std::max<int64_t>(1, std::llround(o.gauge_interval_min * 60.0));
     for (int64_t t = times.front(); t <= times.back(); t += step) {
       const double level = LevelAt(times, levels, double(t)) + o.gauge_sigma_m * rng.Normal();
-      rows.push_back({FormatUtcTime(t), F(level, 4), F(o.gauge_sigma_m, 4)});
+      rows.push_back({FormatIsoTime(double(t)), F(level, 4), F(o.gauge_sigma_m, 4)});
     }
     WriteCsv(JoinPath(out_dir, "gauge.csv"), {"time", "level_m", "u_level_m"}, rows);
     report.gauge_readings = int(rows.size());

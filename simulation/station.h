@@ -85,9 +85,4 @@ StationOptions StationOptionsOf(const SimulateRequest& request);
 // Generates the station into out_dir (created if needed).
 StationReport GenerateStation(const StationOptions& options, const std::string& out_dir);
 
-// Seconds since 1970 of an ISO 8601 UTC time "YYYY-mm-ddTHH:MM:SSZ" (InputError naming `field` otherwise),
-// and back.
-int64_t ParseUtcTime(const std::string& text, const std::string& field);
-std::string FormatUtcTime(int64_t seconds, const char* format = "%Y-%m-%dT%H:%M:%SZ");
-
 }  // namespace rivermetry

@@ -1,7 +1,7 @@
 # The batch engines (scripts/station.smk, scripts/snakemake/*) against tests/batch/fake_rivermetry.py;
 # docs/batch_engines.md. Needs no build target. From tests/CMakeLists.txt: add_subdirectory(batch)
 # (or include(${CMAKE_SOURCE_DIR}/tests/batch/CMakeLists.txt)).
-# batch.snakemake_local: Snakemake on this machine (~25-40 s; skipped without snakemake).
+# batch.snakemake_local: Snakemake on this machine (~25-40 s; fails without snakemake, an install_deps.sh package).
 # batch.snakemake_slurm: opt-in, RIVERMETRY_SLURM_TESTS=1 in ctest's environment; starts a single-node Slurm
 # (scripts/slurm_local.sh, as root) unless one runs, runs both profiles (~5 min here under load), stops it again.
 add_test(NAME batch.snakemake_local

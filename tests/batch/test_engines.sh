@@ -2,7 +2,7 @@
 # The batch engines (scripts/station.smk, scripts/snakemake/*) run with tests/batch/fake_rivermetry.py in place
 # of rivermetry (docs/batch_engines.md).
 #
-#   tests/batch/test_engines.sh local [WORKDIR]     Snakemake on this machine (< 30 s); skipped (exit 77) without snakemake
+#   tests/batch/test_engines.sh local [WORKDIR]     Snakemake on this machine (< 30 s); fails without snakemake (install_deps.sh installs it)
 #   tests/batch/test_engines.sh slurm [WORKDIR]     opt-in (RIVERMETRY_SLURM_TESTS=1, else exit 77): starts the local
 #                                                   Slurm (scripts/slurm_local.sh) unless one runs, runs both profiles,
 #                                                   stops it again if it started it
@@ -53,7 +53,8 @@ export FAKE_RM_FAIL=v3 FAKE_RM_SLEEP=${FAKE_RM_SLEEP:-0.3}
 unset FAKE_RM_CRASH FAKE_RM_LINGER
 
 test_local() {
-  command -v snakemake >/dev/null || skip "snakemake is not installed (apt-get install snakemake)"
+  # snakemake is one of scripts/install_deps.sh's packages: missing, the install is broken (a failure, not a skip)
+  command -v snakemake >/dev/null || { echo "FAIL: snakemake is not installed (scripts/install_deps.sh)"; exit 1; }
   local d=$WORK/local L=$WORK/local/calls.log t0 rc
   rm -rf "$d"; make_station "$d"; export FAKE_RM_LOG=$L
   t0=$(date +%s.%N)

@@ -183,8 +183,8 @@ def test_a_killed_batch_resumes_to_the_same_results(first_run):
             assert r[col] == ref[name][col], (name, col, r[col], ref[name][col])
 
 
-@pytest.mark.skipif(shutil.which("snakemake") is None, reason="snakemake is not installed (apt-get install snakemake)")
 def test_the_snakemake_engine_gives_the_same_results(first_run):
+    assert shutil.which("snakemake"), "snakemake (scripts/install_deps.sh) is missing"
     ref = rows(first_run["out"] / "timeseries.csv")
     out = WORK / "out_snakemake"
     copy_survey(first_run["out"], out)

@@ -303,8 +303,7 @@ def test_batch_station_from_python_then_the_cli_finds_it_unchanged(chain, cli):
     surveyed sections are each recorded failed with the reason (not an error). The CLI afterwards runs nothing and
     lists the same videos."""
     import shutil
-    if shutil.which("ffmpeg") is None:
-        pytest.skip("the ffmpeg program is not installed")
+    assert shutil.which("ffmpeg"), "the ffmpeg program (scripts/install_deps.sh) is missing"
     S, truth = chain["survey"], chain["truth"]
     (ROOT / "sections.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"name": s["id"]},

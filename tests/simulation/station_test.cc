@@ -11,6 +11,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "core/time_util.h"
 #include "simulation/render.h"
 
 namespace fs = std::filesystem;
@@ -115,7 +116,7 @@ TEST_F(ReducedStation, GaugeReadsTheTrueLevelWithinItsNoiseAtTheVideoTimes) {
   double lo = 1e9, hi = -1e9;
   for (size_t r = 0; r < g.rows(); ++r) {
     EXPECT_EQ(g.Number(r, cu), sigma);
-    EXPECT_EQ(ParseUtcTime(g.Cell(r, ct), "time") - ParseUtcTime("2026-06-01T00:00:00Z", "t0"), int64_t(r) * 1800);
+    EXPECT_EQ(*ParseIsoTime(g.Cell(r, ct)) - *ParseIsoTime("2026-06-01T00:00:00Z"), double(r) * 1800);
     lo = std::min(lo, g.Number(r, cl)), hi = std::max(hi, g.Number(r, cl));
     for (const Json& v : truth["videos"]) {
       if (v["time"] != g.Cell(r, ct)) continue;
@@ -198,7 +199,7 @@ TEST(StationOptions, BadValuesAreInputErrorsNamingTheField) {
   o.stage_offsets_m = {0.3, 0.0};
   EXPECT_NE(error_of(o).find("stage_offsets_m"), std::string::npos) << error_of(o);
   o = StationPreset();
-  o.start_time = "2026-06-01 00:00";
+  o.start_time = "2026-06-31T00:00:00Z";
   EXPECT_NE(error_of(o).find("start_time"), std::string::npos) << error_of(o);
   o = StationPreset();
   o.videos_per_level = 3;
@@ -210,13 +211,6 @@ TEST(StationOptions, BadValuesAreInputErrorsNamingTheField) {
   q.videos = true;
   EXPECT_THROW(SurveyOptionsOf(q), InputError);  // the station is not one survey
   EXPECT_EQ(StationOptionsOf(q).survey.scene.water_level_m, SceneOptions().water_level_m);
-}
-
-TEST(UtcTime, RoundTrips) {
-  const int64_t t = ParseUtcTime("2026-06-01T06:15:00Z", "t");
-  EXPECT_EQ(t, 1780294500);
-  EXPECT_EQ(FormatUtcTime(t), "2026-06-01T06:15:00Z");
-  EXPECT_EQ(FormatUtcTime(t, "%Y%m%dT%H%M%SZ"), "20260601T061500Z");
 }
 
 }  // namespace

@@ -16,7 +16,8 @@ namespace {
 // A short clip written by OpenCV (as the simulator writes them: no creation time), and the same clip remuxed by the
 // ffmpeg program with the creation_time a camera writes (the independent writer).
 TEST(VideoMetadata, ReadsTheCreationTimeFfmpegWrote) {
-  if (std::system("ffmpeg -version > /dev/null 2>&1") != 0) GTEST_SKIP() << "the ffmpeg program is not installed";
+  // The ffmpeg program is one of scripts/install_deps.sh's packages: its absence is a broken install, not a skip.
+  ASSERT_EQ(std::system("ffmpeg -version > /dev/null 2>&1"), 0) << "the ffmpeg program is missing (install_deps.sh)";
   const std::string dir = testing::TempDir("video_metadata");
   const std::string plain = dir + "/plain.mp4", dated = dir + "/dated.mp4", mkv = dir + "/dated.mkv";
   {

@@ -20,16 +20,15 @@
 namespace fs = std::filesystem;
 
 namespace rivermetry {
-namespace {
-
-constexpr uint64_t kFnvOffset = 1469598103934665603ull;
-constexpr uint64_t kFnvPrime = 1099511628211ull;
 
 uint64_t Fnv(uint64_t h, const void* data, size_t n) {
+  constexpr uint64_t kFnvPrime = 1099511628211ull;
   const auto* p = static_cast<const unsigned char*>(data);
   for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * kFnvPrime;
   return h;
 }
+
+namespace {
 
 uint64_t HashFile(uint64_t h, const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -10,6 +10,8 @@
 // again, and so does everything downstream of it.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -92,6 +94,9 @@ class Pipeline {
   std::vector<StageSpec> stages_;
 };
 
+// 64-bit FNV-1a: `h` (kFnvOffset to start) updated with n bytes.
+constexpr uint64_t kFnvOffset = 1469598103934665603ull;
+uint64_t Fnv(uint64_t h, const void* data, size_t n);
 // 64-bit FNV-1a over a file's bytes (streamed) or over every regular file of a folder (sorted names).
 uint64_t HashPath(const std::string& path);
 std::string HexKey(uint64_t h);

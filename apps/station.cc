@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 
+#include "apps/pipeline.h"
 #include "bathymetry/stages.h"
 #include "core/csv.h"
 #include "core/options.h"
@@ -27,12 +28,12 @@ namespace {
 std::string Fingerprint(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   const uint64_t size = FileSizeBytes(path);
-  uint64_t h = 1469598103934665603ull;
+  uint64_t h = kFnvOffset;
   auto eat = [&](uint64_t offset, uint64_t n) {
     std::string buf(n, '\0');
     in.seekg(static_cast<std::streamoff>(offset));
     in.read(buf.data(), static_cast<std::streamsize>(n));
-    for (char c : buf) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+    h = Fnv(h, buf.data(), buf.size());
   };
   const uint64_t chunk = 64 * 1024;
   eat(0, std::min(size, chunk));

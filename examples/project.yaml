@@ -95,7 +95,7 @@ ptv:                                     # particle tracking (defaults: Eltner e
     reject_outliers: true
     planar:                              # planar pose (ptv --intrinsics estimate): GCPs on the water surface
       max_off_plane_m: 0.05              # a GCP farther from the GCPs' plane is an error
-      estimate_k1: false                 # also estimate the lens' k1 (needs 6 GCPs)
+      distortion: auto                   # lens k1: auto (estimated without a camera file from 6 GCPs), k1, fixed
 
 # lspiv:                                 # videos with method: lspiv (velocimetry/lspiv.h)
 #   window_px: 32                        # interrogation area, ortho cells

@@ -160,8 +160,10 @@ void DescribeOptions(OptionGroup g, PlanarPoseOptions& o) {
         "planar pose: focal std / focal above this means the GCPs do not determine the focal");
   g.Add("max_homography_condition", &o.max_homography_condition,
         "planar pose: condition number of the normalised DLT homography allowed");
-  g.Add("estimate_k1", &o.estimate_k1, "planar pose: also estimate the radial distortion k1");
-  g.Add("min_gcps_for_k1", &o.min_gcps_for_k1, "planar pose: GCPs needed to estimate k1");
+  g.AddChoice("distortion", &o.distortion, {"auto", "k1", "fixed"},
+              "planar pose: the lens' k1: auto (estimated when no camera file gives the lens and there are "
+              "min_gcps_for_k1 GCPs), k1 (estimated, from 4 GCPs), fixed (the camera file's, none without one)");
+  g.Add("min_gcps_for_k1", &o.min_gcps_for_k1, "planar pose: GCPs needed to estimate k1 with distortion = auto");
 }
 
 void DescribeOptions(OptionGroup g, PtvStageOptions& o) {

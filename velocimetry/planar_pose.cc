@@ -11,6 +11,7 @@
 
 #include "core/constants.h"
 #include "core/error.h"
+#include "core/log.h"
 
 namespace rivermetry {
 
@@ -182,6 +183,23 @@ bool PoseFromHomography(const Dlt& d, double focal_px, double image_scale, doubl
   return s->aa.allFinite();
 }
 
+// True when the distortion of `s` stops increasing the radius before the image's farthest corner (a k1 that
+// fits the GCPs but folds the image: 1 + 3 k1 r^2 + ... <= 0 somewhere inside it).
+bool LensFolds(const Lens& lens, const Solution& s, int width, int height) {
+  double rd_max = 0;  // distorted normalised radius of the farthest corner
+  for (double u : {0.0, double(width - 1)})
+    for (double v : {0.0, double(height - 1)})
+      rd_max = std::max(rd_max, std::hypot((u - lens.cx) / s.f, (v - lens.cy) / (s.f * lens.aspect)));
+  const double step = rd_max / 2000;
+  for (double r = 0; r < 3 * rd_max; r += step) {
+    const double r2 = r * r;
+    const double rd = r * (1 + r2 * (s.k1 + r2 * (lens.k2 + r2 * lens.k3)));
+    if (rd >= rd_max) return false;
+    if (1 + r2 * (3 * s.k1 + r2 * (5 * lens.k2 + r2 * 7 * lens.k3)) < 0.2) return true;
+  }
+  return true;
+}
+
 }  // namespace
 
 PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::vector<GcpPixel>& gcps,
@@ -198,10 +216,16 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
     ThrowInput("planar pose: {} GCPs given, at least {} on one plane are needed (4 is the least that can be "
                "checked)",
                rep.num_gcps, options.min_gcps);
-  const bool estimate_k1 = po.estimate_k1;
-  if (estimate_k1 && rep.num_gcps < po.min_gcps_for_k1)
-    ThrowInput("planar pose: estimating k1 (resection.planar.estimate_k1) needs {} GCPs, {} given",
-               po.min_gcps_for_k1, rep.num_gcps);
+  // k1 is estimated where asked ("k1", from 4 GCPs up: 8 equations for pose, focal and k1), or where nothing
+  // gives the lens and min_gcps_for_k1 GCPs check it ("auto"). From 4 or 5 GCPs k1 takes up a lens' distortion
+  // but also the pixel noise (a distortion-free lens then gets a k1 of its own): "auto" keeps the pinhole there.
+  bool estimate_k1 = po.distortion == "k1" || (po.distortion == "auto" && !prior.from_file &&
+                                               rep.num_gcps >= po.min_gcps_for_k1);
+  if (po.distortion == "auto" && !prior.from_file && !estimate_k1)
+    rep.notes.push_back(fmt::format("the lens' distortion is not estimated from {} GCPs (fewer than "
+                                    "resection.planar.min_gcps_for_k1 = {}): a pinhole is fitted; set "
+                                    "resection.planar.distortion = k1 if the lens distorts (docs/velocimetry.md)",
+                                    rep.num_gcps, po.min_gcps_for_k1));
   std::vector<Eigen::Vector3d> world;
   std::vector<Eigen::Vector2d> pix;
   for (const auto& g : gcps) {
@@ -306,7 +330,10 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
   for (auto& p : plane) p /= plane_scale;
 
   // ---- DLT, starts, refinement (over the GCPs in `use`)
-  auto solve = [&](const std::vector<int>& use, Dlt* dlt_out) {
+  // The pinhole (or the camera file's lens) from several focal starts; with k1, continued from that solution
+  // with k1 free, and from fits with k1 held at other values. With 4 GCPs (no redundancy) the equations have several exact solutions: the
+  // continuation's when it is exact, else the exact one with the least distortion.
+  auto solve = [&](const std::vector<int>& use, bool with_k1, Dlt* dlt_out) {
     std::vector<Eigen::Vector2d> pl, qq;
     for (int i : use) {
       pl.push_back(plane[i]);
@@ -319,94 +346,158 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
                  "resection.planar.max_homography_condition = {:.3g}): three of the {} GCPs on a line, or "
                  "duplicated points?",
                  dlt.condition, po.max_homography_condition, use.size());
-    std::vector<double> starts;
-    if (dlt.focal_closed_form_px > 0.05 * prior.width && dlt.focal_closed_form_px < 50.0 * prior.width)
-      starts.push_back(dlt.focal_closed_form_px);
-    if (prior.from_file) starts.push_back(prior.camera.fx);
-    for (double m : {0.5, 0.8, 1.2, 2.0, 3.5}) starts.push_back(m * prior.width);
+    auto from_starts = [&](const Dlt& d, double k1, bool free_k1) {
+      std::vector<double> starts;
+      if (d.focal_closed_form_px > 0.05 * prior.width && d.focal_closed_form_px < 50.0 * prior.width)
+        starts.push_back(d.focal_closed_form_px);
+      if (prior.from_file) starts.push_back(prior.camera.fx);
+      for (double m : {0.5, 0.8, 1.2, 2.0, 3.5}) starts.push_back(m * prior.width);
+      Solution best;
+      for (double f0 : starts) {
+        Solution s;
+        s.k1 = k1;
+        if (!PoseFromHomography(d, f0, image_scale, plane_scale, axes, &s)) continue;
+        s.cost = Refine(lens, local, pix, use, options.huber_px, free_k1, &s);
+        if (s.cost < best.cost) best = s;
+      }
+      return best;
+    };
+    const Solution fixed = from_starts(dlt, k1_start, false);
+    if (!with_k1) return fixed;
+    // k1 continued from fits with k1 held at the start and at other values (a strong lens makes the fit at
+    // the start a poor one).
+    std::vector<Solution> candidates;
+    for (double dk : {0.0, -0.1, -0.25, 0.1}) {
+      Solution c = dk == 0.0 ? fixed : from_starts(dlt, k1_start + dk, false);
+      if (!std::isfinite(c.cost)) continue;
+      c.cost = Refine(lens, local, pix, use, options.huber_px, true, &c);
+      candidates.push_back(c);
+    }
+    const bool exact = 2 * int(use.size()) <= 8;
+    const double exact_cost = 1e-8 * double(use.size());
     Solution best;
-    for (double f0 : starts) {
-      Solution s;
-      s.k1 = k1_start;
-      if (!PoseFromHomography(dlt, f0, image_scale, plane_scale, axes, &s)) continue;
-      s.cost = Refine(lens, local, pix, use, options.huber_px, estimate_k1, &s);
-      if (s.cost < best.cost) best = s;
+    for (const Solution& c : candidates) {
+      if (!std::isfinite(c.cost) || LensFolds(lens, c, prior.width, prior.height)) continue;
+      if (exact && std::isfinite(best.cost) && best.cost <= exact_cost && c.cost <= exact_cost) {
+        // Both fit exactly: keep the continuation (first), else the least distortion.
+        if (&c != &candidates.front() && std::abs(c.k1 - k1_start) < std::abs(best.k1 - k1_start) &&
+            !(candidates.front().cost <= exact_cost))
+          best = c;
+        continue;
+      }
+      if (c.cost < best.cost * (1 - 1e-6)) best = c;
     }
     return best;
   };
 
-  std::vector<int> use(world.size());
-  for (size_t i = 0; i < use.size(); ++i) use[i] = int(i);
+  std::vector<int> use;
   Solution sol;
   Dlt dlt;
   std::vector<double> res;
-  while (true) {
-    sol = solve(use, &dlt);
-    if (!std::isfinite(sol.cost))
-      ThrowProcessing("planar pose: no focal length and pose fit the {} GCPs", use.size());
-    res = Residuals(lens, sol, local, pix);
-    if (!options.reject_outliers || int(use.size()) - 1 < std::max(options.min_gcps, estimate_k1 ? po.min_gcps_for_k1 : 0))
-      break;
-    int w = -1;
-    for (int i : use)
-      if (w < 0 || res[i] > res[w]) w = i;
-    std::vector<double> in_res;
-    for (int i : use) in_res.push_back(res[i]);
-    std::nth_element(in_res.begin(), in_res.begin() + in_res.size() / 2, in_res.end());
-    const double median = in_res[in_res.size() / 2];
-    if (res[w] <= options.outlier_threshold_px || res[w] <= options.outlier_median_factor * median) break;
-    use.erase(std::find(use.begin(), use.end(), w));
-  }
-  rep.homography_condition = dlt.condition;
-  rep.focal_closed_form_px = dlt.focal_closed_form_px;
-  rep.inlier.assign(world.size(), false);
-  for (int i : use) rep.inlier[i] = true;
-  rep.residual_px = res;
-  rep.num_inliers = int(use.size());
-  const int num_params = 7 + (estimate_k1 ? 1 : 0);
-  rep.redundancy = 2 * rep.num_inliers - num_params;
-  double ss = 0;
-  for (int i : use) {
-    ss += res[i] * res[i];
-    rep.max_px = std::max(rep.max_px, res[i]);
-  }
-  rep.rms_px = std::sqrt(ss / rep.num_inliers);
-  if (!(rep.rms_px <= options.max_rms_px)) {
-    std::string list;
-    for (size_t i = 0; i < res.size(); ++i) list += fmt::format("{}{}={:.1f}", i ? " " : "", rep.ids[i], res[i]);
-    ThrowProcessing("planar pose: RMS reprojection error {:.2f} px exceeds resection.max_rms_px = {} (residuals px: "
-                    "{}); are the GCPs on one plane, the pixels in the first used frame?",
-                    rep.rms_px, options.max_rms_px, list);
-  }
-
-  // ---- precision: covariance without the robust loss
-  const double sigma0_sq = rep.redundancy >= 2 ? ss / rep.redundancy : options.pixel_sigma_px * options.pixel_sigma_px;
-  rep.sigma0_px = std::sqrt(sigma0_sq);
-  Solution at = sol;
-  ceres::Problem problem;
-  AddResiduals(&problem, lens, local, pix, use, 0.0, estimate_k1, &at);
-  ceres::Covariance::Options copt;
-  copt.algorithm_type = ceres::DENSE_SVD;
-  ceres::Covariance cov(copt);
-  std::vector<std::pair<const double*, const double*>> blocks = {{&at.f, &at.f}, {at.center.data(), at.center.data()}};
-  if (estimate_k1) blocks.push_back({&at.k1, &at.k1});
-  bool identifiable = cov.Compute(blocks, &problem);
-  rep.focal_std_px = kInf;
-  if (identifiable) {
-    double c_ff = 0;
-    Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_center;
-    cov.GetCovarianceBlock(&at.f, &at.f, &c_ff);
-    cov.GetCovarianceBlock(at.center.data(), at.center.data(), c_center.data());
-    rep.focal_std_px = std::sqrt(std::max(0.0, c_ff * sigma0_sq));
-    for (int k = 0; k < 3; ++k) rep.center_std_m(k) = std::sqrt(std::max(0.0, c_center(k, k) * sigma0_sq));
-    if (estimate_k1) {
-      double c_kk = 0;
-      cov.GetCovarianceBlock(&at.k1, &at.k1, &c_kk);
-      rep.k1_std = std::sqrt(std::max(0.0, c_kk * sigma0_sq));
+  auto fit = [&] {
+    use.resize(world.size());
+    for (size_t i = 0; i < use.size(); ++i) use[i] = int(i);
+    while (true) {
+      sol = solve(use, estimate_k1, &dlt);
+      if (!std::isfinite(sol.cost))
+        ThrowProcessing("planar pose: no focal length and pose fit the {} GCPs", use.size());
+      res = Residuals(lens, sol, local, pix);
+      // A GCP is dropped only while the rest keep a redundancy (and auto's k1 its min_gcps_for_k1).
+      const int rest = int(use.size()) - 1;
+      if (!options.reject_outliers || rest < options.min_gcps || 2 * rest - (estimate_k1 ? 8 : 7) < 1 ||
+          (estimate_k1 && po.distortion == "auto" && rest < po.min_gcps_for_k1))
+        break;
+      int w = -1;
+      for (int i : use)
+        if (w < 0 || res[i] > res[w]) w = i;
+      std::vector<double> in_res;
+      for (int i : use) in_res.push_back(res[i]);
+      std::nth_element(in_res.begin(), in_res.begin() + in_res.size() / 2, in_res.end());
+      const double median = in_res[in_res.size() / 2];
+      if (res[w] <= options.outlier_threshold_px || res[w] <= options.outlier_median_factor * median) break;
+      use.erase(std::find(use.begin(), use.end(), w));
     }
-    identifiable = std::isfinite(rep.focal_std_px);
+  };
+  fit();
+  if (estimate_k1 && LensFolds(lens, sol, prior.width, prior.height)) {
+    rep.notes.push_back(fmt::format("k1 = {:.4f} from the GCPs folds the image before its corners (the radial "
+                                    "mapping stops increasing): the fit without k1 is used",
+                                    sol.k1));
+    LogWarning("planar pose: {}", rep.notes.back());
+    estimate_k1 = false;
+    fit();
   }
-  rep.focal_determined = identifiable && rep.focal_std_px <= po.max_focal_rel_std * sol.f;
+  // Fills the report's fit, precision and determination fields from `sol` and `use`.
+  auto evaluate = [&] {
+    rep.homography_condition = dlt.condition;
+    rep.focal_closed_form_px = dlt.focal_closed_form_px;
+    rep.inlier.assign(world.size(), false);
+    for (int i : use) rep.inlier[i] = true;
+    rep.residual_px = res;
+    rep.num_inliers = int(use.size());
+    const int num_params = 7 + (estimate_k1 ? 1 : 0);
+    rep.redundancy = 2 * rep.num_inliers - num_params;
+    double ss = 0;
+    rep.max_px = 0;
+    rep.k1_std = 0;
+    rep.center_std_m.setZero();
+    for (int i : use) {
+      ss += res[i] * res[i];
+      rep.max_px = std::max(rep.max_px, res[i]);
+    }
+    rep.rms_px = std::sqrt(ss / rep.num_inliers);
+    if (!(rep.rms_px <= options.max_rms_px)) {
+      std::string list;
+      for (size_t i = 0; i < res.size(); ++i) list += fmt::format("{}{}={:.1f}", i ? " " : "", rep.ids[i], res[i]);
+      ThrowProcessing("planar pose: RMS reprojection error {:.2f} px exceeds resection.max_rms_px = {} (residuals px: "
+                      "{}); are the GCPs on one plane, the pixels in the first used frame?{}",
+                      rep.rms_px, options.max_rms_px, list,
+                      estimate_k1 ? "" : " A lens that distorts: resection.planar.distortion = k1, or a camera file");
+    }
+
+    // ---- precision: covariance without the robust loss
+    const double sigma0_sq = rep.redundancy >= 2 ? ss / rep.redundancy : options.pixel_sigma_px * options.pixel_sigma_px;
+    rep.sigma0_px = std::sqrt(sigma0_sq);
+    Solution at = sol;
+    ceres::Problem problem;
+    AddResiduals(&problem, lens, local, pix, use, 0.0, estimate_k1, &at);
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = ceres::DENSE_SVD;
+    ceres::Covariance cov(copt);
+    std::vector<std::pair<const double*, const double*>> blocks = {{&at.f, &at.f}, {at.center.data(), at.center.data()}};
+    if (estimate_k1) blocks.push_back({&at.k1, &at.k1});
+    bool identifiable = cov.Compute(blocks, &problem);
+    rep.focal_std_px = kInf;
+    if (identifiable) {
+      double c_ff = 0;
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c_center;
+      cov.GetCovarianceBlock(&at.f, &at.f, &c_ff);
+      cov.GetCovarianceBlock(at.center.data(), at.center.data(), c_center.data());
+      rep.focal_std_px = std::sqrt(std::max(0.0, c_ff * sigma0_sq));
+      for (int k = 0; k < 3; ++k) rep.center_std_m(k) = std::sqrt(std::max(0.0, c_center(k, k) * sigma0_sq));
+      if (estimate_k1) {
+        double c_kk = 0;
+        cov.GetCovarianceBlock(&at.k1, &at.k1, &c_kk);
+        rep.k1_std = std::sqrt(std::max(0.0, c_kk * sigma0_sq));
+      }
+      identifiable = std::isfinite(rep.focal_std_px);
+    }
+    rep.focal_determined = identifiable && rep.focal_std_px <= po.max_focal_rel_std * sol.f;
+  };
+  evaluate();
+  if (!rep.focal_determined && estimate_k1 && po.distortion == "auto") {
+    rep.notes.push_back(fmt::format("with k1 estimated the {} GCPs do not determine the focal ({:.0f} +- {:.0f} px): the "
+                                    "fit without k1 is used (more GCPs, or a camera file with the lens, give it)",
+                                    rep.num_inliers, sol.f, rep.focal_std_px));
+    LogWarning("planar pose: {}", rep.notes.back());
+    estimate_k1 = false;
+    fit();
+    evaluate();
+  }
+  if (rep.redundancy <= 0)
+    rep.notes.push_back(fmt::format("{} GCPs for {} unknowns (pose, focal{}): no redundancy, the GCPs are not checked "
+                                    "against each other (a misplaced GCP goes unnoticed); add GCPs to check them",
+                                    rep.num_inliers, 7 + (estimate_k1 ? 1 : 0), estimate_k1 ? ", k1" : ""));
   rep.validity = fmt::format("valid at the GCPs' plane only (Z = {:.3f} m): the velocities assume the water surface "
                              "is at that height",
                              rep.plane_height_m);
@@ -501,6 +592,7 @@ Json ToJson(const PlanarPoseReport& r) {
                    {"off_plane_m", r.off_plane_m[i]}});
   j["residuals"] = per;
   j["validity"] = r.validity;
+  j["notes"] = r.notes;
   return j;
 }
 

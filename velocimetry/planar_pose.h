@@ -13,9 +13,11 @@
 //    K^-1 H. The closed form fails near a fronto-parallel view (the constraints vanish): the refinement then
 //    starts from several focal lengths.
 // 4. Refinement: Ceres, Huber loss, parameters = focal (px), rotation (angle-axis of cam_from_world), camera
-//    centre, and k1 when `planar.estimate_k1` and enough GCPs; the full projection (true 3-D GCP coordinates,
-//    so small off-plane distances are modelled), distortion = the camera file's (or none). Robust rejection as
-//    in ResectCamera.
+//    centre, and k1 (`planar.distortion`; auto: when no camera file gives the lens), continued from the fit
+//    without k1 (with 4 GCPs the 8 equations have several exact solutions: this picks the one next to the
+//    undistorted fit); a k1 that folds the image before its corners is refused (the fit without k1 is used,
+//    with a note). The full projection (true 3-D GCP coordinates, so small off-plane distances are modelled),
+//    the other distortion terms the camera file's (or none). Robust rejection as in ResectCamera.
 // 5. Precision: covariance of (focal, k1, rotation, centre) scaled by sigma0^2 = sum r^2 / (2n - p) (or
 //    `pixel_sigma_px`^2 when the redundancy is below 2). The focal is "determined" when the covariance has
 //    full rank and std / focal <= `planar.max_focal_rel_std`. When it is not (a near fronto-parallel view:
@@ -77,6 +79,7 @@ struct PlanarPoseReport {
   double spread_ratio = 0;              // world collinearity measure (2nd / 1st principal extent)
   std::string camera_source;            // PlanarCameraPrior::source
   std::string validity;                 // "valid at the GCPs' plane only: ..."
+  std::vector<std::string> notes;       // what the user should know (no redundancy, k1 not used)
 };
 
 // Throws InputError for too few / collinear / non-coplanar GCPs, a degenerate homography, and a focal the

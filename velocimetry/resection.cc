@@ -31,7 +31,9 @@ void PlanarPoseOptions::Check() const {
   RM_CHECK_OPTION(max_focal_rel_std > 0, "resection.planar.max_focal_rel_std", max_focal_rel_std);
   RM_CHECK_OPTION(max_homography_condition > 1, "resection.planar.max_homography_condition",
                   max_homography_condition);
-  RM_CHECK_OPTION(min_gcps_for_k1 >= 5, "resection.planar.min_gcps_for_k1", min_gcps_for_k1);
+  RM_CHECK_OPTION(min_gcps_for_k1 >= 4, "resection.planar.min_gcps_for_k1", min_gcps_for_k1);
+  RM_CHECK_OPTION(distortion == "auto" || distortion == "k1" || distortion == "fixed", "resection.planar.distortion",
+                  distortion);
 }
 
 namespace {

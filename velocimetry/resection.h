@@ -41,8 +41,12 @@ struct PlanarPoseOptions {
   double max_off_plane_m = 0.05;      // a GCP farther than this from the GCPs' best-fit plane is an InputError
   double max_focal_rel_std = 0.05;    // focal std / focal above this: the GCPs do not determine the focal
   double max_homography_condition = 1e6;  // condition number of the (normalised) DLT homography allowed
-  bool estimate_k1 = false;           // also estimate the radial distortion k1 (needs min_gcps_for_k1 GCPs)
-  int min_gcps_for_k1 = 6;            // GCPs needed to estimate k1 (8 unknowns: redundancy >= 4)
+  // The lens' radial distortion k1: "auto" estimates it when no camera file gives the lens (image size only)
+  // and there are min_gcps_for_k1 GCPs, "k1" estimates it from 4 GCPs up (a camera file's k1 is the start;
+  // with 4 the 8 unknowns pose, focal and k1 use all 8 equations, no redundancy is left to check the GCPs),
+  // "fixed" keeps the camera file's (none without one).
+  std::string distortion = "auto";
+  int min_gcps_for_k1 = 6;            // auto: GCPs needed to estimate k1 (redundancy >= 4)
   void Check() const;
 };
 // Its fields (velocimetry/options.cc), under `resection.planar.*`.

@@ -16,6 +16,7 @@
 #include "core/constants.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/geometry.h"
 #include "simulation/render.h"
 #include "simulation/scene.h"
 #include "simulation/survey.h"
@@ -102,6 +103,25 @@ PlanarScene MakePlanarScene(int n, double noise_px, uint32_t seed, double depres
   return s;
 }
 
+// What a velocity sees of a pose error: the ground length of 10 px steps (along x and y) at pixels spread
+// over the GCPs' part of the image, through the estimated camera against the true one; the worst |ratio - 1|.
+double WorstStepScaleError(const PlanarScene& s, const PlanarPoseReport& r) {
+  auto ground = [&](const Camera& c, const Rigid3d& pose, const Eigen::Vector2d& px) {
+    const Ray ray = PixelRayInWorld(c, pose, px);
+    return ray.At((s.level - ray.origin.z()) / ray.direction.z());
+  };
+  double worst = 0;
+  for (double fx = 0.2; fx <= 0.8001; fx += 0.1)
+    for (double fy = 0.25; fy <= 0.8001; fy += 0.1)
+      for (const Eigen::Vector2d step : {Eigen::Vector2d(10, 0), Eigen::Vector2d(0, 10)}) {
+        const Eigen::Vector2d p(fx * s.camera.width, fy * s.camera.height);
+        const double truth = (ground(s.camera, s.truth, p + step) - ground(s.camera, s.truth, p)).norm();
+        const double est = (ground(r.camera, r.cam_from_world, p + step) - ground(r.camera, r.cam_from_world, p)).norm();
+        worst = std::max(worst, std::abs(est / truth - 1));
+      }
+  return worst;
+}
+
 TEST(PlanarPose, ExactDataGivesExactFocalAndPose) {
   const PlanarScene s = MakePlanarScene(4, 0.0, 1);
   const PlanarPoseReport r = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps);
@@ -117,15 +137,19 @@ TEST(PlanarPose, ExactDataGivesExactFocalAndPose) {
 }
 
 // 0.3 px noise, 4 to 8 GCPs at the water level, 20 seeds each: the focal's error and the camera centre's
-// error, and the reported focal std against the spread of the estimates.
+// error, and the reported focal std against the spread of the estimates. The pinhole fit (distortion fixed:
+// this camera has none), then with k1 estimated as well (distortion = k1; the default from 6 GCPs): what
+// estimating a distortion the lens does not have costs.
 TEST(PlanarPose, NoisyGcpsGiveFocalWithinAPercentAndItsUncertainty) {
+  ResectionOptions pinhole;
+  pinhole.planar.distortion = "fixed";
   for (int n : {4, 6, 8}) {
     double worst_focal = 0, worst_centre = 0, sum_sq_focal = 0, sum_std = 0;
     int within_2std = 0;
     const int seeds = 20;
     for (int seed = 0; seed < seeds; ++seed) {
       const PlanarScene s = MakePlanarScene(n, 0.3, 100 + seed);
-      const PlanarPoseReport r = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps);
+      const PlanarPoseReport r = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps, pinhole);
       ASSERT_TRUE(r.focal_determined) << n << " GCPs, seed " << seed << ": " << r.focal_std_px;
       const double ef = std::abs(r.focal_px - 1400) / 1400;
       const double ec = (r.center_in_world - CameraCenterInWorld(s.truth)).norm();
@@ -147,6 +171,53 @@ TEST(PlanarPose, NoisyGcpsGiveFocalWithinAPercentAndItsUncertainty) {
     EXPECT_GT(mean_std, 0.3 * rms_focal);
     EXPECT_LT(mean_std, 6.0 * rms_focal);
   }
+  for (int n : {4, 6, 8}) {
+    double worst_focal = 0, worst_k1 = 0, worst_centre = 0, worst_scale = 0, worst_scale_pinhole = 0;
+    int within_2std = 0, with_k1 = 0, undetermined = 0;
+    const int seeds = 20;
+    for (int seed = 0; seed < seeds; ++seed) {
+      const PlanarScene s = MakePlanarScene(n, 0.3, 100 + seed);
+      ResectionOptions k1;
+      k1.planar.distortion = "k1";
+      PlanarPoseReport r;
+      try {
+        r = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps, k1);
+      } catch (const InputError& e) {  // 4 GCPs: the focal may not be determined once k1 is free too
+        EXPECT_NE(std::string(e.what()).find("do not determine the focal"), std::string::npos) << e.what();
+        ++undetermined;
+        continue;
+      }
+      ASSERT_TRUE(r.focal_determined) << n << " GCPs, seed " << seed << ": " << r.focal_std_px;
+      ASSERT_TRUE(r.k1_estimated);
+      // The default (auto) is this fit from 6 GCPs, the pinhole below.
+      const PlanarPoseReport automatic = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps);
+      EXPECT_EQ(automatic.k1_estimated, n >= 6);
+      EXPECT_NEAR(automatic.focal_px, n >= 6 ? r.focal_px : EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps, pinhole).focal_px, 1e-6);
+      with_k1 += r.k1_estimated;
+      worst_scale = std::max(worst_scale, WorstStepScaleError(s, r));
+      worst_scale_pinhole = std::max(
+          worst_scale_pinhole, WorstStepScaleError(s, EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080),
+                                                                         s.gcps, pinhole)));
+      worst_focal = std::max(worst_focal, std::abs(r.focal_px - 1400) / 1400);
+      worst_k1 = std::max(worst_k1, std::abs(r.k1));
+      worst_centre = std::max(worst_centre, (r.center_in_world - CameraCenterInWorld(s.truth)).norm());
+      within_2std += std::abs(r.focal_px - 1400) <= 2 * r.focal_std_px;
+    }
+    std::cout << n << " GCPs, 0.3 px, k1 estimated (" << with_k1 << " of " << seeds << ", focal not determined in "
+              << undetermined << "): focal error worst " << worst_focal * 100 << " %, |k1| worst "
+              << worst_k1 << ", truth within 2 std " << within_2std << "/" << seeds << "; centre error worst "
+              << worst_centre * 100 << " cm; ground scale of 10 px steps worst " << worst_scale * 100
+              << " % (pinhole fit " << worst_scale_pinhole * 100 << " %)\n";
+    // Measured: focal worst 1.6 / 0.24 / 0.24 %, |k1| 0.064 / 0.008 / 0.010, scale 3.4 / 0.47 / 0.61 % (pinhole
+    // 0.34 / 0.36 / 0.17 %) with 4 / 6 / 8 GCPs: from 4 GCPs k1 takes up the noise, hence auto's 6.
+    EXPECT_LT(worst_focal, n == 4 ? 0.03 : 0.005);
+    EXPECT_LT(worst_k1, n == 4 ? 0.1 : 0.02);
+    EXPECT_LT(worst_scale, n == 4 ? 0.05 : 0.01);
+    EXPECT_LT(worst_scale_pinhole, 0.005);
+    EXPECT_LT(worst_centre, n == 4 ? 0.1 : 0.03);
+    EXPECT_GE(within_2std, with_k1 * 3 / 4);
+    EXPECT_LE(undetermined, n == 4 ? 2 : 0);
+  }
 }
 
 TEST(PlanarPose, LensDistortionOfACameraFileIsKeptAndK1CanBeEstimated) {
@@ -160,7 +231,7 @@ TEST(PlanarPose, LensDistortionOfACameraFileIsKeptAndK1CanBeEstimated) {
   EXPECT_NEAR(with_file.focal_px, 1400, 0.01 * 1400);
   EXPECT_DOUBLE_EQ(with_file.camera.k1, -0.12);
   ResectionOptions o;
-  o.planar.estimate_k1 = true;
+  o.planar.distortion = "k1";
   const PlanarPoseReport k1 = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps, o);
   std::cout << "k1 = -0.12, 10 GCPs: focal " << k1.focal_px << " +- " << k1.focal_std_px << " px, k1 " << k1.k1
             << " +- " << k1.k1_std << ", RMS " << k1.rms_px << " px\n";
@@ -168,12 +239,31 @@ TEST(PlanarPose, LensDistortionOfACameraFileIsKeptAndK1CanBeEstimated) {
   EXPECT_NEAR(k1.focal_px, 1400, 0.005 * 1400);  // measured 1399.7 +- 0.23 px
   EXPECT_NEAR(k1.k1, -0.12, 0.002);              // measured -0.11998 +- 0.00005
   EXPECT_LT(k1.rms_px, 0.5);
+  // The default (auto) estimates k1 too when no camera file gives the lens.
+  const PlanarPoseReport automatic = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps);
+  EXPECT_TRUE(automatic.k1_estimated);
+  EXPECT_NEAR(automatic.k1, k1.k1, 1e-6);
   // The pinhole model cannot absorb this lens: a residual far above the pixel noise (measured 19.8 px RMS).
-  EXPECT_THROW(EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps), ProcessingError);
-  ResectionOptions few = o;
-  EXPECT_THROW(EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080),
-                                  std::vector<GcpPixel>(s.gcps.begin(), s.gcps.begin() + 5), few),
-               InputError);
+  ResectionOptions pinhole;
+  pinhole.planar.distortion = "fixed";
+  EXPECT_THROW(EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps, pinhole), ProcessingError);
+  // Five GCPs: auto keeps the pinhole (fewer than min_gcps_for_k1 = 6), which cannot fit, and the error says
+  // what to set; six (auto) give the lens.
+  const std::vector<GcpPixel> five = {s.gcps[0], s.gcps[1], s.gcps[2], s.gcps[3], s.gcps[5]};
+  try {
+    EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), five);
+    ADD_FAILURE() << "a pinhole fitted a k1 = -0.12 lens";
+  } catch (const ProcessingError& e) {
+    EXPECT_NE(std::string(e.what()).find("resection.planar.distortion = k1"), std::string::npos) << e.what();
+  }
+  std::vector<GcpPixel> six = five;
+  six.push_back(s.gcps[7]);
+  const PlanarPoseReport k1_six = EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), six);
+  std::cout << "k1 = -0.12, 6 GCPs (auto): focal " << k1_six.focal_px << " px, k1 " << k1_six.k1 << ", RMS "
+            << k1_six.rms_px << " px\n";
+  EXPECT_TRUE(k1_six.k1_estimated);
+  EXPECT_NEAR(k1_six.focal_px, 1400, 0.01 * 1400);
+  EXPECT_NEAR(k1_six.k1, -0.12, 0.01);
 }
 
 TEST(PlanarPose, FrontoParallelViewDoesNotDetermineTheFocal) {
@@ -401,32 +491,80 @@ TEST_F(VirtualRiverPlanarPose, FourWaterLevelGcpsWithoutIntrinsicsGiveTheFullCam
 
   const PlanarCameraPrior size_only = PlanarCameraPrior::ImageSizeOnly(v.camera.width, v.camera.height);
   const std::vector<GcpPixel> four = WaterLevelGcps(4, 21);
-  const PlanarPoseReport planar = EstimatePlanarPose(size_only, four);
+  // resection.planar.distortion = k1: nothing gives the lens, so k1 is estimated with the pose and the focal;
+  // 4 GCPs give 8 equations for these 8 unknowns. (The default, auto, fits a pinhole from fewer than 6 GCPs
+  // and says so: below.)
+  ResectionOptions k1_opt;
+  k1_opt.planar.distortion = "k1";
+  const PlanarPoseReport planar = EstimatePlanarPose(size_only, four, k1_opt);
   const double true_focal = v.camera.fx;
   std::cout << "planar pose, 4 water-level GCPs, image size only (true lens: f " << true_focal << " px, k1 "
             << v.camera.k1 << "): focal " << planar.focal_px << " +- " << planar.focal_std_px << " px ("
-            << (planar.focal_px / true_focal - 1) * 100 << " %), RMS " << planar.rms_px << " px, centre error "
-            << (planar.center_in_world - CameraCenterInWorld(v.cam_from_world.front())).norm() * 100 << " cm\n";
+            << (planar.focal_px / true_focal - 1) * 100 << " %), k1 " << planar.k1 << ", RMS " << planar.rms_px
+            << " px, centre error " << (planar.center_in_world - CameraCenterInWorld(v.cam_from_world.front())).norm() * 100
+            << " cm\n";
   EXPECT_TRUE(planar.focal_determined);
+  EXPECT_TRUE(planar.k1_estimated);
+  EXPECT_EQ(planar.redundancy, 0);
+  ASSERT_FALSE(planar.notes.empty());
+  EXPECT_NE(planar.notes.front().find("no redundancy"), std::string::npos) << planar.notes.front();
   EXPECT_NEAR(planar.plane_height_m, river_->WaterLevel(), 1e-9);
   const Agreement a4 = Compare(Run(planar.camera, planar.cam_from_world, mask), full);
   const Agreement af = Compare(full, full);
-  std::cout << "PTV with the planar pose (4 GCPs) vs the full camera: " << a4.n << " common tracks, per-track "
+  std::cout << "PTV with the planar pose (4 GCPs, k1) vs the full camera: " << a4.n << " common tracks, per-track "
             << "|dv|/|v| median " << a4.median * 100 << " %, p90 " << a4.p90 * 100 << " %, max " << a4.max * 100
             << " %; median speed ratio " << a4.median_speed_ratio << "; against the truth " << a4.truth_median * 100
             << " % (full camera " << af.truth_median * 100 << " %)\n";
   EXPECT_GT(a4.n, 30);
-  // A pinhole model on this lens (k1 = -0.03, 1.1 % of radius at the image corner): measured per-track median
-  // 0.92 %, p90 2.5 %, median speed 1.5 % low. The 1 % criterion is met where the lens is known (next) or
-  // where k1 is estimated from more GCPs (below); asserted here at the level reached.
-  EXPECT_LT(std::abs(a4.median_speed_ratio - 1), 0.02);
-  EXPECT_LT(a4.median, 0.015);
+  // Issue 22's criterion: within 1 % of the full camera's velocities (measured: speed ratio 1.0005, per-track
+  // median 0.33 %).
+  EXPECT_LT(std::abs(a4.median_speed_ratio - 1), 0.01);
+  EXPECT_LT(a4.median, 0.01);
+
+  // The same with 12 draws of the 0.3 px pixel noise. Measured: median speed ratio 0.9988 ... 1.0115 (11 of 12
+  // within 1 %), per-track median 0.13 ... 0.70 %; a pinhole fit on the same GCPs 1.1 ... 1.5 % low in every draw.
+  int ratio_within_1 = 0;
+  double worst_ratio = 0, worst_track_median = 0;
+  for (uint32_t seed = 21; seed <= 131; seed += 10) {
+    const std::vector<GcpPixel> g = WaterLevelGcps(4, seed);
+    const PlanarPoseReport p = EstimatePlanarPose(size_only, g, k1_opt);
+    ResectionOptions pinhole;
+    pinhole.planar.distortion = "fixed";
+    const PlanarPoseReport p0 = EstimatePlanarPose(size_only, g, pinhole);
+    const Agreement a = Compare(Run(p.camera, p.cam_from_world, mask), full);
+    const Agreement a0 = Compare(Run(p0.camera, p0.cam_from_world, mask), full);
+    std::cout << "  noise draw " << seed << ": pinhole RMS " << p0.rms_px << " px, k1 " << p.k1 << ", focal " << p.focal_px << " px, speed ratio "
+              << a.median_speed_ratio << ", per-track median " << a.median * 100 << " % (pinhole: focal "
+              << p0.focal_px << " px, speed ratio " << a0.median_speed_ratio << ")\n";
+    ratio_within_1 += std::abs(a.median_speed_ratio - 1) <= 0.01;
+    worst_ratio = std::max(worst_ratio, std::abs(a.median_speed_ratio - 1));
+    worst_track_median = std::max(worst_track_median, a.median);
+    EXPECT_LT(a0.median_speed_ratio, 0.995);  // the pinhole's bias on this lens
+  }
+  EXPECT_GE(ratio_within_1, 11);
+  EXPECT_LT(worst_ratio, 0.015);
+  EXPECT_LT(worst_track_median, 0.01);
+
+  // The default on the same 4 GCPs: a pinhole (no camera file gives a distortion), with a note. This lens
+  // (k1 = -0.03, 1.1 % of the radius at the image corner) leaves its median speed 1.5 % low.
+  const PlanarPoseReport p4 = EstimatePlanarPose(size_only, four);
+  EXPECT_FALSE(p4.k1_estimated);
+  ASSERT_FALSE(p4.notes.empty());
+  EXPECT_NE(p4.notes.front().find("resection.planar.distortion = k1"), std::string::npos) << p4.notes.front();
+  EXPECT_EQ(p4.redundancy, 1);
+  const Agreement a4p = Compare(Run(p4.camera, p4.cam_from_world, mask), full);
+  std::cout << "4 GCPs pinhole: focal " << p4.focal_px << " +- " << p4.focal_std_px << " px, RMS " << p4.rms_px
+            << " px; per-track median "
+            << a4p.median * 100 << " %, speed ratio " << a4p.median_speed_ratio << "\n";
+  EXPECT_LT(std::abs(a4p.median_speed_ratio - 1), 0.02);
+  EXPECT_LT(a4p.median, 0.015);
 
   // The issue's criterion with the lens distortion known (a camera file whose focal is withheld: 30 % off)
   // and four GCPs: within 1 % of the velocities with the full camera.
   Camera lens_only = v.camera;
   lens_only.fx = lens_only.fy = 1.3 * v.camera.fx;
   const PlanarPoseReport pl = EstimatePlanarPose(PlanarCameraPrior::FromCamera(lens_only, "lens"), four);
+  EXPECT_FALSE(pl.k1_estimated);  // auto: the camera file gives the lens
   const Agreement a4l = Compare(Run(pl.camera, pl.cam_from_world, mask), full);
   std::cout << "4 GCPs, lens known, focal withheld: focal " << pl.focal_px << " +- " << pl.focal_std_px
             << " px, RMS " << pl.rms_px << " px; per-track median " << a4l.median * 100 << " %, p90 "
@@ -435,10 +573,8 @@ TEST_F(VirtualRiverPlanarPose, FourWaterLevelGcpsWithoutIntrinsicsGiveTheFullCam
   EXPECT_LT(std::abs(a4l.median_speed_ratio - 1), 0.01);
   EXPECT_LT(a4l.median, 0.01);
 
-  // Six water-level GCPs, intrinsics withheld, k1 estimated.
-  ResectionOptions k1_opt;
-  k1_opt.planar.estimate_k1 = true;
-  const PlanarPoseReport p6k = EstimatePlanarPose(size_only, WaterLevelGcps(6, 23), k1_opt);
+  // Six water-level GCPs, intrinsics withheld: the default estimates k1.
+  const PlanarPoseReport p6k = EstimatePlanarPose(size_only, WaterLevelGcps(6, 23));
   const Agreement a6k = Compare(Run(p6k.camera, p6k.cam_from_world, mask), full);
   std::cout << "6 GCPs with k1: focal " << p6k.focal_px << " +- " << p6k.focal_std_px << " px, k1 " << p6k.k1
             << " +- " << p6k.k1_std << ", RMS " << p6k.rms_px << " px; per-track median " << a6k.median * 100
@@ -447,12 +583,12 @@ TEST_F(VirtualRiverPlanarPose, FourWaterLevelGcpsWithoutIntrinsicsGiveTheFullCam
   EXPECT_LT(std::abs(a6k.median_speed_ratio - 1), 0.01);  // measured 0.5 % high, per-track median 0.45 %
   EXPECT_LT(a6k.median, 0.01);
 
-  // Eight water-level GCPs: the pinhole focal and, with k1 estimated, the lens too.
+  // Eight water-level GCPs: the pinhole focal and, with k1 estimated (the default), the lens too.
   const std::vector<GcpPixel> eight = WaterLevelGcps(8, 22);
-  ResectionOptions with_k1;
-  with_k1.planar.estimate_k1 = true;
-  const PlanarPoseReport p8 = EstimatePlanarPose(size_only, eight);
-  const PlanarPoseReport p8k = EstimatePlanarPose(size_only, eight, with_k1);
+  ResectionOptions pinhole;
+  pinhole.planar.distortion = "fixed";
+  const PlanarPoseReport p8 = EstimatePlanarPose(size_only, eight, pinhole);
+  const PlanarPoseReport p8k = EstimatePlanarPose(size_only, eight);
   const Agreement a8 = Compare(Run(p8.camera, p8.cam_from_world, mask), full);
   const Agreement a8k = Compare(Run(p8k.camera, p8k.cam_from_world, mask), full);
   std::cout << "8 GCPs pinhole: focal " << p8.focal_px << " +- " << p8.focal_std_px << " px, RMS " << p8.rms_px
@@ -547,3 +683,4 @@ TEST_F(VirtualRiverPlanarPose, StageEstimatesTheIntrinsicsAndWritesPlanarPoseJso
 
 }  // namespace
 }  // namespace rivermetry
+

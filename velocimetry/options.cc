@@ -246,6 +246,10 @@ void DescribeOptions(OptionGroup g, StivOptions& o) {
   g.Add("flow_azimuth_deg", &o.flow_azimuth_deg,
         "direction of the lines at stations, degrees clockwise from north (< 0: the section's normal)");
   g.Add("line_length_m", &o.line_length_m, "length of a search line at a station, m");
+  g.Add("band_lines", &o.band_lines,
+        "parallel search lines per station, spread across it; the station's speed is their mean (1: one line)");
+  g.Add("band_width_m", &o.band_width_m,
+        "distance between a station's outermost band lines, m (0: 0.15 x line_length_m)");
   g.Add("sample_spacing_m", &o.sample_spacing_m,
         "spacing of the samples along a line, m (0: the image's finest ground sampling along it)");
   g.Add("max_samples", &o.max_samples, "samples per line at most");

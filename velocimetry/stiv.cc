@@ -44,6 +44,8 @@ void StivOptions::Check() const {
   RM_CHECK_OPTION(station_spacing_m >= 0 && std::isfinite(station_spacing_m), "station_spacing_m", station_spacing_m);
   RM_CHECK_OPTION(flow_azimuth_deg < 360 && std::isfinite(flow_azimuth_deg), "flow_azimuth_deg", flow_azimuth_deg);
   RM_CHECK_OPTION(line_length_m >= 0.1 && line_length_m <= 1000, "line_length_m", line_length_m);
+  RM_CHECK_OPTION(band_lines >= 1 && band_lines <= 25, "band_lines", band_lines);
+  RM_CHECK_OPTION(band_width_m >= 0 && band_width_m <= 1000, "band_width_m", band_width_m);
   RM_CHECK_OPTION(sample_spacing_m >= 0 && std::isfinite(sample_spacing_m), "sample_spacing_m", sample_spacing_m);
   RM_CHECK_OPTION(max_samples >= 16 && max_samples <= 8192, "max_samples", max_samples);
   RM_CHECK_OPTION(min_inside_fraction > 0 && min_inside_fraction <= 1, "min_inside_fraction", min_inside_fraction);
@@ -619,14 +621,44 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
   PtvInputs in = inputs;
   in.search_mask = result.search_mask;
 
-  const size_t nl = lines.size();
-  result.lines.resize(nl);
-  std::vector<LineSampling> sampling(nl);
-  for (size_t i = 0; i < nl; ++i) {
-    result.lines[i].line = lines[i];
-    LayOut(lines[i], in, o, &result.lines[i], &sampling[i]);
-    result.lines[i].center_in_world = OnPlane(in.water_plane_in_world, lines[i].Center());
+  // Every station's band lines (the station's own line first, an InputError when it leaves the water; band
+  // lines that leave it are dropped).
+  std::vector<StivLineResult> band;
+  std::vector<LineSampling> sampling;
+  std::vector<size_t> station_of;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const StivLine& line = lines[i];
+    const Eigen::Vector2d across(-line.Direction().y(), line.Direction().x());
+    const double width = o.band_width_m > 0 ? o.band_width_m : 0.15 * line.Length();
+    std::vector<double> offsets = {0.0};
+    for (int k = 0; k < o.band_lines; ++k) {
+      const double off = o.band_lines == 1 ? 0.0 : (k / double(o.band_lines - 1) - 0.5) * width;
+      if (std::abs(off) > 1e-9 * std::max(1.0, width)) offsets.push_back(off);
+    }
+    if (int(offsets.size()) > o.band_lines) offsets.resize(o.band_lines);  // even counts: no line at 0 in the band
+    for (size_t k = 0; k < offsets.size(); ++k) {
+      StivLine sub = line;
+      sub.start_in_world += offsets[k] * across;
+      sub.end_in_world += offsets[k] * across;
+      StivLineResult r;
+      r.line = sub;
+      LineSampling ls;
+      if (k == 0) {
+        LayOut(sub, in, o, &r, &ls);
+      } else {
+        try {
+          LayOut(sub, in, o, &r, &ls);
+        } catch (const InputError&) {
+          continue;  // this band line leaves the water: the others make the station
+        }
+      }
+      r.center_in_world = OnPlane(in.water_plane_in_world, sub.Center());
+      band.push_back(std::move(r));
+      sampling.push_back(std::move(ls));
+      station_of.push_back(i);
+    }
   }
+  const size_t nl = band.size();
 
   FrameSourceOptions fo = frame_options;
   fo.max_frames = fo.max_frames > 0 ? std::min(fo.max_frames, o.max_sti_frames) : o.max_sti_frames;
@@ -670,7 +702,7 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
     const auto t0 = std::chrono::steady_clock::now();
     for (size_t i = 0; i < nl; ++i) {
       LineSampling& s = sampling[i];
-      const int n = result.lines[i].samples;
+      const int n = band[i].samples;
       const size_t base = s.data.size();
       s.data.resize(base + n);
       float* row = s.data.data() + base;
@@ -710,7 +742,7 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
   const auto t_orient = std::chrono::steady_clock::now();
   cv::parallel_for_(cv::Range(0, int(nl)), [&](const cv::Range& range) {
     for (int i = range.start; i < range.end; ++i) {
-      StivLineResult& r = result.lines[i];
+      StivLineResult& r = band[i];
       LineSampling& s = sampling[i];
       r.frames_used = int(s.times.size());
       const size_t values = s.data.size();
@@ -756,7 +788,51 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
     }
   });
   rep.seconds_orientation = Seconds(t_orient);
-  rep.lines = int(nl);
+  // Per station: its own line's result (STI, pixels) with the band's mean speed.
+  result.lines.resize(lines.size());
+  std::vector<std::vector<const StivLineResult*>> members(lines.size());
+  for (size_t k = 0; k < nl; ++k) members[station_of[k]].push_back(&band[k]);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    StivLineResult& r = result.lines[i];
+    r = *members[i].front();
+    r.line = lines[i];
+    r.band_lines = int(members[i].size());
+    std::vector<double> along;
+    double correlation = 0, coherence = 0;
+    std::map<std::string, int> reasons;
+    for (const StivLineResult* m : members[i]) {
+      if (m->status == "kept") {
+        along.push_back(m->along_m_s);
+        correlation += m->orientation.correlation;
+        coherence += m->orientation.coherence;
+      } else {
+        ++reasons[m->status];
+      }
+    }
+    r.band_kept = int(along.size());
+    if (2 * r.band_kept < r.band_lines || along.empty()) {
+      if (r.status == "kept") {  // the station's own line alone is not enough: the band's commonest reason
+        int most = 0;
+        for (const auto& [k, v] : reasons)
+          if (v > most) most = v, r.status = k;
+      }
+      continue;
+    }
+    double mean = 0;
+    for (double a : along) mean += a;
+    mean /= double(along.size());
+    double var = 0;
+    for (double a : along) var += (a - mean) * (a - mean);
+    r.band_std_m_s = along.size() > 1 ? std::sqrt(var / double(along.size() - 1)) : 0.0;
+    r.along_m_s = mean;
+    r.orientation.correlation = correlation / double(along.size());
+    r.orientation.coherence = coherence / double(along.size());
+    r.velocity_m_s = mean * lines[i].Direction();
+    r.speed_m_s = std::abs(mean);
+    r.direction_deg = Azimuth(r.velocity_m_s);
+    r.status = r.speed_m_s < o.min_speed_m_s || r.speed_m_s > o.max_speed_m_s ? "speed_limits" : "kept";
+  }
+  rep.lines = int(lines.size());
   for (const auto& r : result.lines) {
     ++rep.status_counts[r.status];
     rep.kept += r.status == "kept";
@@ -877,7 +953,9 @@ void WriteStivOutputs(const std::string& dir, const Json& effective_options, con
                     r.orientation.lags > 0 ? F(r.orientation.correlation, 4) : std::string(""),
                     V(r.orientation.angle_deg, 3), F(r.texture_std, 3), F(r.saturated_fraction, 4),
                     F(r.spacing_m, 5), std::to_string(r.samples), std::to_string(r.frames_used), F(r.dt_s, 6),
-                    std::to_string(r.orientation.column_factor), std::to_string(r.orientation.row_factor), r.status});
+                    std::to_string(r.orientation.column_factor), std::to_string(r.orientation.row_factor),
+                    std::to_string(r.band_lines), std::to_string(r.band_kept),
+                    r.band_kept > 1 ? F(r.band_std_m_s, 5) : std::string(""), r.status});
     Json props = {{"line_id", l.id},
                   {"status", r.status},
                   {"x0", l.start_in_world.x()},
@@ -885,7 +963,9 @@ void WriteStivOutputs(const std::string& dir, const Json& effective_options, con
                   {"x1", l.end_in_world.x()},
                   {"y1", l.end_in_world.y()},
                   {"texture_std", r.texture_std},
-                  {"saturated_fraction", r.saturated_fraction}};
+                  {"saturated_fraction", r.saturated_fraction},
+                  {"band_lines", r.band_lines},
+                  {"band_kept", r.band_kept}};
     if (std::isfinite(l.station_m)) props["station_m"] = l.station_m;
     if (estimated) {
       props["vx_m_s"] = r.velocity_m_s.x();
@@ -905,7 +985,8 @@ void WriteStivOutputs(const std::string& dir, const Json& effective_options, con
   WriteCsv(JoinPath(dir, "velocities.csv"),
            {"track_id", "X", "Y", "Z", "vx_m_s", "vy_m_s", "speed_m_s", "direction_deg", "station_m", "x0", "y0", "x1",
             "y1", "along_m_s", "coherence", "concentration", "correlation", "angle_deg", "texture_std", "saturated_fraction",
-            "spacing_m", "samples", "frames", "dt_s", "column_factor", "row_factor", "status"},
+            "spacing_m", "samples", "frames", "dt_s", "column_factor", "row_factor", "band_lines", "band_kept",
+            "band_std_m_s", "status"},
            rows);
   Json fc;
   fc["type"] = "FeatureCollection";

@@ -31,6 +31,12 @@
 //           takes up the pull of static residue (compression, fixed sampling) towards zero on the short lags.
 //           Quality gate: the lag-one peak (min_correlation) and at least three lags.
 //
+// Band: each station is `band_lines` parallel lines spread over `band_width_m` across it, each with its own
+// STI and orientation; the station's speed is the mean of the band lines that gave one (kept when at least
+// half did). On texture that renews every 0.8 s, a 4 s clip leaves one 3 m line a scatter of a few percent
+// (up to 10-15 % at single stations); five lines over 0.4 m brought the worst station of three texture
+// draws from 5.5-10 % to 3.3-4.9 % (docs/velocimetry.md).
+//
 // The velocity vector is the signed speed along the line times the line's direction: STIV measures the
 // component of the surface velocity along its line only (lines are laid along the flow: the section normal
 // or a given azimuth).
@@ -69,6 +75,9 @@ struct StivOptions {
   double flow_azimuth_deg = -1;       // direction of the lines at stations, degrees clockwise from north (< 0: the
                                       // section's normal)
   double line_length_m = 3.0;         // length of a line at a station (centred on it), m
+  int band_lines = 5;                 // parallel lines per station, spread across it: the station's velocity is
+                                      // their mean (1: the line alone)
+  double band_width_m = 0;            // distance between the outermost band lines, m (0: 0.15 x the line's length)
   double sample_spacing_m = 0;        // spacing of the samples along a line, m (0: the image's finest ground
                                       // sampling along that line)
   int max_samples = 600;              // samples per line at most (a longer line gets a coarser spacing)
@@ -145,7 +154,10 @@ struct StivLineResult {
   double texture_std = 0;             // grey-level std of the filtered STI
   double saturated_fraction = 0;
   StiOrientation orientation;
-  double along_m_s = 0;               // signed speed along the line direction
+  double along_m_s = 0;               // signed speed along the line direction (the band's mean)
+  int band_lines = 1;                 // band lines laid (in the image and the water)
+  int band_kept = 0;                  // band lines that gave a velocity
+  double band_std_m_s = 0;            // standard deviation of their speeds along the line
   Eigen::Vector2d velocity_m_s = Eigen::Vector2d::Zero();  // east, north
   double speed_m_s = 0;
   double direction_deg = 0;           // azimuth of the velocity, degrees clockwise from north

@@ -276,63 +276,76 @@ TEST_F(TextureRiver, LspivFixedBankCameraLosslessFrames) {
   EXPECT_GE(f.q_p975, f.q_true);
 }
 
-TEST_F(TextureRiver, StivFixedBankCamera) {
-  const SectionLine line = SectionInView(*river_, *inputs_);
-  StivOptions so;
-  so.section_line = {line.a.x(), line.a.y(), line.b.x(), line.b.y()};
-  so.stations = 12;
-  FrameSourceOptions fo;
-  fo.path = Video();
-  // Stations whose line leaves the water (the banks) are an input error for the whole run: place them on the
-  // wetted part of the section only, as a user does.
-  const std::vector<SectionSample> samples = river_->SampleSection(line, 0.05);
+// STIV at 12 stations on the wetted part of the section in view (0.6 m inside its wet edges: a station whose
+// line leaves the water is an input error for the whole run, so a user places them on the water), 3 m lines
+// along the section's normal, the default band of 5 lines; errors of the component along the line against
+// the true field, and the discharge from the stations.
+struct StivFigures {
+  int kept = 0, within_5 = 0, lines = 0;
+  double median = 1, worst = 1, q_err = 1, q_p025 = 0, q_p975 = 0, q_true = 0;
+};
+StivFigures StivAtTheSection(const VirtualRiver& river, const PtvInputs& in, const std::string& video, int band_lines,
+                             const std::string& label) {
+  const SectionLine line = SectionInView(river, in);
+  const std::vector<SectionSample> samples = river.SampleSection(line, 0.05);
   double s0 = 1e9, s1 = -1e9;
   for (const auto& s : samples)
     if (s.depth_m > 0.05) s0 = std::min(s0, s.station_m), s1 = std::max(s1, s.station_m);
   const double len = (line.b - line.a).norm();
   const Eigen::Vector2d a = line.a + (line.b - line.a) * (s0 + 0.6) / len, b = line.a + (line.b - line.a) * (s1 - 0.6) / len;
+  StivOptions so;
   so.section_line = {a.x(), a.y(), b.x(), b.y()};
-  so.line_length_m = 2.0;
-  const StivResult r = RunStiv(*inputs_, PlaceStivLines(so), so, fo, false, CoregistrationOptions{});
+  so.stations = 12;
+  so.band_lines = band_lines;
+  FrameSourceOptions fo;
+  fo.path = video;
+  const StivResult r = RunStiv(in, PlaceStivLines(so), so, fo, false, CoregistrationOptions{});
   std::vector<double> errors;
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> kept;
-  double worst = 0;
-  int within_5 = 0;
+  StivFigures f;
+  f.lines = int(r.lines.size());
+  f.worst = 0;
+  std::string per_station;
   for (const StivLineResult& l : r.lines) {
-    const Eigen::Vector2d t = river_->SurfaceVelocity(l.line.Center().x(), l.line.Center().y());
-    const double along = t.dot(l.line.Direction());
-    const double err = std::abs(l.along_m_s - along) / t.norm();
-    std::cout << "  STIV station " << l.line.id << " (" << l.line.station_m << " m): true along the line " << along
-              << " m/s, measured " << l.along_m_s << " (" << err * 100 << " %), " << l.status << ", correlation "
-              << l.orientation.correlation << " over " << l.orientation.lags << " lags, coherence "
-              << l.orientation.coherence << "\n";
+    const Eigen::Vector2d t = river.SurfaceVelocity(l.line.Center().x(), l.line.Center().y());
+    const double err = std::abs(l.along_m_s - t.dot(l.line.Direction())) / t.norm();
+    per_station += fmt::format(" {:.1f}{}", err * 100, l.status == "kept" ? "" : "(" + l.status + ")");
     if (l.status != "kept") continue;
-    worst = std::max(worst, err);
-    within_5 += err <= 0.05;
+    f.worst = std::max(f.worst, err);
+    f.within_5 += err <= 0.05;
     errors.push_back(err);
     kept.emplace_back(l.center_in_world.head<2>(), l.velocity_m_s);
   }
-  const double median = errors.empty() ? 1.0 : Quantile(errors, 0.5);
-  const discharge::DischargeReport q = DischargeFrom(*river_, line, kept, 1);
-  const double truth = river_->TrueSection(line).discharge_m3s;
-  const double q_err = (q.discharge_m3s - truth) / truth;
-  std::cout << "texture fixed STIV: " << errors.size() << " of " << r.lines.size() << " stations kept, median error "
-            << median * 100 << " %, worst " << worst * 100 << " %, " << within_5 << " within 5 %; Q "
-            << q.discharge_m3s << " vs " << truth << " (" << q_err * 100 << " %), 95 % [" << q.uncertainty.p025_m3s
-            << ", " << q.uncertainty.p975_m3s << "]; " << r.report.frames_per_second << " frames/s\n";
-  // Every station has texture: all are measured (measured: 12 of 12 kept).
-  EXPECT_GE(int(errors.size()), 11);
-  // Issue 22 asks <= 5 % at every textured station. Measured (xcorr, the default): median 1.3 %, 11 of 12 within
-  // 5 %, worst 5.5 % (station 11, 0.6 m from the far bank's wet edge, where the flow crosses the line at 8 deg
-  // and the texture is sheared; laid along the true flow it is 2.3 %, but another station reaches 6.1 %: the
-  // scatter of a 4 s clip whose texture renews every 0.8 s; other texture seeds: worst 8 % and 15 %, median ~3 %,
-  // Q within 0.1 %). Asserted at the level reached.
-  EXPECT_LT(median, 0.03);
-  EXPECT_GE(within_5, 11);
-  EXPECT_LT(worst, 0.07);
-  EXPECT_LT(std::abs(q_err), 0.05);  // measured +0.3 %
-  EXPECT_LE(q.uncertainty.p025_m3s, truth);
-  EXPECT_GE(q.uncertainty.p975_m3s, truth);
+  f.kept = int(errors.size());
+  f.median = errors.empty() ? 1.0 : Quantile(errors, 0.5);
+  const discharge::DischargeReport q = DischargeFrom(river, line, kept, 1);
+  f.q_true = river.TrueSection(line).discharge_m3s;
+  f.q_err = (q.discharge_m3s - f.q_true) / f.q_true;
+  f.q_p025 = q.uncertainty.p025_m3s;
+  f.q_p975 = q.uncertainty.p975_m3s;
+  std::cout << label << " STIV, band of " << band_lines << ": " << f.kept << " of " << f.lines
+            << " stations kept, error per station (%):" << per_station << "; median " << f.median * 100 << " %, worst "
+            << f.worst * 100 << " %, " << f.within_5 << " within 5 %; Q " << q.discharge_m3s << " vs " << f.q_true
+            << " (" << f.q_err * 100 << " %), 95 % [" << f.q_p025 << ", " << f.q_p975 << "]; "
+            << r.report.frames_per_second << " frames/s\n";
+  return f;
+}
+
+void ExpectStivTargets(const StivFigures& f) {
+  EXPECT_EQ(f.kept, f.lines);         // every station has texture
+  EXPECT_EQ(f.within_5, f.kept);      // issue 22: <= 5 % at each station
+  EXPECT_LT(f.median, 0.03);
+  EXPECT_LT(std::abs(f.q_err), 0.05);
+  EXPECT_LE(f.q_p025, f.q_true);
+  EXPECT_GE(f.q_p975, f.q_true);
+}
+
+TEST_F(TextureRiver, StivFixedBankCamera) {
+  // Measured (xcorr, the default band of 5 lines over 0.45 m): median 0.71 %, worst 2.6 %, Q -0.26 %. One 3 m
+  // line per station: median 1.5 %, worst 6.7 % (one 2 m line, before the band: worst 5.5 %).
+  const StivFigures f = StivAtTheSection(*river_, *inputs_, Video(), StivOptions{}.band_lines, "texture fixed (draw 1)");
+  ExpectStivTargets(f);
+  StivAtTheSection(*river_, *inputs_, Video(), 1, "texture fixed (draw 1)");  // for the record
 }
 
 TEST_F(TextureRiver, PtvKeepsFewTracksOnTextureOnlyWater) {
@@ -448,5 +461,30 @@ TEST(TextureRiverLong, LspivRenewalSweep) {
     }
 }
 
+// The same at two more draws of the texture (patterns, foam, noise): the per-station figure is the scatter of 4 s
+// of texture renewed every 0.8 s. Measured with the default band: median 0.87 / 1.13 %, worst 2.6 / 4.0 %, Q +0.03 /
+// -0.40 % (draws 2 / 3); one 3 m line per station: worst 7.4 / 10.1 %.
+TEST(TextureRiverLong, StivEveryStationWithinFivePercentOverTextureDraws) {
+  if (!LongTests()) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (renders two 4 s 1920x1080 clips)";
+  const VirtualRiver river{SceneOptions{}};
+  for (uint64_t draw : {2, 3}) {
+    SurveyOptions so = SurveyPreset("texture");
+    so.video.duration_s = 4.0;
+    so.video.texture.renewal_s = 0.8;
+    so.video.texture.seed = draw;
+    std::vector<VideoViewOptions> views;
+    for (const auto& v : DefaultVideoViews(river, so))
+      if (v.name == "fixed") views.push_back(v);
+    VideoSet s;
+    s.dir = testing::TempDir(fmt::format("texture_river_stiv_draw_{}", draw));
+    s.report = RenderVideos(river, Appearance(river, AppearanceOptions{}), views, so.video, s.dir);
+    const PtvInputs in = FixedInputs(river, s);
+    const std::string label = fmt::format("texture fixed (draw {})", draw);
+    ExpectStivTargets(StivAtTheSection(river, in, s.dir + "/video_fixed.mp4", StivOptions{}.band_lines, label));
+    StivAtTheSection(river, in, s.dir + "/video_fixed.mp4", 1, label);
+  }
+}
+
 }  // namespace
 }  // namespace rivermetry
+

@@ -17,10 +17,17 @@ foreach(m refraction discharge velocimetry)
   endif()
 endforeach()
 
-# Every public header must compile on its own (keeps headers self-contained and cheap to include).
+# Every public header must compile on its own (keeps headers self-contained and cheap to include). A header
+# whose foo.cc includes it first is proven so by compiling foo.cc (scripts/check_headers.sh, CTest
+# headers.hygiene, checks that order): the header_check target compiles the others alone (twice included:
+# #pragma once), the header-only ones.
 get_property(_hdrs GLOBAL PROPERTY RIVERMETRY_PUBLIC_HEADERS)
 set(_hc_srcs)
 foreach(h ${_hdrs})
+  string(REGEX REPLACE "\\.h$" ".cc" _cc ${h})
+  if(EXISTS ${_cc})
+    continue()
+  endif()
   file(RELATIVE_PATH rel ${CMAKE_SOURCE_DIR} ${h})
   string(MAKE_C_IDENTIFIER ${rel} id)
   set(out ${CMAKE_BINARY_DIR}/header_check/${id}.cc)
@@ -33,9 +40,10 @@ foreach(m ${_mods})
   target_include_directories(header_check PRIVATE $<TARGET_PROPERTY:${m},INTERFACE_INCLUDE_DIRECTORIES>)
   target_compile_definitions(header_check PRIVATE $<TARGET_PROPERTY:${m},INTERFACE_COMPILE_DEFINITIONS>)
 endforeach()
-# A test that fails if any header includes PCL or CGAL, or does not compile alone.
+# Tests that fail if a header does not compile alone, includes PCL, CGAL, GDAL or Ceres, lacks #pragma once, or
+# is not the first include of its own .cc.
 add_test(NAME headers.compile_alone COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target header_check)
-add_test(NAME headers.no_pcl_cgal COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_headers.sh ${CMAKE_SOURCE_DIR})
+add_test(NAME headers.hygiene COMMAND ${CMAKE_SOURCE_DIR}/scripts/check_headers.sh ${CMAKE_SOURCE_DIR})
 # A folder includes only lower layers (the layer table of ARCHITECTURE.md); the checker's own self-test first.
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME layers.self_test COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py --self-test)

@@ -78,10 +78,11 @@ struct Window {
   bool active = false;
 };
 
-// The frame as float with the background removed, over the water spans; `out` (grid-sized CV_32F, reused from
+// The frame as float with the background removed (and cells below `threshold` zeroed, when > 0), over the water
+// spans; `out` (grid-sized CV_32F, reused from
 // frame to frame) is 0 outside them. (Which cells are water is the `valid` mask's business: PlaceNormalized.)
 void Enhanced(const OrthoFrame& frame, const std::vector<cv::Rect>& spans, const std::vector<int64_t>& offset,
-              const cv::Mat& background, cv::Mat* out) {
+              const cv::Mat& background, double threshold, cv::Mat* out) {
   cv::parallel_for_(cv::Range(0, int(spans.size())), [&](const cv::Range& range) {
     for (int i = range.start; i < range.end; ++i) {
       const cv::Rect& r = spans[size_t(i)];
@@ -89,6 +90,7 @@ void Enhanced(const OrthoFrame& frame, const std::vector<cv::Rect>& spans, const
       cv::Mat f = (*out)(r);
       if (background.empty()) cells.convertTo(f, CV_32F);
       else cv::subtract(cells, background(r), f, cv::noArray(), CV_32F);  // exact: integers
+      if (threshold > 0) cv::threshold(f, f, threshold, 0, cv::THRESH_TOZERO);
       RM_CHECK(f.data == out->ptr(r.y, r.x));  // written in place
     }
   });
@@ -405,6 +407,7 @@ void LspivOptions::Check() const {
   if (background != "auto" && background != "on" && background != "off")
     ThrowInput("option background: '{}' (expected auto, on or off)", background);
   RM_CHECK_OPTION(background_frames >= 3, "background_frames", background_frames);
+  RM_CHECK_OPTION(intensity_threshold >= 0 && intensity_threshold < 255, "intensity_threshold", intensity_threshold);
   RM_CHECK_OPTION(min_peak_ratio >= 1, "min_peak_ratio", min_peak_ratio);
   RM_CHECK_OPTION(min_correlation >= 0 && min_correlation < 1, "min_correlation", min_correlation);
   RM_CHECK_OPTION(median_test_threshold > 0, "median_test_threshold", median_test_threshold);
@@ -748,7 +751,7 @@ LspivResult RunLspiv(const PtvInputs& inputs, const LspivOptions& options) {
   // A frame with the background removed (once per frame and pass: CorrelatePairs asks for each frame once).
   cv::Mat enhanced = cv::Mat::zeros(g.rows, g.cols, CV_32F);  // one buffer for every frame: 0 outside the spans
   auto enhanced_frame = [&](size_t k) -> const cv::Mat& {
-    Enhanced(frames[k], spans, span_offset, result.background, &enhanced);
+    Enhanced(frames[k], spans, span_offset, result.background, options.intensity_threshold, &enhanced);
     return enhanced;
   };
   // Runs one ensemble pass over `pairs` (first frame index of each pair) with a per-window shift; returns the

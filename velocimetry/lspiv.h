@@ -66,6 +66,13 @@ struct LspivOptions {
   // and posed frames are on the ortho grid too, the static scene in place); "off".
   std::string background = "auto";
   int background_frames = 50;
+  // Intensity threshold (grey levels, 0: off): after the background is removed, cells below it are set to 0,
+  // keeping only bright features. For sparse floating particles (seeded tracers, leaves): there the residue of
+  // the background and of the video encoder, alike in consecutive frames, outweighs the particles and pulls
+  // the correlation to zero displacement (the virtual river's particle video: the step-1 predictor 0.10 cells
+  // per frame instead of 2.7, 65 of 7,044 windows kept; with 6: 2.7 cells, 1,946 kept). Texture-only water
+  // needs it off: its signal is that low-amplitude texture.
+  double intensity_threshold = 0;
   // Validation.
   double min_peak_ratio = 1.3;          // primary / secondary correlation peak
   double min_correlation = 0.05;        // normalised correlation at the peak (ensemble: mean over the pairs)

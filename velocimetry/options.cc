@@ -201,6 +201,8 @@ void DescribeOptions(OptionGroup g, LspivOptions& o) {
   g.AddChoice("background", &o.background, {"auto", "on", "off"},
               "temporal median background removal (auto: on for every camera, co-registered frames too)");
   g.Add("background_frames", &o.background_frames, "frames in the background median (spread over the clip)");
+  g.Add("intensity_threshold", &o.intensity_threshold,
+        "grey levels: cells below this after the background is removed are zeroed (particle videos: 6; 0: off)");
   g.Add("min_peak_ratio", &o.min_peak_ratio, "validation: primary / secondary correlation peak at least");
   g.Add("min_correlation", &o.min_correlation, "validation: normalised correlation at the peak at least");
   g.Add("median_test_threshold", &o.median_test_threshold, "validation: normalised median test threshold");

@@ -141,34 +141,55 @@ TEST_F(VirtualRiverPtv, FixedObliqueViewFullHd) {
   EXPECT_LT(e.p90, 0.06);
 
   // LSPIV on the same particle video, same pose and mask (issue 22: on the particle videos LSPIV is compared
-  // with PTV).
-  LspivOptions lo;
-  lo.frames.path = dir + "/video_fixed.mp4";
-  const LspivResult lr = RunLspiv(in, lo);
-  std::vector<double> err;
-  for (const LspivVector& v : lr.vectors) {
-    if (v.status != "kept") continue;
-    const Eigen::Vector2d t = river_->SurfaceVelocity(v.position_in_world.x(), v.position_in_world.y());
-    if (t.norm() > 1e-6) err.push_back(std::abs(v.velocity_m_s.norm() - t.norm()) / t.norm());
-  }
-  std::map<std::string, int> statuses;
-  for (const LspivVector& v : lr.vectors) ++statuses[v.status];
-  for (const auto& [k, n] : statuses) std::cout << "  LSPIV status " << k << ": " << n << "\n";
-  std::cout << "  LSPIV predictor " << lr.report.predictor_median_px << " cells per frame, frame step " << lr.report.frame_step
-            << ", " << lr.report.pairs_used << " pairs\n";
-  ASSERT_FALSE(err.empty());
-  const double median = Quantile(err, 0.5), p90 = Quantile(err, 0.9);
-  std::cout << "fixed_full_hd LSPIV on the particle video: " << err.size() << " of " << lr.vectors.size()
-            << " windows kept; median relative speed error " << median * 100 << " %, p90 " << p90 * 100
-            << " % (PTV: " << e.median * 100 << " % / " << e.p90 * 100 << " %)\n";
-  // Measured: PTV 1,371 tracks, 0.96 % / 4.8 %; LSPIV keeps only 65 of the 7,044 water windows (median 3.5 %,
-  // p90 20 %): LSPIV is not the method for this video. Its step-1 predictor finds 0.10 cells per frame instead
-  // of ~2: the water between the sparse particles is nearly flat (temporal std 1.2 grey), and what is left after
-  // the background is most likely the encoder's residue, alike in consecutive frames, which correlates at zero
-  // displacement (the cause is not isolated here; docs/velocimetry.md); the automatic step then goes to its maximum (12 frames, 8 pairs) and most windows are
-  // rejected (speed 3,621, no peak 2,569). Asserted at the level reached, so that a change shows.
-  EXPECT_GT(err.size(), 30u);
-  EXPECT_LT(median, 0.06);
+  // with PTV): with the defaults, then with the intensity threshold meant for particle videos.
+  struct LspivFigures {
+    size_t kept = 0, windows = 0;
+    double median = 1, p90 = 1, signed_median = 1, predictor = 0;
+  };
+  auto lspiv = [&](double threshold) {
+    LspivOptions lo;
+    lo.frames.path = dir + "/video_fixed.mp4";
+    lo.intensity_threshold = threshold;
+    const LspivResult lr = RunLspiv(in, lo);
+    std::vector<double> err, signed_err;
+    for (const LspivVector& v : lr.vectors) {
+      if (v.status != "kept") continue;
+      const Eigen::Vector2d t = river_->SurfaceVelocity(v.position_in_world.x(), v.position_in_world.y());
+      if (t.norm() < 1e-6) continue;
+      err.push_back(std::abs(v.velocity_m_s.norm() - t.norm()) / t.norm());
+      signed_err.push_back((v.velocity_m_s.norm() - t.norm()) / t.norm());
+    }
+    std::map<std::string, int> statuses;
+    for (const LspivVector& v : lr.vectors) ++statuses[v.status];
+    std::string st;
+    for (const auto& [k, n] : statuses) st += fmt::format(" {}={}", k, n);
+    LspivFigures f;
+    f.kept = err.size();
+    f.windows = size_t(lr.report.windows_water);
+    f.predictor = lr.report.predictor_median_px;
+    if (!err.empty()) f.median = Quantile(err, 0.5), f.p90 = Quantile(err, 0.9), f.signed_median = Quantile(signed_err, 0.5);
+    std::cout << "fixed_full_hd LSPIV on the particle video, intensity_threshold " << threshold << ": predictor "
+              << f.predictor << " cells per frame, frame step " << lr.report.frame_step << "; " << f.kept << " of "
+              << f.windows << " water windows kept; median relative speed error " << f.median * 100 << " % (signed "
+              << f.signed_median * 100 << " %), p90 " << f.p90 * 100 << " % (PTV: " << e.median * 100 << " % / "
+              << e.p90 * 100 << " %); status" << st << "\n";
+    return f;
+  };
+  // Measured with the defaults: PTV 1,371 tracks, 0.96 % / 4.8 %; LSPIV keeps 65 of the 7,044 water windows
+  // (median 3.5 %, p90 20 %). Its step-1 predictor finds 0.10 cells per frame instead of ~2.7: the water between
+  // the sparse particles is nearly flat (temporal std 1.2 grey), and the low-amplitude residue left after the
+  // background (the encoder's, and what the median does not remove), alike in consecutive frames, outweighs the
+  // particles and correlates at zero displacement. Isolated: the same frames lossless gave 0.44 cells and 637
+  // windows; zeroing the residue below 6 grey gives 2.7 cells (H.264 and lossless alike).
+  const LspivFigures plain = lspiv(0);
+  EXPECT_GT(plain.kept, 30u);
+  EXPECT_LT(plain.predictor, 0.5);
+  // With intensity_threshold 6 (docs/velocimetry.md: for particle videos): measured predictor 2.72, 1,946 kept,
+  // median 5.6 %, p90 38 %. PTV stays the method for particles.
+  const LspivFigures thr = lspiv(6);
+  EXPECT_GT(thr.predictor, 2.0);
+  EXPECT_GT(thr.kept, 1000u);
+  EXPECT_LT(thr.median, 0.08);
 }
 
 TEST_F(VirtualRiverPtv, HoveringUavWithCoregistration) {

@@ -427,7 +427,7 @@ TEST(Geul, StivOnTheRealVideoAgainstLspiv) {
     std::cout << "  station " << l.line.id << " (" << l.line.station_m << " m): " << l.status << ", along "
               << l.along_m_s << " m/s, coherence " << l.orientation.coherence << ", texture std " << l.texture_std
               << ", frames " << l.frames_used << ", spacing " << l.spacing_m * 1000 << " mm x " << l.samples
-              << ", level " << l.orientation.column_factor << "/" << l.orientation.row_factor << " | LSPIV along " << lspiv_along << " m/s (" << along.size()
+              << ", level " << l.orientation.column_factor << "/" << l.orientation.row_factor << ", band " << l.band_kept << "/" << l.band_lines << " kept, std " << l.band_std_m_s << " | LSPIV along " << lspiv_along << " m/s (" << along.size()
               << " vectors)\n";
     if (l.status == "kept" && !along.empty()) rel.push_back(std::abs(l.along_m_s - lspiv_along) / std::abs(lspiv_along));
   }

@@ -331,8 +331,10 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
 
   // ---- DLT, starts, refinement (over the GCPs in `use`)
   // The pinhole (or the camera file's lens) from several focal starts; with k1, continued from that solution
-  // with k1 free, and from fits with k1 held at other values. With 4 GCPs (no redundancy) the equations have several exact solutions: the
-  // continuation's when it is exact, else the exact one with the least distortion.
+  // with k1 free, and from fits with k1 held at other values. With 4 GCPs (no redundancy) the equations have
+  // several exact solutions: the continuation's when it is exact, else the exact one with the least distortion.
+  // Solutions whose k1 folds the image are refused; when all are, `k1_folds` is set and the pinhole returned.
+  bool k1_folds = false;
   auto solve = [&](const std::vector<int>& use, bool with_k1, Dlt* dlt_out) {
     std::vector<Eigen::Vector2d> pl, qq;
     for (int i : use) {
@@ -376,16 +378,26 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
     const bool exact = 2 * int(use.size()) <= 8;
     const double exact_cost = 1e-8 * double(use.size());
     Solution best;
-    for (const Solution& c : candidates) {
-      if (!std::isfinite(c.cost) || LensFolds(lens, c, prior.width, prior.height)) continue;
-      if (exact && std::isfinite(best.cost) && best.cost <= exact_cost && c.cost <= exact_cost) {
-        // Both fit exactly: keep the continuation (first), else the least distortion.
-        if (&c != &candidates.front() && std::abs(c.k1 - k1_start) < std::abs(best.k1 - k1_start) &&
-            !(candidates.front().cost <= exact_cost))
-          best = c;
+    bool best_is_continuation = false, folded = false;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      const Solution& c = candidates[i];
+      if (!std::isfinite(c.cost)) continue;
+      if (LensFolds(lens, c, prior.width, prior.height)) {
+        folded = true;
         continue;
       }
-      if (c.cost < best.cost * (1 - 1e-6)) best = c;
+      if (exact && c.cost <= exact_cost && best.cost <= exact_cost) {  // both fit exactly
+        if (!best_is_continuation && std::abs(c.k1 - k1_start) < std::abs(best.k1 - k1_start)) best = c;
+        continue;
+      }
+      if (c.cost < best.cost * (1 - 1e-6)) {
+        best = c;
+        best_is_continuation = i == 0;
+      }
+    }
+    if (!std::isfinite(best.cost) && folded) {
+      k1_folds = true;
+      return fixed;
     }
     return best;
   };
@@ -419,10 +431,9 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
     }
   };
   fit();
-  if (estimate_k1 && LensFolds(lens, sol, prior.width, prior.height)) {
-    rep.notes.push_back(fmt::format("k1 = {:.4f} from the GCPs folds the image before its corners (the radial "
-                                    "mapping stops increasing): the fit without k1 is used",
-                                    sol.k1));
+  if (estimate_k1 && k1_folds) {
+    rep.notes.push_back("every k1 that fits the GCPs folds the image before its corners (the radial mapping stops "
+                        "increasing): the fit without k1 is used");
     LogWarning("planar pose: {}", rep.notes.back());
     estimate_k1 = false;
     fit();
@@ -452,7 +463,9 @@ PlanarPoseReport EstimatePlanarPose(const PlanarCameraPrior& prior, const std::v
       ThrowProcessing("planar pose: RMS reprojection error {:.2f} px exceeds resection.max_rms_px = {} (residuals px: "
                       "{}); are the GCPs on one plane, the pixels in the first used frame?{}",
                       rep.rms_px, options.max_rms_px, list,
-                      estimate_k1 ? "" : " A lens that distorts: resection.planar.distortion = k1, or a camera file");
+                      estimate_k1 ? ""
+                      : k1_folds  ? " k1 was refused: every k1 that fits folds the image; give a camera file with the lens"
+                                  : " A lens that distorts: resection.planar.distortion = k1, or a camera file");
     }
 
     // ---- precision: covariance without the robust loss

@@ -266,6 +266,25 @@ TEST(PlanarPose, LensDistortionOfACameraFileIsKeptAndK1CanBeEstimated) {
   EXPECT_NEAR(k1_six.k1, -0.12, 0.01);
 }
 
+// A k1 that would fold the image before its corners (1 + 3 k1 r^2 < 0 inside it) is refused even where it fits
+// the GCPs: the pinhole is fitted instead, and here it cannot fit this lens.
+TEST(PlanarPose, AK1ThatFoldsTheImageIsRefused) {
+  const PlanarScene s = MakePlanarScene(6, 0.0, 1, 30, -0.6);
+  ResectionOptions o;
+  o.planar.distortion = "k1";
+  try {
+    EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), s.gcps, o);
+    ADD_FAILURE() << "a folding lens was fitted";
+  } catch (const ProcessingError& e) {
+    EXPECT_NE(std::string(e.what()).find("every k1 that fits folds the image"), std::string::npos) << e.what();
+  }
+  // The same lens's k1 at -0.12 (no fold) is estimated from the same geometry.
+  const PlanarPoseReport ok =
+      EstimatePlanarPose(PlanarCameraPrior::ImageSizeOnly(1920, 1080), MakePlanarScene(6, 0.0, 1, 30, -0.12).gcps, o);
+  EXPECT_NEAR(ok.k1, -0.12, 1e-4);
+  EXPECT_TRUE(ok.notes.empty());
+}
+
 TEST(PlanarPose, FrontoParallelViewDoesNotDetermineTheFocal) {
   const PlanarScene s = MakePlanarScene(6, 0.3, 3, 90);
   try {

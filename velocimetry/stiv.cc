@@ -44,7 +44,8 @@ void StivOptions::Check() const {
   RM_CHECK_OPTION(station_spacing_m >= 0 && std::isfinite(station_spacing_m), "station_spacing_m", station_spacing_m);
   RM_CHECK_OPTION(flow_azimuth_deg < 360 && std::isfinite(flow_azimuth_deg), "flow_azimuth_deg", flow_azimuth_deg);
   RM_CHECK_OPTION(line_length_m >= 0.1 && line_length_m <= 1000, "line_length_m", line_length_m);
-  RM_CHECK_OPTION(band_lines >= 1 && band_lines <= 25, "band_lines", band_lines);
+  RM_CHECK_OPTION(band_lines >= 1 && band_lines <= 25 && band_lines % 2 == 1,
+                  "band_lines (odd, 1-25: the station's own line and pairs on both sides)", band_lines);
   RM_CHECK_OPTION(band_width_m >= 0 && band_width_m <= 1000, "band_width_m", band_width_m);
   RM_CHECK_OPTION(sample_spacing_m >= 0 && std::isfinite(sample_spacing_m), "sample_spacing_m", sample_spacing_m);
   RM_CHECK_OPTION(max_samples >= 16 && max_samples <= 8192, "max_samples", max_samples);
@@ -630,12 +631,9 @@ StivResult RunStiv(const PtvInputs& inputs, const std::vector<StivLine>& lines, 
     const StivLine& line = lines[i];
     const Eigen::Vector2d across(-line.Direction().y(), line.Direction().x());
     const double width = o.band_width_m > 0 ? o.band_width_m : 0.15 * line.Length();
-    std::vector<double> offsets = {0.0};
-    for (int k = 0; k < o.band_lines; ++k) {
-      const double off = o.band_lines == 1 ? 0.0 : (k / double(o.band_lines - 1) - 0.5) * width;
-      if (std::abs(off) > 1e-9 * std::max(1.0, width)) offsets.push_back(off);
-    }
-    if (int(offsets.size()) > o.band_lines) offsets.resize(o.band_lines);  // even counts: no line at 0 in the band
+    std::vector<double> offsets = {0.0};  // the station's own line, then pairs outwards (band_lines is odd)
+    for (int k = 1; 2 * k < o.band_lines; ++k)
+      for (double side : {-1.0, 1.0}) offsets.push_back(side * width * k / double(o.band_lines - 1));
     for (size_t k = 0; k < offsets.size(); ++k) {
       StivLine sub = line;
       sub.start_in_world += offsets[k] * across;

@@ -75,8 +75,8 @@ struct StivOptions {
   double flow_azimuth_deg = -1;       // direction of the lines at stations, degrees clockwise from north (< 0: the
                                       // section's normal)
   double line_length_m = 3.0;         // length of a line at a station (centred on it), m
-  int band_lines = 5;                 // parallel lines per station, spread across it: the station's velocity is
-                                      // their mean (1: the line alone)
+  int band_lines = 5;                 // parallel lines per station (odd), spread across it: the station's velocity
+                                      // is their mean (1: the line alone)
   double band_width_m = 0;            // distance between the outermost band lines, m (0: 0.15 x the line's length)
   double sample_spacing_m = 0;        // spacing of the samples along a line, m (0: the image's finest ground
                                       // sampling along that line)

@@ -339,6 +339,10 @@ TEST(Stiv, VelocityAtEveryStationWithinOnePercentOfTheTrueField) {
       EXPECT_NEAR(l.direction_deg, 100, 0.5);
       EXPECT_GT(l.orientation.coherence, 0.7);
       if (method == "xcorr") EXPECT_GT(l.orientation.correlation, 0.8);
+      EXPECT_EQ(l.band_lines, 5);  // the default band: all five lines in the image and the water, all kept
+      EXPECT_EQ(l.band_kept, 5);
+      // Their spread is the shear across the band (0.45 m of a flow whose speed changes across it), up to 1.4 %.
+      EXPECT_LT(l.band_std_m_s, 0.03 * truth.norm());
       // The samples follow the image's ground sampling: 1.5 cm near the camera, coarser far away.
       EXPECT_GT(l.spacing_m, 0.008);
       EXPECT_LT(l.spacing_m, 0.06);
@@ -512,6 +516,9 @@ TEST(StivOptions, RoundTripAndChecks) {
   b.Check();
   StivOptions bad;
   bad.section_line = {1, 2, 3};
+  EXPECT_THROW(bad.Check(), InputError);
+  bad = StivOptions();
+  bad.band_lines = 4;  // a band is the station's own line and pairs on both sides
   EXPECT_THROW(bad.Check(), InputError);
   bad = StivOptions();
   bad.min_coherence = 1.5;

@@ -104,6 +104,7 @@ ptv:                                     # particle tracking (defaults: Eltner e
 #   pair_stride: 0                       # pass 2: a pair every n frames (0: the frame step; 1: every pair, 3-4x the CPU)
 #   per_window_step: true                # ensemble: slow windows get a longer step (up to max_frame_step)
 #   background: auto                     # temporal median background removed: auto / on (every camera), off
+#   intensity_threshold: 0               # grey levels zeroed below after the background (sparse particles: 6; 0: off)
 #   mode: ensemble                       # ensemble (correlation planes summed) or pairs (median of per-pair vectors)
 #   ortho:
 #     cell_size_m: 0                     # ortho grid spacing on the water (0: the water pixels' median footprint)
@@ -117,6 +118,8 @@ ptv:                                     # particle tracking (defaults: Eltner e
 #   # project section the video sees (sections outside its view are skipped with a warning).
 #   stations: 10                         # stations spread evenly on a section
 #   line_length_m: 3.0                   # length of a search line at a station (along the flow)
+#   band_lines: 5                        # parallel lines per station (odd); the station's speed is their mean
+#   band_width_m: 0                      # across the station between the outer lines (0: 0.15 x line_length_m)
 #   flow_azimuth_deg: -1                 # direction of the lines, degrees from north (< 0: the section's normal)
 #   method: xcorr                        # streak slope: xcorr (lag cross-correlation of the STI rows), fft or tensor
 #   min_correlation: 0.4                 # xcorr: lines whose rows one frame apart match worse are rejected

@@ -47,7 +47,7 @@ void PlanView(const std::string& out_dir, const std::string& svg_path) {
     const CsvTable t = CsvTable::Read(vel);
     const int x = t.Find("X"), y = t.Find("Y"), vx = t.Find("vx_m_s"), vy = t.Find("vy_m_s");
     if (x >= 0 && y >= 0 && vx >= 0 && vy >= 0) {
-      std::vector<double> xs, ys, dx, dy;
+      std::vector<double> xs, ys, dx, dy, speed;
       const int st = t.Find("status");
       for (size_t r = 0; r < t.rows(); ++r) {
         if (st >= 0 && t.Cell(r, st) != "kept") continue;
@@ -55,8 +55,9 @@ void PlanView(const std::string& out_dir, const std::string& svg_path) {
         ys.push_back(t.Number(r, y));
         dx.push_back(5 * t.Number(r, vx));
         dy.push_back(5 * t.Number(r, vy));
+        speed.push_back(std::hypot(dx.back(), dy.back()) / 5);
       }
-      plot.AddArrows(xs, ys, dx, dy, "#1f77b4");
+      plot.AddArrows(xs, ys, dx, dy, speed, "speed (m/s)");
     }
   }
   const Json sections = LoadIf(JoinPath(out_dir, "sections/sections.json"));

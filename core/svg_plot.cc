@@ -44,6 +44,12 @@ void SvgPlot::AddArrows(const std::vector<double>& x, const std::vector<double>&
                         const std::vector<double>& dy, const std::string& c) {
   items_.push_back(Item{Item::kArrows, x, y, dx, dy, c, "", "", 1.2, 1, false});
 }
+void SvgPlot::AddArrows(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& dx,
+                        const std::vector<double>& dy, const std::vector<double>& value, const std::string& label) {
+  Item it{Item::kArrows, x, y, dx, dy, "#1f77b4", "", label, 1.2, 1, false};
+  it.value = value;
+  items_.push_back(std::move(it));
+}
 void SvgPlot::AddText(double x, double y, const std::string& t, const std::string& c) {
   items_.push_back(Item{Item::kText, {x}, {y}, {}, {}, c, "", t, 12, 1, false});
 }
@@ -52,7 +58,27 @@ void SvgPlot::AddBars(const std::vector<double>& x, const std::vector<double>& y
   items_.push_back(Item{Item::kBars, x, y, {}, {}, f, legend, "", w, 0.8, false});
 }
 
+std::string ViridisColor(double t) {
+  static const double stops[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},  {44, 113, 142}, {33, 144, 141},
+                                     {39, 173, 129}, {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
+  t = std::isfinite(t) ? std::clamp(t, 0.0, 1.0) : 0.0;
+  const double f = t * 8;
+  const int i = std::min(7, int(f));
+  const double w = f - i;
+  int c[3];
+  for (int k = 0; k < 3; ++k) c[k] = int(std::lround((1 - w) * stops[i][k] + w * stops[i + 1][k]));
+  return fmt::format("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
+}
+
 namespace {
+// The value at fraction q of the finite values (0 when none).
+double FiniteQuantile(std::vector<double> v, double q) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double a) { return !std::isfinite(a); }), v.end());
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[size_t(std::lround(q * double(v.size() - 1)))];
+}
+
 double NiceStep(double range, int target) {
   const double raw = range / std::max(1, target);
   const double mag = std::pow(10.0, std::floor(std::log10(raw)));
@@ -80,7 +106,20 @@ std::string SvgPlot::Render(int W, int H) const {
   if (y1 - y0 < 1e-12) { y0 -= 0.5; y1 += 0.5; }
   const double padx = 0.03 * (x1 - x0), pady = 0.06 * (y1 - y0);
   x0 -= padx; x1 += padx; y0 -= pady; y1 += pady;
-  const double L = 85, R = 20, T = 40, B = 55;  // room for 7-digit northings
+  // A colour bar (the first coloured arrows' scale) needs room at the right.
+  const Item* coloured = nullptr;
+  for (const auto& it : items_)
+    if (it.kind == Item::kArrows && !it.value.empty()) {
+      coloured = &it;
+      break;
+    }
+  double v_lo = 0, v_hi = 1;
+  if (coloured) {
+    v_lo = FiniteQuantile(coloured->value, 0.02);
+    v_hi = FiniteQuantile(coloured->value, 0.98);
+    if (!(v_hi > v_lo)) v_hi = v_lo + 1;
+  }
+  const double L = 85, R = coloured ? 95 : 20, T = 40, B = 55;  // room for 7-digit northings
   double pw = W - L - R, ph = H - T - B;
   if (equal_aspect_) {
     const double sx = pw / (x1 - x0), sy = ph / (y1 - y0);
@@ -138,10 +177,12 @@ std::string SvgPlot::Render(int W, int H) const {
         for (size_t i = 0; i < n; ++i) {
           const double ax = X(it.x[i]), ay = Y(it.y[i]), bx = X(it.x[i] + it.dx[i]), by = Y(it.y[i] + it.dy[i]);
           const double ang = std::atan2(by - ay, bx - ax);
-          s += fmt::format("<line x1=\"{:.1f}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"{}\" stroke-width=\"1.2\"/>", ax, ay, bx, by, it.color);
+          const std::string color =
+              i < it.value.size() ? ViridisColor((it.value[i] - v_lo) / (v_hi - v_lo)) : it.color;
+          s += fmt::format("<line x1=\"{:.1f}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"{}\" stroke-width=\"1.2\"/>", ax, ay, bx, by, color);
           s += fmt::format("<polygon points=\"{:.1f},{:.1f} {:.1f},{:.1f} {:.1f},{:.1f}\" fill=\"{}\"/>", bx, by,
                            bx - 5 * std::cos(ang - 0.4), by - 5 * std::sin(ang - 0.4), bx - 5 * std::cos(ang + 0.4),
-                           by - 5 * std::sin(ang + 0.4), it.color);
+                           by - 5 * std::sin(ang + 0.4), color);
         }
         s += "\n";
         break;
@@ -160,13 +201,28 @@ std::string SvgPlot::Render(int W, int H) const {
     }
   }
   s += "</g>\n";
-  // legend
+  // legend: inside the plot's top right corner, as wide as its longest entry (about 7 px per character)
+  size_t longest = 0;
+  for (const auto& it : items_) longest = std::max(longest, it.legend.size());
+  const double lx = L + pw - 28 - 7.0 * double(longest);
   double ly = T + 14;
   for (const auto& it : items_) {
     if (it.legend.empty()) continue;
-    s += fmt::format("<rect x=\"{}\" y=\"{}\" width=\"14\" height=\"4\" fill=\"{}\"/><text x=\"{}\" y=\"{}\">{}</text>\n",
-                     L + pw - 190, ly - 4, it.color, L + pw - 170, ly, XmlEscape(it.legend));
+    s += fmt::format("<rect x=\"{:.1f}\" y=\"{}\" width=\"14\" height=\"4\" fill=\"{}\"/><text x=\"{:.1f}\" y=\"{}\">{}</text>\n",
+                     lx, ly - 4, it.color, lx + 20, ly, XmlEscape(it.legend));
     ly += 16;
+  }
+  // colour bar: 20 steps from v_lo (bottom) to v_hi (top), 5 labels, the value's name above
+  if (coloured) {
+    const double bx = L + pw + 14, bw = 14, bh = std::min(ph, 260.0), by0 = T + 20;
+    for (int k = 0; k < 20; ++k)
+      s += fmt::format("<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{}\" height=\"{:.1f}\" fill=\"{}\"/>", bx,
+                       by0 + bh * (19 - k) / 20.0, bw, bh / 20.0 + 0.5, ViridisColor((k + 0.5) / 20.0));
+    for (int k = 0; k <= 4; ++k)
+      s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\">{:.3g}</text>", bx + bw + 4, by0 + bh * (4 - k) / 4.0 + 4,
+                       v_lo + (v_hi - v_lo) * k / 4.0);
+    s += fmt::format("\n<text x=\"{:.1f}\" y=\"{:.1f}\" font-size=\"11\">{}</text>\n", bx - 4, by0 - 8,
+                     XmlEscape(coloured->text));
   }
   s += "</svg>\n";
   return s;

@@ -22,6 +22,10 @@ class SvgPlot {
   // Arrows from (x, y) by (dx, dy) in data units (velocity vectors).
   void AddArrows(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& dx,
                  const std::vector<double>& dy, const std::string& color);
+  // Arrows coloured by `value` (viridis, from the 2nd to the 98th percentile of the values: a few outliers do
+  // not flatten the scale), with a colour bar labelled `value_label` at the right of the plot.
+  void AddArrows(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& dx,
+                 const std::vector<double>& dy, const std::vector<double>& value, const std::string& value_label);
   void AddText(double x, double y, const std::string& text, const std::string& color = "#333");
   // Bars from 0 to y at x with the given width in data units.
   void AddBars(const std::vector<double>& x, const std::vector<double>& y, double bar_width, const std::string& fill,
@@ -36,11 +40,15 @@ class SvgPlot {
     std::string color, legend, text;
     double size = 1, opacity = 1;
     bool dashed = false;
+    std::vector<double> value;  // kArrows: per-arrow colour values (empty: `color`); `text` names them
   };
   std::string title_, x_label_, y_label_;
   bool equal_aspect_ = false;
   std::vector<Item> items_;
 };
+
+// The viridis colour map at t in [0, 1] (clamped) as "#rrggbb" (9 stops of matplotlib's table, linear between).
+std::string ViridisColor(double t);
 
 // Escapes &, <, > and quotes for XML/HTML text.
 std::string XmlEscape(const std::string& s);

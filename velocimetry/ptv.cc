@@ -431,17 +431,19 @@ void WritePtvOutputs(const std::string& dir, const Json& effective_options, cons
     }
     const double extent = std::max(hi_x - lo_x, hi_y - lo_y);
     const double scale_s = r.report.speed_median_m_s > 0 && extent > 0 ? extent / 20 / r.report.speed_median_m_s : 1.0;
+    std::vector<double> speed;
     for (const auto& v : r.velocities) {
       if (!v.rejected_by.empty()) continue;
       dx.push_back(v.velocity_m_s.x() * scale_s);
       dy.push_back(v.velocity_m_s.y() * scale_s);
+      speed.push_back(v.speed_m_s);
     }
     SvgPlot plot(fmt::format("PTV surface velocities: {} tracks, median {:.3f} m/s (arrow = {:.2f} s of flow)",
                              x.size(), r.report.speed_median_m_s, scale_s),
                  "X (m)", "Y (m)");
     plot.SetEqualAspect(true);
-    plot.AddPoints(x, y, "#1f77b4", 1.5);
-    plot.AddArrows(x, y, dx, dy, "#d62728");
+    plot.AddPoints(x, y, "#999999", 1.0);
+    plot.AddArrows(x, y, dx, dy, speed, "speed (m/s)");
     plot.Save(JoinPath(dir, "velocity_plan.svg"), 1000, 800);
   }
   WriteEffectiveOptions(dir, "ptv", effective_options);

@@ -237,18 +237,34 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
                           uw.value("level_source", ""))
             : fmt::format("Tie points seen through the water: {}.", uw.value("level_source", "")));
   }
-  for (const char* kind : {"gcps", "control", "check_points", "checks"}) {
-    if (!gr.contains(kind) || !gr[kind].is_array()) continue;
-    ReportTable gt{std::string("Residuals: ") + kind, {"id", "dX (m)", "dY (m)", "dZ (m)", "images"}, {}};
-    for (const auto& e : gr[kind]) {
-      const Json res = e.value("residual_m", e.value("residual", Json()));
-      gt.rows.push_back({e.value("id", ""), res.is_array() && res.size() == 3 ? F(res[0], 4) : "n/a",
-                         res.is_array() && res.size() == 3 ? F(res[1], 4) : "n/a",
-                         res.is_array() && res.size() == 3 ? F(res[2], 4) : "n/a", F(e.value("images", Json()), 0)});
+  if (gr.is_object()) {
+    ReportTable fit{"Georeferencing", {"", "value"}, {}};
+    fit.rows.push_back({"reference", gr.value("reference", "")});
+    fit.rows.push_back({"control points used", F(gr.value("control_points_used", Json()), 0)});
+    fit.rows.push_back({"control RMSE xy / z (m)",
+                        F(gr.value("control_rmse_xy_m", Json()), 4) + " / " + F(gr.value("control_rmse_z_m", Json()), 4)});
+    if (gr.value("check_points", 0) > 0) {
+      fit.rows.push_back({"check points", F(gr["check_points"], 0)});
+      fit.rows.push_back({"check RMSE xy / z (m)",
+                          F(gr.value("check_rmse_xy_m", Json()), 4) + " / " + F(gr.value("check_rmse_z_m", Json()), 4)});
+    }
+    if (gr.contains("world_from_model")) fit.rows.push_back({"model scale", F(gr["world_from_model"].value("scale", Json()), 4)});
+    g.tables.push_back(fit);
+  }
+  if (gr.contains("gcps") && gr["gcps"].is_array()) {
+    ReportTable gt{"Residuals per ground point (estimate minus surveyed)",
+                   {"id", "role", "dX (m)", "dY (m)", "dZ (m)", "reprojection RMS (px)", "images", "note"},
+                   {}};
+    for (const auto& e : gr["gcps"]) {
+      const Json res = e.value("residual_m", Json());
+      const bool ok = res.is_array() && res.size() == 3;
+      const std::string role = e.value("check", false) ? "check" : e.value("used", true) ? "control" : "excluded";
+      gt.rows.push_back({e.value("id", ""), role, ok ? F(res[0], 4) : "", ok ? F(res[1], 4) : "",
+                         ok ? F(res[2], 4) : "", F(e.value("reprojection_rms_px", Json()), 2),
+                         F(e.value("images", Json()), 0), e.value("excluded_reason", "")});
     }
     g.tables.push_back(gt);
   }
-  g.preformatted = gr.dump(2);
   r.sections.push_back(g);
 
   // Refraction correction.
@@ -259,14 +275,21 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
     const Json& pts = rf["points"];
     const Json obs = rf.value("observations", Json::object());
     rs.paragraphs.push_back(fmt::format(
-        "Method {} at water level {} m: {} of {} underwater points corrected ({} left uncorrected, reasons below); "
+        "Method {} at water level {} m: {} of {} underwater points corrected ({} left uncorrected{}); "
         "{} dry and {} near-surface points unchanged. Observations used {}, grazing {}, left out in favour of "
         "near-vertical rays {}. Median depth after / before correction {}.",
         rf.value("method", ""), F(rf.value("water_level_m", Json()), 3), F(pts.value("corrected", Json()), 0),
-        F(pts.value("underwater", Json()), 0), F(pts.value("uncorrected", Json()), 0), F(pts.value("dry", Json()), 0),
+        F(pts.value("underwater", Json()), 0), F(pts.value("uncorrected", Json()), 0),
+        pts.value("uncorrected", 0) > 0 ? ", reasons below" : "", F(pts.value("dry", Json()), 0),
         F(pts.value("near_surface", Json()), 0), F(obs.value("used", Json()), 0), F(obs.value("grazing", Json()), 0),
         F(obs.value("oblique_left_out", Json()), 0), F(rf.value("median_depth_ratio", Json()), 3)));
-    rs.preformatted = rf.value("uncorrected_reasons", Json::object()).dump(2);
+    const Json reasons = rf.value("uncorrected_reasons", Json::object());
+    if (reasons.is_object() && !reasons.empty()) {
+      ReportTable rt{"Underwater points left uncorrected, by reason", {"reason", "points"}, {}};
+      for (auto it = reasons.begin(); it != reasons.end(); ++it)
+        if (!it.value().is_number() || it.value().get<double>() != 0) rt.rows.push_back({it.key(), F(it.value(), 0)});
+      if (!rt.rows.empty()) rs.tables.push_back(rt);
+    }
     r.sections.push_back(rs);
   }
 
@@ -285,7 +308,36 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   // Water level.
   ReportSection w;
   w.title = "Water level";
-  w.preformatted = LoadIf(JoinPath(out, "water_level/water_level.json")).dump(2);
+  const Json wl = LoadIf(JoinPath(out, "water_level/water_level.json"));
+  if (wl.is_object()) {
+    ReportTable wt{"Water level", {"", "value"}, {}};
+    wt.rows.push_back({"water level (m)", F(wl.value("water_level_m", Json()), 4)});
+    wt.rows.push_back({"standard uncertainty (m)", F(wl.value("standard_uncertainty_m", Json()), 4)});
+    wt.rows.push_back({"source", wl.value("source", "")});
+    if (wl.contains("u_geometry_m"))
+      wt.rows.push_back({"u from geometry / spread / surface (m)", F(wl["u_geometry_m"], 4) + " / " +
+                                                                       F(wl.value("u_spread_m", Json()), 4) + " / " +
+                                                                       F(wl.value("u_surface_m", Json()), 4)});
+    if (wl.contains("used"))
+      wt.rows.push_back({"water-line points used / rejected", F(wl["used"], 0) + " / " + F(wl.value("rejected", Json()), 0)});
+    if (wl.contains("triangulated"))
+      wt.rows.push_back({"triangulated / single ray", F(wl["triangulated"], 0) + " / " + F(wl.value("single_ray", Json()), 0)});
+    if (wl.contains("median_m"))
+      wt.rows.push_back({"median, robust sigma (m)", F(wl["median_m"], 4) + ", " + F(wl.value("robust_sigma_m", Json()), 4)});
+    if (wl.contains("birge_ratio")) wt.rows.push_back({"Birge ratio", F(wl["birge_ratio"], 2)});
+    w.tables.push_back(wt);
+    if (wl.contains("points") && wl["points"].is_array()) {
+      ReportTable rejected{"Water-line points rejected", {"id", "z (m)", "method", "reason"}, {}};
+      for (const auto& p : wl["points"])
+        if (!p.value("used", true))
+          rejected.rows.push_back({p.value("id", ""), F(p.value("z", Json()), 4), p.value("method", ""),
+                                   p.value("reject_reason", "")});
+      if (!rejected.rows.empty()) w.tables.push_back(rejected);
+    }
+    w.links.push_back({"every water-line point: water_level/water_level.json", "../water_level/water_level.json"});
+  } else {
+    w.paragraphs.push_back("No water level was computed (water_level/water_level.json is missing).");
+  }
   r.sections.push_back(w);
 
   // Sections and discharge.

@@ -84,8 +84,12 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
   // The report says what each correcting stage did.
   const std::string html = ReadFileToString(*dir_ + "/run/report/report.html");
   for (const char* text : {"Tie points seen through the water", "Refraction correction", "underwater points corrected",
-                           "left out in favour of near-vertical rays"})
+                           "left out in favour of near-vertical rays", "Residuals per ground point",
+                           "water-line points used / rejected", "speed (m/s)"})
     EXPECT_NE(html.find(text), std::string::npos) << text;
+  // Tables, not the stages' JSON: neither the georeferencing's nor the water level's is dumped into the page.
+  for (const char* json_key : {"\"world_from_model\"", "\"u_geometry_m\"", "\"residual_after_similarity_m\""})
+    EXPECT_EQ(html.find(json_key), std::string::npos) << json_key;
 }
 
 // Rows of ARCHITECTURE.md's "Data contract between stages" table: the file names (backticked) and who writes them.

@@ -42,6 +42,17 @@ Json At(const Json& j, const std::string& dotted) {
 void PlanView(const std::string& out_dir, const std::string& svg_path) {
   SvgPlot plot("Plan view: surface velocities (x 5 s), section lines", "easting (m)", "northing (m)");
   plot.SetEqualAspect(true);
+  // The DEM's hillshade underneath (surface stage: hillshade.png on the DEM's grid).
+  const Json surface = LoadIf(JoinPath(out_dir, "surface/surface.json"));
+  const std::string hillshade = JoinPath(out_dir, "surface/hillshade.png");
+  if (FileExists(hillshade) && surface.contains("dem")) {
+    const Json& d = surface["dem"];
+    const double x_min = d.value("x_min", 0.0), y_max = d.value("y_max", 0.0), cell = d.value("cell_size_m", 0.0);
+    const int cols = d.value("cols", 0), rows = d.value("rows", 0);
+    if (cell > 0 && cols > 0 && rows > 0)
+      plot.AddImage("data:image/png;base64," + Base64Encode(ReadFileToString(hillshade)), x_min, y_max - rows * cell,
+                    x_min + cols * cell, y_max, 0.55);
+  }
   const std::string vel = JoinPath(out_dir, "velocimetry/velocities_all.csv");
   if (FileExists(vel)) {
     const CsvTable t = CsvTable::Read(vel);
@@ -299,8 +310,8 @@ Report BuildRunReport(const Project& p, const Json& s, const std::string& out) {
   const std::string plan = JoinPath(out, "report/plan_view.svg");
   PlanView(out, plan);
   pv.figures.push_back({plan, "Kept surface velocities of every video, whatever its method (PTV tracks, LSPIV vectors, STIV "
-                              "stations; arrows: 5 s of travel), section lines (red) and the "
-                              "intersected water-line points (green), in the project CRS."});
+                              "stations; arrows: 5 s of travel, coloured by speed), section lines (red) and the "
+                              "intersected water-line points (green) over the DEM's hillshade, in the project CRS."});
   const std::string dem_png = JoinPath(out, "surface/dem.png");
   if (FileExists(dem_png)) pv.figures.push_back({dem_png, "Topo-bathymetric DEM"});
   r.sections.push_back(pv);

@@ -1,6 +1,7 @@
 // The option registrations of the bathymetry library (core/options.h): the single source of the CLI flags
 // of `rivermetry water-level`, `surface` and `section`, the project file's `water_level:`, `surface:` and
 // `sections:` keys, options.json and the Python keywords.
+#include "bathymetry/dem_products.h"
 #include "bathymetry/stages.h"
 #include "core/options.h"
 
@@ -58,6 +59,15 @@ void DescribeOptions(OptionGroup g, SurfaceStageOptions& o) {
   DescribeOptions(g.Sub("dem"), o.dem);
   DescribeOptions(g.Sub("tin"), o.tin);
   g.AddChoice("mesh_from", &o.mesh_from, {"dem", "points"}, "mesh the DEM cells or the points themselves");
+  DescribeOptions(g.Sub("products", "products-"), o.products);
+}
+
+void DescribeOptions(OptionGroup g, DemProductsOptions& o) {
+  g.Add("enabled", &o.enabled, "write the DEM's hillshade (GeoTIFF + PNG) and contours (GeoJSON) beside dem.tif");
+  g.Add("hillshade_azimuth_deg", &o.hillshade_azimuth_deg, "hillshade: light from this azimuth, deg from north");
+  g.Add("hillshade_altitude_deg", &o.hillshade_altitude_deg, "hillshade: light this high above the horizon, deg");
+  g.Add("contour_interval_m", &o.contour_interval_m,
+        "contour interval, m (0: the nice step giving about 10 contours over the relief)");
 }
 
 void DescribeOptions(OptionGroup g, SectionCutOptions& o) {

@@ -142,6 +142,7 @@ WaterLevelStageReport RunWaterLevelStage(const WaterLevelStageInputs& in, const 
 void SurfaceStageOptions::Check() const {
   dem.Check();
   tin.Check();
+  products.Check();
   if (mesh_from != "dem" && mesh_from != "points")
     ThrowInput("invalid option mesh_from = {} (requires dem or points)", mesh_from);
 }
@@ -160,6 +161,11 @@ SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceSt
           rep.dem.holes_filled, rep.dem.holes_left, rep.dem.seconds);
   rep.dem_path = JoinPath(out_dir, "dem.tif");
   WriteDemGeoTiff(rep.dem_path, dem);
+  if (options.products.enabled) {
+    rep.products = WriteDemProducts(rep.dem_path, out_dir, options.products);
+    LogInfo("surface: hillshade.tif/.png, {} contour lines every {} m (contours.geojson)", rep.products.contour_lines,
+            rep.products.contour_interval_m);
+  }
   TriangleMesh mesh;
   if (options.mesh_from == "dem") {
     mesh = MeshFromDem(dem, options.tin, &rep.tin);
@@ -196,6 +202,12 @@ SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceSt
                   {"holes_filled", rep.dem.holes_filled},
                   {"holes_left", rep.dem.holes_left},
                   {"seconds", rep.dem.seconds}};
+  if (options.products.enabled)
+    s["products"] = Json{{"hillshade_tif", "hillshade.tif"},
+                         {"hillshade_png", "hillshade.png"},
+                         {"contours_geojson", "contours.geojson"},
+                         {"contour_interval_m", rep.products.contour_interval_m},
+                         {"contour_lines", rep.products.contour_lines}};
   s["mesh"] = Json{{"path", "mesh.ply"},
                    {"from", options.mesh_from},
                    {"vertices", rep.tin.vertices},

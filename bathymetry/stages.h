@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bathymetry/dem_products.h"
 #include "bathymetry/mesh_section.h"
 #include "bathymetry/section.h"
 #include "bathymetry/surface.h"
@@ -66,6 +67,7 @@ struct SurfaceStageOptions {
   DemOptions dem;
   TinOptions tin;
   std::string mesh_from = "dem";  // "dem" (Delaunay of the DEM cells) or "points" (of the cloud itself)
+  DemProductsOptions products;    // hillshade and contours beside dem.tif
   void Check() const;
 };
 void DescribeOptions(OptionGroup g, SurfaceStageOptions& o);
@@ -73,6 +75,7 @@ struct SurfaceStageReport {
   DemReport dem;
   TinReport tin;
   std::string dem_path, mesh_path;
+  DemProductsReport products;     // empty paths when products.enabled is false
 };
 SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceStageOptions& options,
                                    const std::string& out_dir);

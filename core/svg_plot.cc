@@ -50,6 +50,9 @@ void SvgPlot::AddArrows(const std::vector<double>& x, const std::vector<double>&
   it.value = value;
   items_.push_back(std::move(it));
 }
+void SvgPlot::AddImage(const std::string& href, double x0, double y0, double x1, double y1, double opacity) {
+  items_.insert(items_.begin(), Item{Item::kImage, {x0, x1}, {y0, y1}, {}, {}, "", "", href, 1, opacity, false});
+}
 void SvgPlot::AddText(double x, double y, const std::string& t, const std::string& c) {
   items_.push_back(Item{Item::kText, {x}, {y}, {}, {}, c, "", t, 12, 1, false});
 }
@@ -96,6 +99,7 @@ std::string SvgPlot::Render(int W, int H) const {
   };
   for (const auto& it : items_) {
     for (size_t i = 0; i < it.x.size() && i < it.y.size(); ++i) {
+      if (it.kind == Item::kImage) break;
       grow(it.x[i], it.y[i]);
       if (it.kind == Item::kArrows) grow(it.x[i] + it.dx[i], it.y[i] + it.dy[i]);
       if (it.kind == Item::kBars) grow(it.x[i], 0.0);
@@ -185,6 +189,12 @@ std::string SvgPlot::Render(int W, int H) const {
                            by - 5 * std::sin(ang + 0.4), color);
         }
         s += "\n";
+        break;
+      case Item::kImage:
+        s += fmt::format("<image x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" "
+                         "preserveAspectRatio=\"none\" opacity=\"{}\" href=\"{}\"/>\n",
+                         X(it.x[0]), Y(it.y[1]), X(it.x[1]) - X(it.x[0]), Y(it.y[0]) - Y(it.y[1]), it.opacity,
+                         XmlEscape(it.text));
         break;
       case Item::kText:
         s += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" fill=\"{}\">{}</text>\n", X(it.x[0]), Y(it.y[0]), it.color, XmlEscape(it.text));

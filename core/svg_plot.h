@@ -27,6 +27,9 @@ class SvgPlot {
   void AddArrows(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& dx,
                  const std::vector<double>& dy, const std::vector<double>& value, const std::string& value_label);
   void AddText(double x, double y, const std::string& text, const std::string& color = "#333");
+  // A raster under everything else (e.g. a hillshade), stretched over [x0, x1] x [y0, y1] in data units;
+  // `href` is a data URI ("data:image/png;base64,...") or a path. It does not widen the plot's extent.
+  void AddImage(const std::string& href, double x0, double y0, double x1, double y1, double opacity = 1.0);
   // Bars from 0 to y at x with the given width in data units.
   void AddBars(const std::vector<double>& x, const std::vector<double>& y, double bar_width, const std::string& fill,
                const std::string& legend = "");
@@ -35,7 +38,7 @@ class SvgPlot {
 
  private:
   struct Item {
-    enum Kind { kLine, kPoints, kPolygon, kArrows, kText, kBars } kind;
+    enum Kind { kLine, kPoints, kPolygon, kArrows, kText, kBars, kImage } kind;
     std::vector<double> x, y, dx, dy;
     std::string color, legend, text;
     double size = 1, opacity = 1;

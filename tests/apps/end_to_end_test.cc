@@ -79,7 +79,8 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
   for (const auto& s : first_->stages) EXPECT_FALSE(s.skipped) << s.name;
   for (const char* f : {"sfm/cameras.json", "sfm/dense.ply", "water_level/water_level.json",
                         "refraction/refraction_cloud.ply", "surface/dem.tif", "surface/mesh.ply", "sections/sections.json",
-                        "velocimetry/velocities_all.csv", "report/report.html", "report/summary.json"})
+                        "velocimetry/velocities_all.csv", "report/report.html", "report/summary.json",
+                        "surface/hillshade.tif", "surface/hillshade.png", "surface/contours.geojson"})
     EXPECT_TRUE(FileExists(*dir_ + "/run/" + f)) << f;
   // The report says what each correcting stage did.
   const std::string html = ReadFileToString(*dir_ + "/run/report/report.html");
@@ -87,6 +88,8 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
                            "left out in favour of near-vertical rays", "Residuals per ground point",
                            "water-line points used / rejected", "speed (m/s)"})
     EXPECT_NE(html.find(text), std::string::npos) << text;
+  // The plan view lies over the DEM's hillshade.
+  EXPECT_NE(ReadFileToString(*dir_ + "/run/report/plan_view.svg").find("<image "), std::string::npos);
   // Tables, not the stages' JSON: neither the georeferencing's nor the water level's is dumped into the page.
   for (const char* json_key : {"\"world_from_model\"", "\"u_geometry_m\"", "\"residual_after_similarity_m\""})
     EXPECT_EQ(html.find(json_key), std::string::npos) << json_key;

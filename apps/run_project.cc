@@ -164,8 +164,11 @@ void AddSurveyStages(Pipeline& pipe, const Project& p, const std::vector<Profile
                    ctx.summary = r.ToJson();
                  }});
   // ---- surface
-  pipe.AddStage({"surface", {"refraction"}, {}, YamlToJson(p.surface), [&p, refr_dir](StageContext& ctx) {
-                   RunSurfaceStage(JoinPath(refr_dir, "refraction_cloud.ply"), SurfaceOptionsOf(p), ctx.dir);
+  pipe.AddStage({"surface", {"refraction"}, {}, YamlToJson(p.surface), [&p, refr_dir, wl_dir](StageContext& ctx) {
+                   SurfaceStageOptions o = SurfaceOptionsOf(p);
+                   if (std::isnan(o.products.water_level_m))  // the depth map below the run's water level
+                     o.products.water_level_m = ReadWaterLevelFile(JoinPath(wl_dir, "water_level.json")).water_level_m;
+                   RunSurfaceStage(JoinPath(refr_dir, "refraction_cloud.ply"), o, ctx.dir);
                    ctx.summary = LoadJsonFile(JoinPath(ctx.dir, "surface.json"));
                  }});
   // ---- sections

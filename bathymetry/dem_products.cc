@@ -1,5 +1,6 @@
 #include "bathymetry/dem_products.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <vector>
@@ -15,6 +16,8 @@
 #include <ogr_api.h>
 #include <ogr_srs_api.h>
 
+#include "bathymetry/geotiff.h"
+#include "bathymetry/surface.h"
 #include "core/error.h"
 #include "core/stats.h"
 #include "core/file_util.h"
@@ -28,6 +31,8 @@ void DemProductsOptions::Check() const {
                   hillshade_altitude_deg);
   RM_CHECK_OPTION(contour_interval_m >= 0 && std::isfinite(contour_interval_m), "dem_products.contour_interval_m",
                   contour_interval_m);
+  RM_CHECK_OPTION(std::isnan(water_level_m) || std::isfinite(water_level_m), "dem_products.water_level_m",
+                  water_level_m);
 }
 
 namespace {
@@ -157,6 +162,30 @@ DemProductsReport WriteDemProducts(const std::string& dem_tif, const std::string
     GDALClose(back);
   } else {
     ThrowProcessing("{}: cannot reopen ({})", rep.contours_geojson, LastGdalError());
+  }
+  // Depth below the water level.
+  if (std::isfinite(o.water_level_m)) {
+    const Dem d = ReadDemGeoTiff(dem_tif);
+    GeoRaster r;
+    r.x_min = d.x_min;
+    r.y_max = d.y_max;
+    r.cell_size_m = d.cell_size_m;
+    r.cols = d.cols;
+    r.rows = d.rows;
+    r.epsg = d.epsg;
+    GeoRasterBand b;
+    b.description = "depth_m";
+    b.has_nodata = true;
+    b.values.assign(d.z.size(), b.nodata);
+    for (size_t k = 0; k < d.z.size(); ++k)
+      if (std::isfinite(d.z[k]) && d.z[k] < o.water_level_m) {
+        b.values[k] = float(o.water_level_m - d.z[k]);
+        rep.max_depth_m = std::max(rep.max_depth_m, o.water_level_m - d.z[k]);
+        ++rep.wet_cells;
+      }
+    r.bands.push_back(std::move(b));
+    rep.depth_tif = JoinPath(out_dir, "depth.tif");
+    WriteGeoTiff(rep.depth_tif, r);
   }
   return rep;
 }

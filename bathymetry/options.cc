@@ -68,6 +68,8 @@ void DescribeOptions(OptionGroup g, DemProductsOptions& o) {
   g.Add("hillshade_altitude_deg", &o.hillshade_altitude_deg, "hillshade: light this high above the horizon, deg");
   g.Add("contour_interval_m", &o.contour_interval_m,
         "contour interval, m (0: the nice step giving about 10 contours over the relief)");
+  g.Add("water_level_m", &o.water_level_m,
+        "depth.tif below this water level, m (unset: none; rivermetry run: the water level stage's)");
 }
 
 void DescribeOptions(OptionGroup g, SectionCutOptions& o) {

@@ -206,6 +206,11 @@ SurfaceStageReport RunSurfaceStage(const std::string& cloud_ply, const SurfaceSt
     s["products"] = Json{{"hillshade_tif", "hillshade.tif"},
                          {"hillshade_png", "hillshade.png"},
                          {"contours_geojson", "contours.geojson"},
+                         {"depth_tif", rep.products.depth_tif.empty() ? Json(nullptr) : Json("depth.tif")},
+                         {"water_level_m", std::isfinite(options.products.water_level_m)
+                                               ? Json(options.products.water_level_m) : Json(nullptr)},
+                         {"max_depth_m", rep.products.max_depth_m},
+                         {"wet_cells", rep.products.wet_cells},
                          {"contour_interval_m", rep.products.contour_interval_m},
                          {"contour_lines", rep.products.contour_lines}};
   s["mesh"] = Json{{"path", "mesh.ply"},

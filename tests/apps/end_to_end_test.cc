@@ -80,7 +80,8 @@ TEST_F(EndToEnd, EveryStageRanAndWroteItsOutputs) {
   for (const char* f : {"sfm/cameras.json", "sfm/dense.ply", "water_level/water_level.json",
                         "refraction/refraction_cloud.ply", "surface/dem.tif", "surface/mesh.ply", "sections/sections.json",
                         "velocimetry/velocities_all.csv", "report/report.html", "report/summary.json",
-                        "surface/hillshade.tif", "surface/hillshade.png", "surface/contours.geojson"})
+                        "surface/hillshade.tif", "surface/hillshade.png", "surface/contours.geojson",
+                        "surface/depth.tif"})
     EXPECT_TRUE(FileExists(*dir_ + "/run/" + f)) << f;
   // The report says what each correcting stage did.
   const std::string html = ReadFileToString(*dir_ + "/run/report/report.html");

@@ -85,6 +85,29 @@ TEST(DemProducts, ContoursOfAPlaneAtTheNiceInterval) {
   EXPECT_EQ(WriteDemProducts(dir + "/dem.tif", dir, o).contour_lines, 3);  // 102.5, 105 and 107.5 m (110 > 109.9)
 }
 
+// The depth map below a water level: the plane z = 100.1 ... 109.9 m (west to east) under a level of 105 m is
+// wet in its 25 western columns, 4.9 m deep at the first (105 - 100.1), nodata east of them.
+TEST(DemProducts, DepthBelowTheWaterLevel) {
+  const std::string dir = testing::TempDir("dem_products_depth");
+  WriteDemGeoTiff(dir + "/dem.tif", PlaneDem(0.2, 0.0));
+  DemProductsOptions o;
+  const DemProductsReport none = WriteDemProducts(dir + "/dem.tif", dir, o);
+  EXPECT_TRUE(none.depth_tif.empty());
+  EXPECT_FALSE(FileExists(dir + "/depth.tif"));
+  o.water_level_m = 105.0;
+  const DemProductsReport r = WriteDemProducts(dir + "/dem.tif", dir, o);
+  EXPECT_EQ(r.wet_cells, 25 * 40);
+  EXPECT_NEAR(r.max_depth_m, 4.9, 1e-5);
+  const Dem depth = ReadDemGeoTiff(r.depth_tif);
+  EXPECT_EQ(depth.epsg, 32633);
+  for (int row : {0, 39})
+    for (int c = 0; c < 50; ++c) {
+      const double v = depth.z[depth.Index(c, row)];
+      if (c < 25) EXPECT_NEAR(v, 105 - (100 + 0.2 * (c + 0.5)), 1e-5) << c;
+      else EXPECT_FALSE(std::isfinite(v)) << c << " " << v;
+    }
+}
+
 TEST(DemProducts, BadInputIsNamed) {
   const std::string dir = testing::TempDir("dem_products_bad");
   try {

@@ -2,8 +2,15 @@
 // fixed camera and with co-registration, and peak memory. A synthetic clip (floating particles advected by
 // a known field over a dark water surface, textured banks) is rendered and encoded first.
 //
-//   bench_ptv [seconds=8] [workdir=/tmp/rivermetry_bench_ptv]
+//   bench_ptv [seconds=8] [workdir=/tmp/rivermetry_bench_ptv] [runs=fixed,lk,coreg]
+//
+// The clip is rendered once per workdir and length (bench_1080p_<frames>f.mp4, deterministic) and reused by
+// later runs; `runs` picks the chains measured (for profiling one of them).
+//
+// Each run's outputs (velocities.csv, tracks_raw.csv, ...) are written after its timing to
+// workdir/<fixed_ncc|fixed_lk|coreg_ncc>/, so a change of the chain can be checked for unchanged results.
 #include <cmath>
+#include <filesystem>
 #include <ctime>
 #include <cstdio>
 #include <random>
@@ -27,6 +34,7 @@ using namespace rivermetry;
 int main(int argc, char** argv) {
   const double seconds = argc > 1 ? std::atof(argv[1]) : 8.0;
   const std::string dir = argc > 2 ? argv[2] : "/tmp/rivermetry_bench_ptv";
+  const std::string runs = argc > 3 ? argv[3] : "fixed,lk,coreg";
   SetLogLevel(LogLevel::kWarning);
   EnsureDirectory(dir);
   Camera cam;
@@ -61,10 +69,13 @@ int main(int argc, char** argv) {
 
   const double fps = 25.0;
   const int frames = int(std::lround(seconds * fps));
-  const std::string video = dir + "/bench_1080p.mp4";
+  const std::string video = dir + "/bench_1080p_" + std::to_string(frames) + "f.mp4";
   Timer t_render;
-  {
-    cv::VideoWriter w(video, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), fps,
+  if (FileExists(video)) {
+    std::printf("bench_ptv: reusing %s (%d frames 1920x1080 @ %.0f fps)\n", video.c_str(), frames, fps);
+  } else {
+    const std::string partial = dir + "/partial_" + std::to_string(frames) + "f.mp4";
+    cv::VideoWriter w(partial, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), fps,
                       cv::Size(cam.width, cam.height), true);
     if (!w.isOpened()) {
       std::fprintf(stderr, "cannot open an H.264 writer for %s\n", video.c_str());
@@ -91,9 +102,11 @@ int main(int argc, char** argv) {
       cv::cvtColor(f8, bgr, cv::COLOR_GRAY2BGR);
       w.write(bgr);
     }
+    w.release();
+    std::filesystem::rename(partial, video);
+    std::printf("bench_ptv: rendered and encoded %d frames 1920x1080 @ %.0f fps in %.1f s\n", frames, fps,
+                t_render.Seconds());
   }
-  std::printf("bench_ptv: rendered and encoded %d frames 1920x1080 @ %.0f fps in %.1f s\n", frames, fps,
-              t_render.Seconds());
 
   // Decoding alone (producer thread, grey conversion).
   {
@@ -109,7 +122,7 @@ int main(int argc, char** argv) {
     std::printf("decode + grey only      : %6.1f frames/s wall (%d frames, %.2f s; CPU %.1f ms/frame)\n", n / s, n, s,
                 1e3 * double(std::clock() - c0) / CLOCKS_PER_SEC / n);
   }
-  auto run = [&](bool coregister, const std::string& tracker, const char* label) {
+  auto run = [&](bool coregister, const std::string& tracker, const char* label, const char* folder) {
     PtvInputs in;
     in.camera = cam;
     in.cam_from_world = pose;
@@ -144,10 +157,12 @@ int main(int argc, char** argv) {
     if (coregister)
       std::printf("  co-registration: %d/%d registered, stable-template error %.3f px\n", rep.coregistration.registered,
                   rep.coregistration.frames, rep.coregistration.template_error_mean_px);
+    WritePtvOutputs(dir + "/" + folder, o.ToJson(), r, "", Json::object());
   };
-  run(false, "ncc", "fixed camera, NCC     ");
-  run(false, "lk", "fixed camera, LK      ");
-  run(true, "ncc", "co-registration, NCC  ");
+  auto wanted = [&](const std::string& name) { return ("," + runs + ",").find("," + name + ",") != std::string::npos; };
+  if (wanted("fixed")) run(false, "ncc", "fixed camera, NCC     ", "fixed_ncc");
+  if (wanted("lk")) run(false, "lk", "fixed camera, LK      ", "fixed_lk");
+  if (wanted("coreg")) run(true, "ncc", "co-registration, NCC  ", "coreg_ncc");
   std::printf("peak memory: %.0f MiB (includes the renderer's frames)\n", PeakMemoryMiB());
   std::printf("machine load average at the end: see `uptime`; wall figures are only meaningful on an idle machine\n");
   return 0;

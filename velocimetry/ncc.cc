@@ -1,6 +1,7 @@
 #include "velocimetry/ncc.h"
 
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -84,11 +85,17 @@ void Quadratic2d(const F& R, bool log_scores, double* ox, double* oy) {
 
 // TM_CCOEFF_NORMED computed directly (faster than cv::matchTemplate's DFT path for the small windows of
 // particle tracking): score = sum(T' W) / sqrt(sum(T'^2) * (sum(W^2) - sum(W)^2 / N)), T' = T - mean(T).
-void NccSurface(const cv::Mat& window, const cv::Mat& templ, cv::Mat* result) {
+// `result` (n x n, row-major, n = window - template + 1 <= kMaxSurface) is the caller's buffer: no allocation
+// per match. The cross sums run over the template in the same order (row a, then column b) for every
+// position, vectorised across the positions j of a row, so each score is the same float as a scalar loop's;
+// the window sums are integers (exact in any order).
+constexpr int kMaxSurface = 41;
+constexpr int kMaxTemplate = 41;
+
+void NccSurface(const cv::Mat& window, const cv::Mat& templ, float* result) {
   const int t = templ.cols, w = window.cols, n = w - t + 1;
   const int N = t * t;
-  thread_local std::vector<float> tz;
-  tz.resize(N);
+  float tz[kMaxTemplate * kMaxTemplate];
   double mean = 0;
   for (int a = 0; a < t; ++a)
     for (int b = 0; b < t; ++b) mean += templ.at<uint8_t>(a, b);
@@ -99,40 +106,45 @@ void NccSurface(const cv::Mat& window, const cv::Mat& templ, cv::Mat* result) {
       tz[a * t + b] = float(templ.at<uint8_t>(a, b) - mean);
       st2 += double(tz[a * t + b]) * tz[a * t + b];
     }
-  // Integral sums of the window.
-  thread_local std::vector<double> is, iq;
-  is.assign((w + 1) * (w + 1), 0.0);
-  iq.assign((w + 1) * (w + 1), 0.0);
-  thread_local std::vector<float> wf;
-  wf.resize(w * w);
+  // The window as floats and its integral sums (integers).
+  constexpr int kMaxWindow = kMaxSurface + kMaxTemplate - 1;
+  float wf[kMaxWindow * kMaxWindow];
+  int64_t is[(kMaxWindow + 1) * (kMaxWindow + 1)], iq[(kMaxWindow + 1) * (kMaxWindow + 1)];
+  const int W = w + 1;
+  for (int x = 0; x <= w; ++x) is[x] = iq[x] = 0;
   for (int y = 0; y < w; ++y) {
     const uint8_t* row = window.ptr<uint8_t>(y);
-    double rs = 0, rq = 0;
+    int64_t rs = 0, rq = 0;
+    is[(y + 1) * W] = iq[(y + 1) * W] = 0;
     for (int x = 0; x < w; ++x) {
-      const double v = row[x];
+      const int v = row[x];
       wf[y * w + x] = float(v);
       rs += v;
       rq += v * v;
-      is[(y + 1) * (w + 1) + x + 1] = is[y * (w + 1) + x + 1] + rs;
-      iq[(y + 1) * (w + 1) + x + 1] = iq[y * (w + 1) + x + 1] + rq;
+      is[(y + 1) * W + x + 1] = is[y * W + x + 1] + rs;
+      iq[(y + 1) * W + x + 1] = iq[y * W + x + 1] + rq;
     }
   }
-  result->create(n, n, CV_32F);
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      float cross = 0;
-      for (int a = 0; a < t; ++a) {
-        const float* wr = &wf[(i + a) * w + j];
-        const float* tr = &tz[a * t];
-        for (int b = 0; b < t; ++b) cross += tr[b] * wr[b];
+    float cross[kMaxSurface];
+    for (int j = 0; j < n; ++j) cross[j] = 0.f;
+    for (int a = 0; a < t; ++a) {
+      const float* wr = &wf[(i + a) * w];
+      const float* tr = &tz[a * t];
+      for (int b = 0; b < t; ++b) {
+        const float tb = tr[b];
+        const float* wrb = wr + b;
+        for (int j = 0; j < n; ++j) cross[j] += tb * wrb[j];
       }
-      auto box = [&](const std::vector<double>& I) {
-        return I[(i + t) * (w + 1) + j + t] - I[i * (w + 1) + j + t] - I[(i + t) * (w + 1) + j] + I[i * (w + 1) + j];
+    }
+    for (int j = 0; j < n; ++j) {
+      auto box = [&](const int64_t* I) {
+        return double(I[(i + t) * W + j + t] - I[i * W + j + t] - I[(i + t) * W + j] + I[i * W + j]);
       };
       const double sw = box(is), sq = box(iq);
       const double var = sq - sw * sw / N;
       const double den = std::sqrt(std::max(0.0, var) * st2);
-      result->at<float>(i, j) = den > 1e-9 ? float(cross / den) : 0.f;
+      result[i * n + j] = den > 1e-9 ? float(cross[j] / den) : 0.f;
     }
   }
 }
@@ -149,12 +161,24 @@ NccMatch MatchTemplateNcc(const cv::Mat& gray, const cv::Mat& templ, cv::Point2d
   const int w = t + 2 * margin_px;
   if (x0 < 0 || y0 < 0 || x0 + w > gray.cols || y0 + w > gray.rows) return m;
   const cv::Mat window = gray(cv::Rect(x0, y0, w, w));
+  float buffer[kMaxSurface * kMaxSurface];
   cv::Mat result;
-  if (2 * margin_px + 1 <= 41 && t <= 41) NccSurface(window, templ, &result);
-  else cv::matchTemplate(window, templ, result, cv::TM_CCOEFF_NORMED);
   double max_v;
   cv::Point max_loc;
-  cv::minMaxLoc(result, nullptr, &max_v, nullptr, &max_loc);
+  if (2 * margin_px + 1 <= kMaxSurface && t <= kMaxTemplate) {
+    const int n = 2 * margin_px + 1;
+    NccSurface(window, templ, buffer);
+    result = cv::Mat(n, n, CV_32F, buffer);
+    // First maximum in row-major order (cv::minMaxLoc's choice).
+    int best = 0;
+    for (int k = 1; k < n * n; ++k)
+      if (buffer[k] > buffer[best]) best = k;
+    max_v = buffer[best];
+    max_loc = cv::Point(best % n, best / n);
+  } else {
+    cv::matchTemplate(window, templ, result, cv::TM_CCOEFF_NORMED);
+    cv::minMaxLoc(result, nullptr, &max_v, nullptr, &max_loc);
+  }
   m.score = max_v;
   const int n = result.cols;
   if (max_loc.x == 0 || max_loc.y == 0 || max_loc.x == n - 1 || max_loc.y == n - 1) {

@@ -90,8 +90,10 @@ struct ParticleTracker::Impl {
   cv::Mat prev;
   std::vector<Track> tracks;
   std::vector<cv::Mat> anchors;  // per track: the template cut at the detection (template_update = first)
+  std::vector<double> anchor_std;  // per track: its grey-value std (TemplateStdDev, computed once)
   std::vector<int> active;  // indices into tracks
   TrackingCounts counts;
+  bool use_anchor = true;  // template_update == "first"
   int frames = 0;
   int next_id = 0;
 
@@ -115,13 +117,17 @@ struct ParticleTracker::Impl {
     StepResult r;
     const cv::Point2d p0(t.points.back().pixel.x(), t.points.back().pixel.y());
     cv::Mat templ;
-    if (trk.template_update == "first" && !anchors[ti].empty()) {
+    double templ_std = 0;
+    if (use_anchor && !anchors[ti].empty()) {
       templ = anchors[ti];
+      templ_std = anchor_std[ti];
     } else if (!ExtractTemplate(prev, p0, trk.template_size_px, &templ)) {
       r.reason = "border";
       return r;
+    } else {
+      templ_std = TemplateStdDev(templ);
     }
-    if (TemplateStdDev(templ) < trk.min_template_std) {
+    if (templ_std < trk.min_template_std) {
       r.reason = "low_variance";
       return r;
     }
@@ -274,6 +280,7 @@ struct ParticleTracker::Impl {
       if (ExtractTemplate(gray, cv::Point2d(p.pixel.x(), p.pixel.y()), trk.template_size_px, &anchor))
         anchor = anchor.clone();
       anchors.push_back(anchor);
+      anchor_std.push_back(anchor.empty() ? 0.0 : TemplateStdDev(anchor));
       tracks.push_back(std::move(t));
       active.push_back(int(tracks.size()) - 1);
       ++counts.tracks_started;
@@ -288,6 +295,7 @@ ParticleTracker::ParticleTracker(const DetectionOptions& detection, const Tracke
   impl_->det = detection;
   impl_->trk = tracker;
   impl_->subpixel = ParseSubpixelMethod(tracker.subpixel);
+  impl_->use_anchor = tracker.template_update == "first";
   if (mask.empty() || mask.type() != CV_8UC1) ThrowInput("tracking: the search mask must be a non-empty 8-bit image");
   impl_->mask = mask > 0;
   if (cv::countNonZero(impl_->mask) == 0) ThrowInput("tracking: the search mask is empty (no water pixel)");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
 #include <future>
 #include <cmath>
 #include <memory>
@@ -24,6 +25,32 @@ namespace {
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Per-pixel median (the element at n / 2 of the sorted values) of equally sized CV_8U images: an odd-even
+// transposition sorting network run on whole rows (n passes of min / max, vectorised by the compiler).
+cv::Mat MedianImage(const std::vector<cv::Mat>& stack) {
+  const int n = int(stack.size());
+  cv::Mat out(stack[0].size(), CV_8U);
+  cv::parallel_for_(cv::Range(0, out.rows), [&](const cv::Range& rr) {
+    const int cols = out.cols;
+    std::vector<uint8_t> v(size_t(n) * cols);
+    for (int r = rr.start; r < rr.end; ++r) {
+      for (int i = 0; i < n; ++i) std::copy_n(stack[i].ptr<uint8_t>(r), cols, &v[size_t(i) * cols]);
+      for (int pass = 0; pass < n; ++pass)
+        for (int i = pass % 2; i + 1 < n; i += 2) {
+          uint8_t* a = &v[size_t(i) * cols];
+          uint8_t* b = a + cols;
+          for (int c = 0; c < cols; ++c) {
+            const uint8_t lo = std::min(a[c], b[c]), hi = std::max(a[c], b[c]);
+            a[c] = lo;
+            b[c] = hi;
+          }
+        }
+      std::copy_n(&v[size_t(n / 2) * cols], cols, out.ptr<uint8_t>(r));
+    }
+  });
+  return out;
 }
 
 }  // namespace
@@ -184,40 +211,47 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
 
   const bool moving = options.coregister || !inputs.cam_from_world_per_frame.empty();
   const bool use_background = options.background == "on" || (options.background == "auto" && !moving);
+  FrameSource source(options.frames);
+  if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
+    ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
+               source.height(), inputs.camera.width, inputs.camera.height);
+  // Frames read ahead for the background are kept and tracked first (no second decode of the clip's start)
+  // when they fit in kReplayBudgetBytes and the chain reads at least as many; else a second source reads them.
+  constexpr double kReplayBudgetBytes = 512.0 * 1024 * 1024;
+  std::deque<Frame> replay;
   if (use_background) {
-    FrameSourceOptions bo = options.frames;
-    bo.max_frames = options.background_frames * options.background_step;
-    bo.keep_first_color = false;
-    FrameSource pre(bo);
+    const int want = options.background_frames * options.background_step;
+    const bool share = (options.frames.max_frames <= 0 || options.frames.max_frames >= want) &&
+                       double(want) * source.width() * source.height() <= kReplayBudgetBytes;
     std::vector<cv::Mat> stack;
     Frame f;
     int k = 0;
-    while (pre.Next(&f))
-      if (k++ % options.background_step == 0) stack.push_back(f.gray);
+    if (share) {
+      while (int(replay.size()) < want && source.Next(&f)) {
+        if (k++ % options.background_step == 0) stack.push_back(f.gray);
+        replay.push_back(f);
+      }
+    } else {
+      FrameSourceOptions bo = options.frames;
+      bo.max_frames = want;
+      bo.keep_first_color = false;
+      FrameSource pre(bo);
+      while (pre.Next(&f))
+        if (k++ % options.background_step == 0) stack.push_back(f.gray);
+    }
     if (stack.size() >= 3) {
-      cv::Mat bg(stack[0].size(), CV_8U);
-      const int n = int(stack.size());
-      cv::parallel_for_(cv::Range(0, bg.rows), [&](const cv::Range& rr) {
-        std::vector<uint8_t> v(n);
-        for (int r = rr.start; r < rr.end; ++r) {
-          uint8_t* out = bg.ptr<uint8_t>(r);
-          for (int c = 0; c < bg.cols; ++c) {
-            for (int i = 0; i < n; ++i) v[i] = stack[i].at<uint8_t>(r, c);
-            std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-            out[c] = v[n / 2];
-          }
-        }
-      });
-      result.background = bg;
+      result.background = MedianImage(stack);
     } else {
       LogWarning("ptv: only {} frames for the background; background removal is off", stack.size());
     }
   }
   cv::Mat diff16;
-  FrameSource source(options.frames);
-  if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
-    ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
-               source.height(), inputs.camera.width, inputs.camera.height);
+  auto next_frame = [&](Frame* f) {
+    if (replay.empty()) return source.Next(f);
+    *f = std::move(replay.front());
+    replay.pop_front();
+    return true;
+  };
   TrackerOptions tracker_options = options.tracker;
   // A moving camera's jitter changes image displacements by pixels from frame to frame: keep the full search.
   if (moving) tracker_options.predicted_margin_px = tracker_options.search_margin_px;
@@ -230,7 +264,7 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
                                                                  : source.report().container_frame_count,
                     "frames");
   auto t_wait = std::chrono::steady_clock::now();
-  while (source.Next(&frame)) {
+  while (next_frame(&frame)) {
     rep.seconds_waiting_for_frames += Seconds(t_wait);
     progress.Update(seq);
     // Co-registration of this frame runs on a second thread while the tracker works on it (both only read

@@ -92,6 +92,39 @@ void Quadratic2d(const F& R, bool log_scores, double* ox, double* oy) {
 constexpr int kMaxSurface = 41;
 constexpr int kMaxTemplate = 41;
 
+// cross[j] = sum over a, b of tz[a][b] * window[i + a][j + b] for the positions j < n of row i, accumulated in
+// the order (a, b) for each j. L > 0: L >= n lanes in a local array (the extra positions read on into the next
+// row and are discarded), which the compiler keeps in registers and vectorises without a scalar tail; L = 0:
+// n lanes.
+template <int L>
+inline void CrossRow(const float* wf, const float* tz, int w, int t, int i, int n, float* cross) {
+  if constexpr (L > 0) {
+    float acc[L];
+    for (int j = 0; j < L; ++j) acc[j] = 0.f;
+    for (int a = 0; a < t; ++a) {
+      const float* wr = &wf[(i + a) * w];
+      const float* tr = &tz[a * t];
+      for (int b = 0; b < t; ++b) {
+        const float tb = tr[b];
+        const float* wrb = wr + b;
+        for (int j = 0; j < L; ++j) acc[j] += tb * wrb[j];
+      }
+    }
+    for (int j = 0; j < n; ++j) cross[j] = acc[j];
+  } else {
+    for (int j = 0; j < n; ++j) cross[j] = 0.f;
+    for (int a = 0; a < t; ++a) {
+      const float* wr = &wf[(i + a) * w];
+      const float* tr = &tz[a * t];
+      for (int b = 0; b < t; ++b) {
+        const float tb = tr[b];
+        const float* wrb = wr + b;
+        for (int j = 0; j < n; ++j) cross[j] += tb * wrb[j];
+      }
+    }
+  }
+}
+
 void NccSurface(const cv::Mat& window, const cv::Mat& templ, float* result) {
   const int t = templ.cols, w = window.cols, n = w - t + 1;
   const int N = t * t;
@@ -108,7 +141,7 @@ void NccSurface(const cv::Mat& window, const cv::Mat& templ, float* result) {
     }
   // The window as floats and its integral sums (integers).
   constexpr int kMaxWindow = kMaxSurface + kMaxTemplate - 1;
-  float wf[kMaxWindow * kMaxWindow];
+  float wf[kMaxWindow * kMaxWindow + 16];  // + the lanes CrossRow reads past the last row (scores discarded)
   int64_t is[(kMaxWindow + 1) * (kMaxWindow + 1)], iq[(kMaxWindow + 1) * (kMaxWindow + 1)];
   const int W = w + 1;
   for (int x = 0; x <= w; ++x) is[x] = iq[x] = 0;
@@ -126,17 +159,11 @@ void NccSurface(const cv::Mat& window, const cv::Mat& templ, float* result) {
     }
   }
   for (int i = 0; i < n; ++i) {
-    float cross[kMaxSurface];
-    for (int j = 0; j < n; ++j) cross[j] = 0.f;
-    for (int a = 0; a < t; ++a) {
-      const float* wr = &wf[(i + a) * w];
-      const float* tr = &tz[a * t];
-      for (int b = 0; b < t; ++b) {
-        const float tb = tr[b];
-        const float* wrb = wr + b;
-        for (int j = 0; j < n; ++j) cross[j] += tb * wrb[j];
-      }
-    }
+    float cross[kMaxSurface + 16];
+    // 8 fixed lanes for the tracker's small searches (+-2, +-3 px; measured 1.4x quicker); 16 fixed lanes
+    // were measured slower than n lanes for +-7 px.
+    if (n <= 8) CrossRow<8>(wf, tz, w, t, i, n, cross);
+    else CrossRow<0>(wf, tz, w, t, i, n, cross);
     for (int j = 0; j < n; ++j) {
       auto box = [&](const int64_t* I) {
         return double(I[(i + t) * W + j + t] - I[i * W + j + t] - I[(i + t) * W + j] + I[i * W + j]);

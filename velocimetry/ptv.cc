@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <deque>
-#include <future>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <memory>
 
@@ -52,6 +55,88 @@ cv::Mat MedianImage(const std::vector<cv::Mat>& stack) {
   });
   return out;
 }
+
+// Co-registration on a thread of its own, fed through a bounded queue: each frame's registration depends only
+// on the frames before it (in order), so it runs decoupled from the tracker and gives the same homographies.
+// The reference (the first frame pushed) is set up on that thread too. The worker writes `report`'s
+// co-registration fields and `homographies`, which the caller reads after Finish().
+class CoregistrationWorker {
+ public:
+  CoregistrationWorker(const CoregistrationOptions& options, const Camera& camera, const cv::Mat& water_mask,
+                       PtvReport* report, std::map<int64_t, Eigen::Matrix3d>* homographies)
+      : options_(options), camera_(camera), mask_(water_mask), report_(report), homographies_(homographies) {
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~CoregistrationWorker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  // Queues a frame (blocks while kQueueFrames wait); rethrows the worker's error.
+  void Push(int64_t index, const cv::Mat& gray) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return error_ || int(queue_.size()) < kQueueFrames; });
+    if (error_) std::rethrow_exception(error_);
+    queue_.emplace_back(index, gray);
+    cv_.notify_all();
+  }
+  // Registers the queued frames, ends the thread, rethrows its error.
+  void Finish() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(error_);
+  }
+  CoregistrationSummary Summary() const { return coreg_ ? coreg_->Summary() : CoregistrationSummary{}; }
+
+ private:
+  static constexpr int kQueueFrames = 8;
+
+  void Run() {
+    try {
+      while (true) {
+        std::pair<int64_t, cv::Mat> item;
+        {
+          std::unique_lock<std::mutex> lock(mutex_);
+          cv_.wait(lock, [&] { return stop_ || done_ || !queue_.empty(); });
+          if (stop_ || queue_.empty()) return;
+          item = std::move(queue_.front());
+          queue_.pop_front();
+        }
+        cv_.notify_all();
+        const auto t0 = std::chrono::steady_clock::now();
+        if (!coreg_) coreg_ = std::make_unique<Coregistration>(options_, camera_, item.second, mask_);
+        const CoregistrationFrame cf = coreg_->Register(item.first, item.second);
+        report_->seconds_coregistration += Seconds(t0);
+        if (cf.ok) (*homographies_)[cf.frame_index] = cf.ref_from_frame;
+        else report_->coregistration_frames.push_back(cf);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      error_ = std::current_exception();
+      cv_.notify_all();
+    }
+  }
+
+  const CoregistrationOptions options_;
+  const Camera camera_;
+  const cv::Mat mask_;
+  PtvReport* report_;
+  std::map<int64_t, Eigen::Matrix3d>* homographies_;
+  std::unique_ptr<Coregistration> coreg_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<std::pair<int64_t, cv::Mat>> queue_;
+  bool stop_ = false, done_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
+};
 
 }  // namespace
 
@@ -256,8 +341,11 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   // A moving camera's jitter changes image displacements by pixels from frame to frame: keep the full search.
   if (moving) tracker_options.predicted_margin_px = tracker_options.search_margin_px;
   ParticleTracker tracker(options.detection, tracker_options, result.search_mask);
-  std::unique_ptr<Coregistration> coreg;
   std::map<int64_t, Eigen::Matrix3d> homographies;
+  std::unique_ptr<CoregistrationWorker> coreg;
+  if (options.coregister)
+    coreg = std::make_unique<CoregistrationWorker>(options.coregistration, inputs.camera, result.search_mask, &rep,
+                                                   &homographies);
   Frame frame;
   int seq = 0;
   Progress progress("ptv: frames", options.frames.max_frames > 0 ? options.frames.max_frames
@@ -267,18 +355,9 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
   while (next_frame(&frame)) {
     rep.seconds_waiting_for_frames += Seconds(t_wait);
     progress.Update(seq);
-    // Co-registration of this frame runs on a second thread while the tracker works on it (both only read
-    // the frame; the tracks need the homographies only when they are georeferenced, after the loop).
-    std::future<CoregistrationFrame> registering;
-    if (options.coregister) {
-      if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray, result.search_mask);
-      registering = std::async(std::launch::async, [&coreg, &rep, index = frame.index, gray = frame.gray]() {
-        const auto t0 = std::chrono::steady_clock::now();
-        CoregistrationFrame cf = coreg->Register(index, gray);
-        rep.seconds_coregistration += Seconds(t0);
-        return cf;
-      });
-    }
+    // Co-registration runs on its own thread, a few frames behind or ahead of the tracker (both only read the
+    // frame; the tracks need the homographies only when they are georeferenced, after the loop).
+    if (coreg) coreg->Push(frame.index, frame.gray);
     if (!result.background.empty()) {
       cv::subtract(frame.gray, result.background, diff16, cv::noArray(), CV_16S);
       cv::Mat enhanced;  // a new buffer per frame: the tracker keeps the previous frame
@@ -287,16 +366,12 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
     } else {
       tracker.ProcessFrame(seq, frame.index, frame.time_s, frame.gray);
     }
-    if (registering.valid()) {
-      const CoregistrationFrame cf = registering.get();
-      if (cf.ok) homographies[cf.frame_index] = cf.ref_from_frame;
-      else rep.coregistration_frames.push_back(cf);
-    }
     ++seq;
     t_wait = std::chrono::steady_clock::now();
   }
   progress.Update(seq);
   progress.Finish();
+  if (coreg) coreg->Finish();
   rep.frames = source.report();
   result.first_frame = source.first_color();
   result.tracks = tracker.Finish();

@@ -219,8 +219,11 @@ struct ParticleTracker::Impl {
       cv::minMaxLoc(eig, nullptr, &global_max);
     }
     const int per_cell = std::max(1, det.max_features / (g * g));
-    for (int cy = 0; cy < g; ++cy)
-      for (int cx = 0; cx < g; ++cx) {
+    // The cells are independent: detected in parallel, concatenated in cell order (row by row).
+    std::vector<std::vector<cv::Point2f>> found(size_t(g) * g);
+    cv::parallel_for_(cv::Range(0, g * g), [&](const cv::Range& range) {
+      for (int k = range.start; k < range.end; ++k) {
+        const int cy = k / g, cx = k % g;
         const int x0 = bbox.x + bbox.width * cx / g, x1 = bbox.x + bbox.width * (cx + 1) / g;
         const int y0 = bbox.y + bbox.height * cy / g, y1 = bbox.y + bbox.height * (cy + 1) / g;
         const cv::Rect cell(x0, y0, x1 - x0, y1 - y0);
@@ -236,8 +239,10 @@ struct ParticleTracker::Impl {
         std::vector<cv::Point2f> c;
         cv::goodFeaturesToTrack(gray(cell), c, g == 1 ? det.max_features : per_cell, quality, det.min_distance_px,
                                 mask(cell), det.block_size_px, false);
-        for (auto& p : c) corners.emplace_back(p.x + float(cell.x), p.y + float(cell.y));
+        for (auto& p : c) found[k].emplace_back(p.x + float(cell.x), p.y + float(cell.y));
       }
+    });
+    for (const auto& f : found) corners.insert(corners.end(), f.begin(), f.end());
     counts.features_detected += int64_t(corners.size());
     std::vector<bool> keep(corners.size(), true);
     if (det.min_brightness > 0) {

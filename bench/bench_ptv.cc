@@ -157,7 +157,9 @@ int main(int argc, char** argv) {
     if (coregister)
       std::printf("  co-registration: %d/%d registered, stable-template error %.3f px\n", rep.coregistration.registered,
                   rep.coregistration.frames, rep.coregistration.template_error_mean_px);
+    Timer t_out;
     WritePtvOutputs(dir + "/" + folder, o.ToJson(), r, "", Json::object());
+    std::printf("  outputs (csv, geojson, pictures) written in %.2f s\n", t_out.Seconds());
   };
   auto wanted = [&](const std::string& name) { return ("," + runs + ",").find("," + name + ",") != std::string::npos; };
   if (wanted("fixed")) run(false, "ncc", "fixed camera, NCC     ", "fixed_ncc");

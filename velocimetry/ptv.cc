@@ -424,13 +424,20 @@ void WriteTrackCsv(const std::string& path, const PtvResult& r, bool kept_only) 
   WriteCsv(path, {"track_id", "frame", "time_s", "x_px", "y_px", "ncc", "X", "Y", "Z", "status"}, rows);
 }
 
-cv::Scalar SpeedColor(double s, double lo, double hi) {
+// The jet colour of a speed between lo and hi. `jet`: cv::applyColorMap of the 256 grey levels (made once per
+// picture: a colour map call per track took longer than the whole chain on 1080p clips with thousands of tracks).
+cv::Scalar SpeedColor(const cv::Mat& jet, double s, double lo, double hi) {
   const double f = hi > lo ? std::clamp((s - lo) / (hi - lo), 0.0, 1.0) : 0.5;
-  cv::Mat one(1, 1, CV_8U, cv::Scalar(int(std::lround(f * 255))));
-  cv::Mat c;
-  cv::applyColorMap(one, c, cv::COLORMAP_JET);
-  const cv::Vec3b b = c.at<cv::Vec3b>(0, 0);
+  const cv::Vec3b b = jet.at<cv::Vec3b>(0, int(std::lround(f * 255)));
   return cv::Scalar(b[0], b[1], b[2]);
+}
+
+cv::Mat JetColours() {
+  cv::Mat ramp(1, 256, CV_8U);
+  for (int i = 0; i < 256; ++i) ramp.at<uint8_t>(0, i) = uint8_t(i);
+  cv::Mat jet;
+  cv::applyColorMap(ramp, jet, cv::COLORMAP_JET);
+  return jet;
 }
 
 void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
@@ -439,6 +446,7 @@ void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
   cv::findContours(r.search_mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   cv::drawContours(img, contours, -1, cv::Scalar(255, 255, 0), 2);
   const double lo = r.report.speed_p10_m_s, hi = r.report.speed_p90_m_s;
+  const cv::Mat jet = JetColours();
   for (size_t k = 0; k < r.tracks.size(); ++k) {
     const TrackVelocity& v = r.velocities[k];
     const bool kept = v.rejected_by.empty();
@@ -446,7 +454,7 @@ void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
     std::vector<cv::Point> pl;
     for (const auto& p : r.tracks[k].points) pl.emplace_back(int(std::lround(p.pixel.x())), int(std::lround(p.pixel.y())));
     if (pl.size() < 2) continue;
-    const cv::Scalar color = kept_only ? SpeedColor(v.speed_m_s, lo, hi) : (kept ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255));
+    const cv::Scalar color = kept_only ? SpeedColor(jet, v.speed_m_s, lo, hi) : (kept ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255));
     cv::polylines(img, pl, false, color, 1, cv::LINE_AA);
     cv::circle(img, pl.back(), 2, color, cv::FILLED);
   }

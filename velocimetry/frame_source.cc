@@ -154,6 +154,7 @@ struct FrameSource::Impl {
           ++report.frames_skipped_before_first;
           continue;
         }
+        gray = cv::Mat();  // a new buffer per frame, handed on without a copy (the consumer keeps frames)
         if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
         else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
         else gray = image.clone();
@@ -167,7 +168,7 @@ struct FrameSource::Impl {
         f.index = index;
         if (std::isnan(first_time_raw)) first_time_raw = raw_time;
         f.time_s = raw_time - first_time_raw;
-        f.gray = gray.clone();
+        f.gray = gray;
         previous_gray = f.gray;
         if (delivered_local == 0 && options.keep_first_color) {
           std::lock_guard<std::mutex> lock(mutex);

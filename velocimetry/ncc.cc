@@ -1,7 +1,9 @@
 #include "velocimetry/ncc.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -93,24 +95,35 @@ constexpr int kMaxSurface = 41;
 constexpr int kMaxTemplate = 41;
 
 // cross[j] = sum over a, b of tz[a][b] * window[i + a][j + b] for the positions j < n of row i, accumulated in
-// the order (a, b) for each j. L > 0: L >= n lanes in a local array (the extra positions read on into the next
-// row and are discarded), which the compiler keeps in registers and vectorises without a scalar tail; L = 0:
-// n lanes.
+// the order (a, b) for each j. L > 0: L >= n lanes (a multiple of 4) in registers, without a scalar tail (the
+// extra positions read on into the next row, or into the zeroed end of the buffer, and are discarded); L = 0:
+// n lanes. Measured per match (11 px template): +-2 px 1.35 -> 0.93 us, +-3 px 1.8 -> 1.2 us, +-7 px 6.0 ->
+// 3.8 us against the compiler's own vectorisation of the n-lane loop.
 template <int L>
 inline void CrossRow(const float* wf, const float* tz, int w, int t, int i, int n, float* cross) {
   if constexpr (L > 0) {
-    float acc[L];
-    for (int j = 0; j < L; ++j) acc[j] = 0.f;
+    // L / 4 vectors of 4 floats (GCC vector extension: lane-wise multiply and add, no FMA at this target,
+    // so each lane is the scalar loop's float sum).
+    typedef float V4 __attribute__((vector_size(16)));
+    constexpr int kV = L / 4;
+    V4 acc[kV];
+    for (int v = 0; v < kV; ++v) acc[v] = V4{0.f, 0.f, 0.f, 0.f};
     for (int a = 0; a < t; ++a) {
       const float* wr = &wf[(i + a) * w];
       const float* tr = &tz[a * t];
       for (int b = 0; b < t; ++b) {
-        const float tb = tr[b];
+        const V4 tb = V4{tr[b], tr[b], tr[b], tr[b]};
         const float* wrb = wr + b;
-        for (int j = 0; j < L; ++j) acc[j] += tb * wrb[j];
+        for (int v = 0; v < kV; ++v) {
+          V4 x;
+          std::memcpy(&x, wrb + 4 * v, sizeof(x));
+          acc[v] += tb * x;
+        }
       }
     }
-    for (int j = 0; j < n; ++j) cross[j] = acc[j];
+    float out[L];
+    std::memcpy(out, acc, sizeof(out));
+    for (int j = 0; j < n; ++j) cross[j] = out[j];
   } else {
     for (int j = 0; j < n; ++j) cross[j] = 0.f;
     for (int a = 0; a < t; ++a) {
@@ -141,9 +154,10 @@ void NccSurface(const cv::Mat& window, const cv::Mat& templ, float* result) {
     }
   // The window as floats and its integral sums (integers).
   constexpr int kMaxWindow = kMaxSurface + kMaxTemplate - 1;
-  float wf[kMaxWindow * kMaxWindow + 16];  // + the lanes CrossRow reads past the last row (scores discarded)
+  float wf[kMaxWindow * kMaxWindow + 24];  // + the lanes CrossRow reads past the last row (scores discarded)
   int64_t is[(kMaxWindow + 1) * (kMaxWindow + 1)], iq[(kMaxWindow + 1) * (kMaxWindow + 1)];
   const int W = w + 1;
+  std::fill(wf + w * w, wf + w * w + 24, 0.f);  // read by CrossRow's discarded lanes
   for (int x = 0; x <= w; ++x) is[x] = iq[x] = 0;
   for (int y = 0; y < w; ++y) {
     const uint8_t* row = window.ptr<uint8_t>(y);
@@ -160,9 +174,9 @@ void NccSurface(const cv::Mat& window, const cv::Mat& templ, float* result) {
   }
   for (int i = 0; i < n; ++i) {
     float cross[kMaxSurface + 16];
-    // 8 fixed lanes for the tracker's small searches (+-2, +-3 px; measured 1.4x quicker); 16 fixed lanes
-    // were measured slower than n lanes for +-7 px.
     if (n <= 8) CrossRow<8>(wf, tz, w, t, i, n, cross);
+    else if (n <= 16) CrossRow<16>(wf, tz, w, t, i, n, cross);
+    else if (n <= 24) CrossRow<24>(wf, tz, w, t, i, n, cross);
     else CrossRow<0>(wf, tz, w, t, i, n, cross);
     for (int j = 0; j < n; ++j) {
       auto box = [&](const int64_t* I) {

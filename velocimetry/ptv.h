@@ -39,7 +39,8 @@ struct PtvOptions {
   // every `background_step` frames from the start is subtracted from every frame before detection and
   // tracking (bed texture seen through clear water and banks would otherwise be tracked as static
   // "particles" or pull moving templates to zero displacement). "auto": on for a fixed camera (no
-  // co-registration, no per-frame poses), "on", "off".
+  // co-registration, no per-frame poses), "on", "off". The frames read for it are kept and tracked first
+  // (not decoded twice) when they fit in 512 MiB (50 frames of 1080p grey: 100 MiB).
   std::string background = "auto";
   int background_frames = 25;
   int background_step = 2;

@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <chrono>
-#include <future>
+#include <deque>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <memory>
 
@@ -25,6 +29,114 @@ namespace {
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
+
+// Per-pixel median (the element at n / 2 of the sorted values) of equally sized CV_8U images: an odd-even
+// transposition sorting network run on whole rows (n passes of min / max, vectorised by the compiler).
+cv::Mat MedianImage(const std::vector<cv::Mat>& stack) {
+  const int n = int(stack.size());
+  cv::Mat out(stack[0].size(), CV_8U);
+  cv::parallel_for_(cv::Range(0, out.rows), [&](const cv::Range& rr) {
+    const int cols = out.cols;
+    std::vector<uint8_t> v(size_t(n) * cols);
+    for (int r = rr.start; r < rr.end; ++r) {
+      for (int i = 0; i < n; ++i) std::copy_n(stack[i].ptr<uint8_t>(r), cols, &v[size_t(i) * cols]);
+      for (int pass = 0; pass < n; ++pass)
+        for (int i = pass % 2; i + 1 < n; i += 2) {
+          uint8_t* a = &v[size_t(i) * cols];
+          uint8_t* b = a + cols;
+          for (int c = 0; c < cols; ++c) {
+            const uint8_t lo = std::min(a[c], b[c]), hi = std::max(a[c], b[c]);
+            a[c] = lo;
+            b[c] = hi;
+          }
+        }
+      std::copy_n(&v[size_t(n / 2) * cols], cols, out.ptr<uint8_t>(r));
+    }
+  });
+  return out;
+}
+
+// Co-registration on a thread of its own, fed through a bounded queue: each frame's registration depends only
+// on the frames before it (in order), so it runs decoupled from the tracker and gives the same homographies.
+// The reference (the first frame pushed) is set up on that thread too. The worker writes `report`'s
+// co-registration fields and `homographies`, which the caller reads after Finish().
+class CoregistrationWorker {
+ public:
+  CoregistrationWorker(const CoregistrationOptions& options, const Camera& camera, const cv::Mat& water_mask,
+                       PtvReport* report, std::map<int64_t, Eigen::Matrix3d>* homographies)
+      : options_(options), camera_(camera), mask_(water_mask), report_(report), homographies_(homographies) {
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~CoregistrationWorker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  // Queues a frame (blocks while kQueueFrames wait); rethrows the worker's error.
+  void Push(int64_t index, const cv::Mat& gray) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return error_ || int(queue_.size()) < kQueueFrames; });
+    if (error_) std::rethrow_exception(error_);
+    queue_.emplace_back(index, gray);
+    cv_.notify_all();
+  }
+  // Registers the queued frames, ends the thread, rethrows its error.
+  void Finish() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(error_);
+  }
+  CoregistrationSummary Summary() const { return coreg_ ? coreg_->Summary() : CoregistrationSummary{}; }
+
+ private:
+  static constexpr int kQueueFrames = 8;
+
+  void Run() {
+    try {
+      while (true) {
+        std::pair<int64_t, cv::Mat> item;
+        {
+          std::unique_lock<std::mutex> lock(mutex_);
+          cv_.wait(lock, [&] { return stop_ || done_ || !queue_.empty(); });
+          if (stop_ || queue_.empty()) return;
+          item = std::move(queue_.front());
+          queue_.pop_front();
+        }
+        cv_.notify_all();
+        const auto t0 = std::chrono::steady_clock::now();
+        if (!coreg_) coreg_ = std::make_unique<Coregistration>(options_, camera_, item.second, mask_);
+        const CoregistrationFrame cf = coreg_->Register(item.first, item.second);
+        report_->seconds_coregistration += Seconds(t0);
+        if (cf.ok) (*homographies_)[cf.frame_index] = cf.ref_from_frame;
+        else report_->coregistration_frames.push_back(cf);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      error_ = std::current_exception();
+      cv_.notify_all();
+    }
+  }
+
+  const CoregistrationOptions options_;
+  const Camera camera_;
+  const cv::Mat mask_;
+  PtvReport* report_;
+  std::map<int64_t, Eigen::Matrix3d>* homographies_;
+  std::unique_ptr<Coregistration> coreg_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<std::pair<int64_t, cv::Mat>> queue_;
+  bool stop_ = false, done_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
+};
 
 }  // namespace
 
@@ -184,67 +296,68 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
 
   const bool moving = options.coregister || !inputs.cam_from_world_per_frame.empty();
   const bool use_background = options.background == "on" || (options.background == "auto" && !moving);
+  FrameSource source(options.frames);
+  if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
+    ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
+               source.height(), inputs.camera.width, inputs.camera.height);
+  // Frames read ahead for the background are kept and tracked first (no second decode of the clip's start)
+  // when they fit in kReplayBudgetBytes and the chain reads at least as many; else a second source reads them.
+  constexpr double kReplayBudgetBytes = 512.0 * 1024 * 1024;
+  std::deque<Frame> replay;
   if (use_background) {
-    FrameSourceOptions bo = options.frames;
-    bo.max_frames = options.background_frames * options.background_step;
-    bo.keep_first_color = false;
-    FrameSource pre(bo);
+    const int want = options.background_frames * options.background_step;
+    const bool share = (options.frames.max_frames <= 0 || options.frames.max_frames >= want) &&
+                       double(want) * source.width() * source.height() <= kReplayBudgetBytes;
     std::vector<cv::Mat> stack;
     Frame f;
     int k = 0;
-    while (pre.Next(&f))
-      if (k++ % options.background_step == 0) stack.push_back(f.gray);
+    if (share) {
+      while (int(replay.size()) < want && source.Next(&f)) {
+        if (k++ % options.background_step == 0) stack.push_back(f.gray);
+        replay.push_back(f);
+      }
+    } else {
+      FrameSourceOptions bo = options.frames;
+      bo.max_frames = want;
+      bo.keep_first_color = false;
+      FrameSource pre(bo);
+      while (pre.Next(&f))
+        if (k++ % options.background_step == 0) stack.push_back(f.gray);
+    }
     if (stack.size() >= 3) {
-      cv::Mat bg(stack[0].size(), CV_8U);
-      const int n = int(stack.size());
-      cv::parallel_for_(cv::Range(0, bg.rows), [&](const cv::Range& rr) {
-        std::vector<uint8_t> v(n);
-        for (int r = rr.start; r < rr.end; ++r) {
-          uint8_t* out = bg.ptr<uint8_t>(r);
-          for (int c = 0; c < bg.cols; ++c) {
-            for (int i = 0; i < n; ++i) v[i] = stack[i].at<uint8_t>(r, c);
-            std::nth_element(v.begin(), v.begin() + n / 2, v.end());
-            out[c] = v[n / 2];
-          }
-        }
-      });
-      result.background = bg;
+      result.background = MedianImage(stack);
     } else {
       LogWarning("ptv: only {} frames for the background; background removal is off", stack.size());
     }
   }
   cv::Mat diff16;
-  FrameSource source(options.frames);
-  if (source.width() != inputs.camera.width || source.height() != inputs.camera.height)
-    ThrowInput("{}: frame size {}x{} differs from the camera's {}x{}", options.frames.path, source.width(),
-               source.height(), inputs.camera.width, inputs.camera.height);
+  auto next_frame = [&](Frame* f) {
+    if (replay.empty()) return source.Next(f);
+    *f = std::move(replay.front());
+    replay.pop_front();
+    return true;
+  };
   TrackerOptions tracker_options = options.tracker;
   // A moving camera's jitter changes image displacements by pixels from frame to frame: keep the full search.
   if (moving) tracker_options.predicted_margin_px = tracker_options.search_margin_px;
   ParticleTracker tracker(options.detection, tracker_options, result.search_mask);
-  std::unique_ptr<Coregistration> coreg;
   std::map<int64_t, Eigen::Matrix3d> homographies;
+  std::unique_ptr<CoregistrationWorker> coreg;
+  if (options.coregister)
+    coreg = std::make_unique<CoregistrationWorker>(options.coregistration, inputs.camera, result.search_mask, &rep,
+                                                   &homographies);
   Frame frame;
   int seq = 0;
   Progress progress("ptv: frames", options.frames.max_frames > 0 ? options.frames.max_frames
                                                                  : source.report().container_frame_count,
                     "frames");
   auto t_wait = std::chrono::steady_clock::now();
-  while (source.Next(&frame)) {
+  while (next_frame(&frame)) {
     rep.seconds_waiting_for_frames += Seconds(t_wait);
     progress.Update(seq);
-    // Co-registration of this frame runs on a second thread while the tracker works on it (both only read
-    // the frame; the tracks need the homographies only when they are georeferenced, after the loop).
-    std::future<CoregistrationFrame> registering;
-    if (options.coregister) {
-      if (!coreg) coreg = std::make_unique<Coregistration>(options.coregistration, inputs.camera, frame.gray, result.search_mask);
-      registering = std::async(std::launch::async, [&coreg, &rep, index = frame.index, gray = frame.gray]() {
-        const auto t0 = std::chrono::steady_clock::now();
-        CoregistrationFrame cf = coreg->Register(index, gray);
-        rep.seconds_coregistration += Seconds(t0);
-        return cf;
-      });
-    }
+    // Co-registration runs on its own thread, a few frames behind or ahead of the tracker (both only read the
+    // frame; the tracks need the homographies only when they are georeferenced, after the loop).
+    if (coreg) coreg->Push(frame.index, frame.gray);
     if (!result.background.empty()) {
       cv::subtract(frame.gray, result.background, diff16, cv::noArray(), CV_16S);
       cv::Mat enhanced;  // a new buffer per frame: the tracker keeps the previous frame
@@ -253,16 +366,12 @@ PtvResult RunPtv(const PtvInputs& inputs, const PtvOptions& options) {
     } else {
       tracker.ProcessFrame(seq, frame.index, frame.time_s, frame.gray);
     }
-    if (registering.valid()) {
-      const CoregistrationFrame cf = registering.get();
-      if (cf.ok) homographies[cf.frame_index] = cf.ref_from_frame;
-      else rep.coregistration_frames.push_back(cf);
-    }
     ++seq;
     t_wait = std::chrono::steady_clock::now();
   }
   progress.Update(seq);
   progress.Finish();
+  if (coreg) coreg->Finish();
   rep.frames = source.report();
   result.first_frame = source.first_color();
   result.tracks = tracker.Finish();
@@ -315,13 +424,20 @@ void WriteTrackCsv(const std::string& path, const PtvResult& r, bool kept_only) 
   WriteCsv(path, {"track_id", "frame", "time_s", "x_px", "y_px", "ncc", "X", "Y", "Z", "status"}, rows);
 }
 
-cv::Scalar SpeedColor(double s, double lo, double hi) {
+// The jet colour of a speed between lo and hi. `jet`: cv::applyColorMap of the 256 grey levels (made once per
+// picture: a colour map call per track took longer than the whole chain on 1080p clips with thousands of tracks).
+cv::Scalar SpeedColor(const cv::Mat& jet, double s, double lo, double hi) {
   const double f = hi > lo ? std::clamp((s - lo) / (hi - lo), 0.0, 1.0) : 0.5;
-  cv::Mat one(1, 1, CV_8U, cv::Scalar(int(std::lround(f * 255))));
-  cv::Mat c;
-  cv::applyColorMap(one, c, cv::COLORMAP_JET);
-  const cv::Vec3b b = c.at<cv::Vec3b>(0, 0);
+  const cv::Vec3b b = jet.at<cv::Vec3b>(0, int(std::lround(f * 255)));
   return cv::Scalar(b[0], b[1], b[2]);
+}
+
+cv::Mat JetColours() {
+  cv::Mat ramp(1, 256, CV_8U);
+  for (int i = 0; i < 256; ++i) ramp.at<uint8_t>(0, i) = uint8_t(i);
+  cv::Mat jet;
+  cv::applyColorMap(ramp, jet, cv::COLORMAP_JET);
+  return jet;
 }
 
 void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
@@ -330,6 +446,7 @@ void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
   cv::findContours(r.search_mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
   cv::drawContours(img, contours, -1, cv::Scalar(255, 255, 0), 2);
   const double lo = r.report.speed_p10_m_s, hi = r.report.speed_p90_m_s;
+  const cv::Mat jet = JetColours();
   for (size_t k = 0; k < r.tracks.size(); ++k) {
     const TrackVelocity& v = r.velocities[k];
     const bool kept = v.rejected_by.empty();
@@ -337,7 +454,7 @@ void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
     std::vector<cv::Point> pl;
     for (const auto& p : r.tracks[k].points) pl.emplace_back(int(std::lround(p.pixel.x())), int(std::lround(p.pixel.y())));
     if (pl.size() < 2) continue;
-    const cv::Scalar color = kept_only ? SpeedColor(v.speed_m_s, lo, hi) : (kept ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255));
+    const cv::Scalar color = kept_only ? SpeedColor(jet, v.speed_m_s, lo, hi) : (kept ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255));
     cv::polylines(img, pl, false, color, 1, cv::LINE_AA);
     cv::circle(img, pl.back(), 2, color, cv::FILLED);
   }

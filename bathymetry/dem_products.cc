@@ -166,13 +166,7 @@ DemProductsReport WriteDemProducts(const std::string& dem_tif, const std::string
   // Depth below the water level.
   if (std::isfinite(o.water_level_m)) {
     const Dem d = ReadDemGeoTiff(dem_tif);
-    GeoRaster r;
-    r.x_min = d.x_min;
-    r.y_max = d.y_max;
-    r.cell_size_m = d.cell_size_m;
-    r.cols = d.cols;
-    r.rows = d.rows;
-    r.epsg = d.epsg;
+    GeoRaster r = RasterGridOf(d);
     GeoRasterBand b;
     b.description = "depth_m";
     b.has_nodata = true;

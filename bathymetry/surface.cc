@@ -306,9 +306,7 @@ bool IntersectRayDem(const Dem& dem, const Ray& ray, double max_distance_m, Eige
 
 // ---- GeoTIFF -----------------------------------------------------------------------------------------------
 
-void WriteDemGeoTiff(const std::string& path, const Dem& dem) {
-  if (dem.cols <= 0 || dem.rows <= 0 || dem.z.size() != static_cast<size_t>(dem.cols) * dem.rows)
-    ThrowInput("{}: DEM to write is empty or inconsistent ({} x {})", path, dem.cols, dem.rows);
+GeoRaster RasterGridOf(const Dem& dem) {
   GeoRaster r;
   r.x_min = dem.x_min;
   r.y_max = dem.y_max;
@@ -316,6 +314,13 @@ void WriteDemGeoTiff(const std::string& path, const Dem& dem) {
   r.cols = dem.cols;
   r.rows = dem.rows;
   r.epsg = dem.epsg;
+  return r;
+}
+
+void WriteDemGeoTiff(const std::string& path, const Dem& dem) {
+  if (dem.cols <= 0 || dem.rows <= 0 || dem.z.size() != static_cast<size_t>(dem.cols) * dem.rows)
+    ThrowInput("{}: DEM to write is empty or inconsistent ({} x {})", path, dem.cols, dem.rows);
+  GeoRaster r = RasterGridOf(dem);
   GeoRasterBand z{"elevation_m", std::vector<float>(dem.z.size()), true, kNoData};
   GeoRasterBand m{"mask (0 empty, 1 measured, 2 filled)", std::vector<float>(dem.z.size())};
   for (size_t k = 0; k < dem.z.size(); ++k) {

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 
+#include "bathymetry/geotiff.h"
 #include "core/geometry.h"
 #include "core/point_cloud.h"
 #include "core/options.h"
@@ -91,6 +92,8 @@ Dem BuildDem(const PointCloud& cloud, const DemOptions& options, DemReport* repo
 // with the DemCell codes (0 empty, 1 measured, 2 filled), north-up geotransform, CRS EPSG:dem.epsg when
 // > 0 (QGIS shows the DEM in place). Throws InputError for an unknown EPSG code.
 void WriteDemGeoTiff(const std::string& path, const Dem& dem);
+// The DEM's grid (origin, cell size, size, CRS) as a raster without bands, for rasters on the same grid.
+GeoRaster RasterGridOf(const Dem& dem);
 // Reads a north-up single- or two-band GeoTIFF (nodata -> empty). Throws InputError naming the file.
 Dem ReadDemGeoTiff(const std::string& path);
 

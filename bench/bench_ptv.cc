@@ -18,14 +18,17 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "core/camera.h"
 #include "core/file_util.h"
 #include "core/log.h"
 #include "simulation/render.h"  // LookAt
 #include "velocimetry/frame_source.h"
 #include "velocimetry/ptv.h"
+#include "velocimetry/ptv_io.h"
 #include "velocimetry/search_mask.h"
 
 using namespace rivermetry;
@@ -107,6 +110,14 @@ int main(int argc, char** argv) {
     std::printf("bench_ptv: rendered and encoded %d frames 1920x1080 @ %.0f fps in %.1f s\n", frames, fps,
                 t_render.Seconds());
   }
+
+  // The same inputs as files, for timing the whole `rivermetry ptv` process on this clip (docs/velocimetry.md).
+  WriteOpenCvCameraYaml(cam, dir + "/camera.yaml");
+  WritePoseJson(dir + "/pose.json", pose);
+  cv::imwrite(dir + "/mask.png", mask);
+  std::printf("bench_ptv: the whole process: rivermetry ptv --video %s --camera %s/camera.yaml --pose %s/pose.json "
+              "--water-level 0 --mask %s/mask.png --out %s/cli\n",
+              video.c_str(), dir.c_str(), dir.c_str(), dir.c_str(), dir.c_str());
 
   // Decoding alone (producer thread, grey conversion).
   {

@@ -249,7 +249,7 @@ void DescribeOptions(OptionGroup g, StivOptions& o) {
         "direction of the lines at stations, degrees clockwise from north (< 0: the section's normal)");
   g.Add("line_length_m", &o.line_length_m, "length of a search line at a station, m");
   g.Add("band_lines", &o.band_lines,
-        "parallel search lines per station, spread across it; the station's speed is their mean (1: one line)");
+        "parallel search lines per station (odd), spread across it; the station's speed is their mean (1: one line)");
   g.Add("band_width_m", &o.band_width_m,
         "distance between a station's outermost band lines, m (0: 0.15 x line_length_m)");
   g.Add("sample_spacing_m", &o.sample_spacing_m,

@@ -391,6 +391,20 @@ TEST(TextureRiverShortClip, LspivFixedBankCamera) {
   EXPECT_LT(std::abs(q.discharge_m3s - truth) / truth, 0.05);
   EXPECT_LE(q.uncertainty.p025_m3s, truth);
   EXPECT_GE(q.uncertainty.p975_m3s, truth);
+
+  // STIV on the same 1.6 s clip, every run (the 4 s clips and their 5 % per station are opt-in), with the default
+  // band and with one line per station. Measured: band median 1.38 %, worst 7.9 % (the station 0.6 m inside the
+  // far wet edge), Q -1.3 %; one line median 2.36 %, worst 5.8 %. Two renewals of the texture are too few for 5 %
+  // at every station; the 4 s clips reach it (worst 2.6-4.0 %).
+  const StivFigures band = StivAtTheSection(river, in, o.frames.path, StivOptions{}.band_lines, "texture fixed, 1.6 s");
+  const StivFigures one = StivAtTheSection(river, in, o.frames.path, 1, "texture fixed, 1.6 s");
+  EXPECT_EQ(band.kept, band.lines);
+  EXPECT_LT(band.median, 0.02);
+  EXPECT_LT(band.worst, 0.10);
+  EXPECT_LT(std::abs(band.q_err), 0.05);
+  EXPECT_LE(band.q_p025, band.q_true);
+  EXPECT_GE(band.q_p975, band.q_true);
+  EXPECT_LT(band.median, one.median);  // the band averages the single lines' scatter
 }
 
 TEST(TextureRiverLong, LspivHoveringUavWithCoregistration) {

@@ -1,6 +1,7 @@
 """Opens the surface stage's rasters (dem.tif, hillshade.tif, depth.tif) and contours.geojson in QGIS, headless, and
 checks each is valid with EPSG:32633 (the virtual river's CRS). Usage: python3 scripts/qgis_open_surface.py RUN/surface
 (needs Debian's python3-qgis, not installed by install_deps.sh: issue 21's QGIS project test will be the CTest)."""
+import os, sys
 os.environ["QT_QPA_PLATFORM"] = "offscreen"
 from qgis.core import QgsApplication, QgsRasterLayer, QgsVectorLayer
 app = QgsApplication([], False); app.initQgis()

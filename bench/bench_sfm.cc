@@ -90,7 +90,15 @@ int main(int argc, char** argv) {
                              "{:.1f}  total {:.1f}\n",
                              r.seconds_extraction, r.seconds_matching, r.seconds_mapping, r.seconds_georef,
                              r.seconds_dense, r.seconds_total);
-    std::cout << fmt::format("peak memory: {:.0f} MiB\n", r.peak_memory_mib);
+    std::cout << fmt::format("peak memory MiB: extraction {:.0f}  matching {:.0f}  mapping {:.0f}  adjustment {:.0f}  "
+                             "dense {:.0f}  peak {:.0f}\n",
+                             r.memory_extraction_mib, r.memory_matching_mib, r.memory_mapping_mib, r.memory_georef_mib,
+                             r.memory_dense_mib, r.peak_memory_mib);
+    const double n = double(std::max<size_t>(1, r.colmap.input_images.size()));
+    std::cout << fmt::format("per photo: {:.2f} s in all (extraction {:.2f}, matching {:.2f}, mapping {:.2f}, "
+                             "adjustment {:.2f}, dense {:.2f})\n",
+                             r.seconds_total / n, r.seconds_extraction / n, r.seconds_matching / n,
+                             r.seconds_mapping / n, r.seconds_georef / n, r.seconds_dense / n);
     if (!survey.empty()) {
       const SurveyTruthEvaluation e = EvaluateSfmOnVirtualRiver(r, o, survey, JoinPath(out, "dense_coverage.png"));
       const double gsd = e.gsd_m;

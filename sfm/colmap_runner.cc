@@ -26,11 +26,13 @@ void ColmapOptions::Check() const {
   RM_CHECK_OPTION(ColmapModelNumParams(camera_model) > 0, "camera_model", camera_model);
   RM_CHECK_OPTION(max_num_features >= 100, "max_num_features", max_num_features);
   RM_CHECK_OPTION(max_image_size >= 100, "max_image_size", max_image_size);
+  RM_CHECK_OPTION(sift_first_octave >= -1 && sift_first_octave <= 2, "sift_first_octave", sift_first_octave);
   RM_CHECK_OPTION(matcher == "auto" || matcher == "exhaustive" || matcher == "sequential" || matcher == "spatial",
                   "matcher", matcher);
   RM_CHECK_OPTION(exhaustive_max_images >= 2, "exhaustive_max_images", exhaustive_max_images);
   RM_CHECK_OPTION(sequential_overlap >= 1, "sequential_overlap", sequential_overlap);
   RM_CHECK_OPTION(spatial_max_neighbors >= 1, "spatial_max_neighbors", spatial_max_neighbors);
+  RM_CHECK_OPTION(spatial_max_distance_m > 0, "spatial_max_distance_m", spatial_max_distance_m);
   RM_CHECK_OPTION(num_threads >= 1, "num_threads", num_threads);
   RM_CHECK_OPTION(nice_increment >= 0 && nice_increment <= 19, "nice_increment", nice_increment);
   RM_CHECK_OPTION(stage_timeout_s > 0, "stage_timeout_s", stage_timeout_s);
@@ -89,6 +91,42 @@ DbCounts ReadDatabaseCounts(const std::string& db_path) {
   c.verified_pairs = count("SELECT COUNT(*) FROM two_view_geometries WHERE rows >= 15");
   sqlite3_close(db);
   return c;
+}
+
+// Writes camera-centre priors into the database's images table; returns how many images received one.
+size_t WritePositionPriors(const std::string& db_path, const std::map<std::string, Eigen::Vector3d>& priors) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    ThrowProcessing("COLMAP database {} cannot be opened for writing", db_path);
+  }
+  sqlite3_stmt* st = nullptr;
+  if (sqlite3_prepare_v2(db, "UPDATE images SET prior_tx = ?1, prior_ty = ?2, prior_tz = ?3 WHERE name = ?4", -1, &st,
+                         nullptr) != SQLITE_OK) {
+    const std::string msg = sqlite3_errmsg(db);
+    sqlite3_close(db);
+    ThrowProcessing("COLMAP database {}: cannot prepare the position-prior update ({})", db_path, msg);
+  }
+  size_t updated = 0;
+  sqlite3_exec(db, "BEGIN", nullptr, nullptr, nullptr);
+  for (const auto& [name, c] : priors) {
+    sqlite3_reset(st);
+    for (int k = 0; k < 3; ++k) sqlite3_bind_double(st, k + 1, c[k]);
+    sqlite3_bind_text(st, 4, name.c_str(), -1, SQLITE_TRANSIENT);
+    if (sqlite3_step(st) != SQLITE_DONE) {
+      const std::string msg = sqlite3_errmsg(db);
+      sqlite3_finalize(st);
+      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      sqlite3_close(db);
+      ThrowProcessing("COLMAP database {}: writing the position prior of {} failed ({})", db_path, name, msg);
+    }
+    updated += static_cast<size_t>(sqlite3_changes(db));
+  }
+  sqlite3_finalize(st);
+  const bool ok = sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) == SQLITE_OK;
+  sqlite3_close(db);
+  if (!ok) ThrowProcessing("COLMAP database {}: committing the position priors failed", db_path);
+  return updated;
 }
 
 // Progress from COLMAP's "[i/N]" log lines.
@@ -178,7 +216,8 @@ std::vector<std::string> ListUsableImages(const std::string& images_dir, std::ve
 }
 
 ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std::string& work_dir,
-                                        const ColmapOptions& o) {
+                                        const ColmapOptions& o,
+                                        const std::map<std::string, Eigen::Vector3d>& position_priors) {
   o.Check();
   ColmapRunReport rep;
   rep.input_images = ListUsableImages(images_dir, &rep.rejected_images);
@@ -197,13 +236,51 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
   WriteFileAtomic(list_path, list);
   const std::string threads = std::to_string(o.num_threads);
 
+  // ---- matcher, chosen before anything runs (a spatial matcher without positions fails here).
+  // Position priors from the caller (a GNSS CSV) go into the database; with them on every image the spatial
+  // matcher pairs each image with its neighbours in metres (is_gps 0). Without them, EXIF GPS (is_gps 1).
+  size_t with_prior = 0;
+  for (const auto& n : rep.input_images) with_prior += position_priors.count(n);
+  const bool priors_cover = with_prior == rep.input_images.size();
+  auto exif_gps = [&] {
+    try {
+      return ReadExifGps(JoinPath(images_dir, rep.input_images.front())).has_value();
+    } catch (const InputError&) {
+      return false;
+    }
+  };
+  std::string matcher = o.matcher;
+  bool spatial_from_exif = false;
+  if (matcher == "auto") {
+    if (static_cast<int>(rep.input_images.size()) <= o.exhaustive_max_images) {
+      matcher = "exhaustive";
+    } else if (priors_cover) {
+      matcher = "spatial";
+    } else if (exif_gps()) {
+      matcher = "spatial";
+      spatial_from_exif = true;
+    } else {
+      matcher = "sequential";
+      if (with_prior > 0)
+        LogWarning("sfm: GNSS positions cover {} of {} images, too few for spatial matching; matching in file order",
+                   with_prior, rep.input_images.size());
+    }
+  } else if (matcher == "spatial" && !priors_cover) {
+    if (!exif_gps())
+      ThrowInput("sfm: matcher 'spatial' needs camera positions: a GNSS CSV naming every image ({} of {} named) or "
+                 "EXIF GPS in the photos ({} has none)", with_prior, rep.input_images.size(),
+                 JoinPath(images_dir, rep.input_images.front()));
+    spatial_from_exif = true;
+  }
+
   // ---- feature extraction
   std::vector<std::string> argv = {o.colmap_binary, "feature_extractor", "--database_path", db, "--image_path",
                                    images_dir, "--image_list_path", list_path,
                                    "--ImageReader.single_camera", o.single_camera ? "1" : "0",
                                    "--SiftExtraction.use_gpu", "0", "--SiftExtraction.num_threads", threads,
                                    "--SiftExtraction.max_num_features", std::to_string(o.max_num_features),
-                                   "--SiftExtraction.max_image_size", std::to_string(o.max_image_size)};
+                                   "--SiftExtraction.max_image_size", std::to_string(o.max_image_size),
+                                   "--SiftExtraction.first_octave", std::to_string(o.sift_first_octave)};
   if (o.known_intrinsics) {
     std::string model;
     std::vector<double> params;
@@ -214,7 +291,11 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
   } else {
     argv.insert(argv.end(), {"--ImageReader.camera_model", o.camera_model});
   }
-  rep.extraction_s = RunColmapStage("feature_extractor", argv, work_dir, o).seconds;
+  {
+    const ProcessResult pr = RunColmapStage("feature_extractor", argv, work_dir, o);
+    rep.extraction_s = pr.seconds;
+    rep.extraction_mib = pr.peak_memory_mib;
+  }
   DbCounts counts = ReadDatabaseCounts(db);
   rep.images_with_keypoints = counts.images_with_keypoints;
   if (counts.images_with_keypoints < rep.input_images.size())
@@ -226,30 +307,24 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
                     FileTail(JoinPath(work_dir, "logs/feature_extractor.log")));
 
   // ---- matching
-  std::string matcher = o.matcher;
-  if (matcher == "auto") {
-    if (static_cast<int>(rep.input_images.size()) <= o.exhaustive_max_images) {
-      matcher = "exhaustive";
-    } else {
-      bool gps = false;
-      try {
-        gps = ReadExifGps(JoinPath(images_dir, rep.input_images.front())).has_value();
-      } catch (const InputError&) {
-        gps = false;
-      }
-      matcher = gps ? "spatial" : "sequential";
-    }
-  }
+  if (matcher == "spatial" && !spatial_from_exif) WritePositionPriors(db, position_priors);
   rep.matcher = matcher;
+  if (matcher == "spatial") rep.matcher += spatial_from_exif ? " (EXIF GPS)" : " (GNSS positions)";
   argv = {o.colmap_binary, matcher + "_matcher", "--database_path", db, "--SiftMatching.use_gpu", "0",
           "--SiftMatching.num_threads", threads};
   if (matcher == "sequential")
     argv.insert(argv.end(), {"--SequentialMatching.overlap", std::to_string(o.sequential_overlap),
                              "--SequentialMatching.quadratic_overlap", "1"});
   if (matcher == "spatial")
-    argv.insert(argv.end(), {"--SpatialMatching.is_gps", "1", "--SpatialMatching.max_num_neighbors",
-                             std::to_string(o.spatial_max_neighbors)});
-  rep.matching_s = RunColmapStage(matcher + "_matcher", argv, work_dir, o).seconds;
+    argv.insert(argv.end(), {"--SpatialMatching.is_gps", spatial_from_exif ? "1" : "0",
+                             "--SpatialMatching.ignore_z", "1",
+                             "--SpatialMatching.max_num_neighbors", std::to_string(o.spatial_max_neighbors),
+                             "--SpatialMatching.max_distance", fmt::format("{}", o.spatial_max_distance_m)});
+  {
+    const ProcessResult pr = RunColmapStage(matcher + "_matcher", argv, work_dir, o);
+    rep.matching_s = pr.seconds;
+    rep.matching_mib = pr.peak_memory_mib;
+  }
   counts = ReadDatabaseCounts(db);
   rep.verified_pairs = counts.verified_pairs;
   if (counts.verified_pairs == 0)
@@ -269,7 +344,11 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
   if (o.known_intrinsics)
     argv.insert(argv.end(), {"--Mapper.ba_refine_focal_length", "0", "--Mapper.ba_refine_principal_point", "0",
                              "--Mapper.ba_refine_extra_params", "0"});
-  rep.mapping_s = RunColmapStage("mapper", argv, work_dir, o).seconds;
+  {
+    const ProcessResult pr = RunColmapStage("mapper", argv, work_dir, o);
+    rep.mapping_s = pr.seconds;
+    rep.mapping_mib = pr.peak_memory_mib;
+  }
 
   size_t best = 0;
   for (const auto& e : fs::directory_iterator(sparse)) {

@@ -7,8 +7,11 @@
 // its database (images with keypoints, verified pairs) and in the model (registered images).
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "core/camera.h"
 #include "core/options.h"
@@ -23,10 +26,13 @@ struct ColmapOptions {
   Camera intrinsics;                      // rivermetry convention; used when known_intrinsics
   int max_num_features = 4000;            // SIFT features per image (caps CPU matching cost)
   int max_image_size = 2000;              // SIFT on images downscaled to this longest side (px)
+  int sift_first_octave = -1;             // SIFT's first octave: -1 doubles the image first (COLMAP's default),
+                                          // 0 starts at the image's size (about 3x faster, fewer fine features)
   std::string matcher = "auto";           // auto, exhaustive, sequential, spatial
   int exhaustive_max_images = 40;         // auto: exhaustive up to this many images
   int sequential_overlap = 10;            // sequential matcher: neighbours in file order
   int spatial_max_neighbors = 20;         // spatial matcher: neighbours by GNSS position
+  double spatial_max_distance_m = 100.0;  // spatial matcher: farthest neighbour (m)
   int num_threads = 2;                    // threads for every COLMAP stage
   int nice_increment = 10;                // niceness of the COLMAP processes (shared machine)
   double stage_timeout_s = 4 * 3600.0;    // per-stage wall-clock limit
@@ -54,6 +60,7 @@ struct ColmapRunReport {
   std::string matcher;                         // matcher actually used
   std::string model_dir;                       // <work>/sparse/<k>, the largest model
   double extraction_s = 0, matching_s = 0, mapping_s = 0;
+  double extraction_mib = 0, matching_mib = 0, mapping_mib = 0;  // each COLMAP process's peak resident set
 };
 
 // Lists the image files in `images_dir` (jpg, jpeg, png, tif, tiff; sorted) and checks each can be
@@ -61,9 +68,14 @@ struct ColmapRunReport {
 std::vector<std::string> ListUsableImages(const std::string& images_dir, std::vector<std::string>* rejected);
 
 // Runs extraction, matching and mapping into `work_dir` (database.db, sparse/, logs/).
-// InputError: no usable images. ProcessingError: a COLMAP stage failed, or the mapper registered no or too
-// few images (the message names the images that do not overlap).
+// `position_priors` (image name -> camera centre in a metric projected CRS, e.g. a GNSS CSV's easting,
+// northing, height) are written into COLMAP's database as position priors; when they cover every image,
+// the "auto" matcher matches each image with its spatial neighbours only (COLMAP's spatial matcher),
+// otherwise with EXIF GPS when the photos carry it, otherwise in file order (sequential).
+// InputError: no usable images, or "spatial" asked for without positions. ProcessingError: a COLMAP stage
+// failed, or the mapper registered no or too few images (the message names the images that do not overlap).
 ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std::string& work_dir,
-                                        const ColmapOptions& options);
+                                        const ColmapOptions& options,
+                                        const std::map<std::string, Eigen::Vector3d>& position_priors = {});
 
 }  // namespace rivermetry

@@ -20,11 +20,13 @@ void DescribeOptions(OptionGroup g, ColmapOptions& o) {
   g.Add("single_camera", &o.single_camera, "one camera shared by all images");
   g.Add("max_num_features", &o.max_num_features, "SIFT features per image").Flag("max-features");
   g.Add("max_image_size", &o.max_image_size, "SIFT on images downscaled to this longest side, px");
+  g.Add("sift_first_octave", &o.sift_first_octave, "SIFT first octave: -1 doubles the image first, 0 is ~3x faster");
   g.AddChoice("matcher", &o.matcher, {"auto", "exhaustive", "sequential", "spatial"}, "COLMAP feature matcher")
       .Flag("matcher");
   g.Add("exhaustive_max_images", &o.exhaustive_max_images, "auto matcher: exhaustive up to this many images");
   g.Add("sequential_overlap", &o.sequential_overlap, "sequential matcher: neighbours in file order");
   g.Add("spatial_max_neighbors", &o.spatial_max_neighbors, "spatial matcher: neighbours by GNSS position");
+  g.Add("spatial_max_distance_m", &o.spatial_max_distance_m, "spatial matcher: farthest neighbour, m");
   g.Add("num_threads", &o.num_threads, "threads for every COLMAP stage");
   g.Add("nice", &o.nice_increment, "niceness of the COLMAP processes");
   g.Add("stage_timeout_s", &o.stage_timeout_s, "wall-clock limit per COLMAP stage, s");

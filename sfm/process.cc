@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -121,18 +122,19 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const ProcessOpti
   };
   double last_poll = 0.0;
   int status = 0;
+  struct rusage usage {};
   for (;;) {
-    const pid_t w = waitpid(pid, &status, WNOHANG);
+    const pid_t w = wait4(pid, &status, WNOHANG, &usage);
     if (w == pid) break;
     if (w < 0 && errno != EINTR) ThrowProcessing("waitpid for '{}' failed: {}", args[0], std::strerror(errno));
     const double t = elapsed();
     if (t > options.timeout_s) {
       result.timed_out = true;
       kill(-pid, SIGTERM);
-      for (int i = 0; i < 50 && waitpid(pid, &status, WNOHANG) == 0; ++i)
+      for (int i = 0; i < 50 && wait4(pid, &status, WNOHANG, &usage) == 0; ++i)
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       kill(-pid, SIGKILL);
-      waitpid(pid, &status, 0);
+      wait4(pid, &status, 0, &usage);
       break;
     }
     try {
@@ -149,6 +151,7 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const ProcessOpti
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   result.seconds = elapsed();
+  result.peak_memory_mib = usage.ru_maxrss / 1024.0;  // KiB on Linux
   if (WIFEXITED(status)) {
     result.exit_code = WEXITSTATUS(status);
   } else if (WIFSIGNALED(status)) {

@@ -27,6 +27,7 @@ struct ProcessResult {
   int signal = 0;           // terminating signal, 0 if none
   bool timed_out = false;
   double seconds = 0.0;
+  double peak_memory_mib = 0.0;  // the child's peak resident set (its ru_maxrss)
   bool ok() const { return exit_code == 0 && !timed_out && signal == 0; }
 };
 

@@ -1,5 +1,6 @@
 #include "sfm/sfm_pipeline.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "core/csv.h"
@@ -52,6 +53,8 @@ Json SfmReport::ToJson() const {
   j["seconds"] = {{"extraction", seconds_extraction}, {"matching", seconds_matching}, {"mapping", seconds_mapping},
                   {"adjustment", seconds_georef}, {"dense", seconds_dense}, {"total", seconds_total}};
   j["peak_memory_mib"] = peak_memory_mib;
+  j["memory_mib"] = {{"extraction", memory_extraction_mib}, {"matching", memory_matching_mib},
+                     {"mapping", memory_mapping_mib}, {"adjustment", memory_georef_mib}, {"dense", memory_dense_mib}};
   j["georeferencing"] = {{"reference", georef.reference},
                          {"control_points_used", georef.control_points_used},
                          {"check_points", georef.check_points},
@@ -92,7 +95,9 @@ SfmReport RunSfm(const SfmOptions& o) {
   // ---- reconstruction
   ColmapModel model;
   if (o.input_model.empty()) {
-    rep.colmap = RunColmapReconstruction(o.images_dir, JoinPath(o.out_dir, "colmap"), colmap);
+    std::map<std::string, Eigen::Vector3d> priors;
+    for (const GnssPosition& g : gnss) priors[g.image] = g.center_in_world;
+    rep.colmap = RunColmapReconstruction(o.images_dir, JoinPath(o.out_dir, "colmap"), colmap, priors);
     model = ReadColmapModel(rep.colmap.model_dir);
   } else {
     model = ReadColmapModel(o.input_model);
@@ -105,6 +110,9 @@ SfmReport RunSfm(const SfmOptions& o) {
   rep.seconds_extraction = rep.colmap.extraction_s;
   rep.seconds_matching = rep.colmap.matching_s;
   rep.seconds_mapping = rep.colmap.mapping_s;
+  rep.memory_extraction_mib = rep.colmap.extraction_mib;
+  rep.memory_matching_mib = rep.colmap.matching_mib;
+  rep.memory_mapping_mib = rep.colmap.mapping_mib;
   rep.registered_images = model.images.size();
   if (!colmap.known_intrinsics) {
     // COLMAP refined the intrinsics; a user-supplied model keeps its own.
@@ -122,6 +130,7 @@ SfmReport RunSfm(const SfmOptions& o) {
   Timer tg;
   rep.georef = Georeference(&model, gcps, obs, gnss, o.georef, o.gcps, o.gcp_observations, waterline);
   rep.seconds_georef = tg.Seconds();
+  rep.memory_georef_mib = PeakMemoryMiB();
   rep.model_dir = JoinPath(o.out_dir, "model");
   WriteColmapModelText(model, rep.model_dir);
   const CameraNetwork network = CameraNetworkFromModel(model, crs, rep.georef.local_origin);
@@ -152,9 +161,11 @@ SfmReport RunSfm(const SfmOptions& o) {
                                                                      : "only WGS 84 / UTM and ETRS89 / UTM CRSs are written as WKT, not " + crs);
     for (const auto& w : WriteLas(rep.dense_las, cloud, lo)) LogWarning("sfm: {}", w);
     rep.seconds_dense = td.Seconds();
+    rep.memory_dense_mib = PeakMemoryMiB();
   }
   rep.seconds_total = total.Seconds();
-  rep.peak_memory_mib = PeakMemoryMiB();
+  rep.peak_memory_mib = std::max({PeakMemoryMiB(), rep.memory_extraction_mib, rep.memory_matching_mib,
+                                  rep.memory_mapping_mib});
   WriteJsonFile(JoinPath(o.out_dir, "sfm_report.json"), rep.ToJson());
   LogInfo("sfm: done in {:.1f} s: {} images registered, {} dense points, outputs in {}", rep.seconds_total,
           rep.registered_images, rep.dense_points, o.out_dir);

@@ -52,6 +52,10 @@ struct SfmReport {
   size_t dense_points = 0;
   double seconds_extraction = 0, seconds_matching = 0, seconds_mapping = 0, seconds_georef = 0, seconds_dense = 0;
   double seconds_total = 0;
+  // Peak resident memory: each COLMAP step's own process, and this process after georeferencing and after
+  // dense matching (its running peak); peak_memory_mib is the largest of them.
+  double memory_extraction_mib = 0, memory_matching_mib = 0, memory_mapping_mib = 0, memory_georef_mib = 0,
+         memory_dense_mib = 0;
   double peak_memory_mib = 0;
   std::string model_dir, cameras_json, dense_ply, dense_las, georef_json, georef_txt;
   Json ToJson() const;

@@ -51,8 +51,19 @@ TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
   const std::string survey = GeneratePhotoSurvey("small");
   SfmOptions o = OptionsForSurvey(survey, testing::TempDir("sfm_small_out"));
   o.colmap.nice_increment = 0;
+  // As on a survey of hundreds of photos: the GNSS CSV's positions go into COLMAP's database and each photo
+  // is matched with its 5 nearest neighbours only (COLMAP's spatial matcher) instead of all 11 others.
+  o.colmap.exhaustive_max_images = 6;
+  o.colmap.spatial_max_neighbors = 5;
   const SfmReport r = RunSfm(o);
+  EXPECT_EQ(r.colmap.matcher, "spatial (GNSS positions)");
+  EXPECT_LT(r.colmap.verified_pairs, 12u * 11u / 2u);
+  EXPECT_GE(r.colmap.verified_pairs, 12u * 5u / 2u);
   EXPECT_EQ(r.registered_images, 12u);
+  // Each COLMAP step's own peak memory is measured (its ru_maxrss), and the report's peak covers them.
+  EXPECT_GT(r.memory_extraction_mib, 10.0);
+  EXPECT_GT(r.memory_mapping_mib, 10.0);
+  EXPECT_GE(r.peak_memory_mib, r.memory_matching_mib);
   EXPECT_GE(r.georef.control_points_used, 3u);
   ASSERT_GE(r.georef.check_points, 1u);
   const double gsd = r.dense.median_gsd_m;
@@ -133,6 +144,27 @@ TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {
   } catch (const ProcessingError& e) {
     const std::string m = e.what();
     EXPECT_TRUE(m.find("matching") != std::string::npos || m.find("mapping") != std::string::npos) << m;
+  }
+}
+
+TEST(SfmPipeline, SpatialMatcherWithoutPositionsIsAnInputErrorBeforeColmapRuns) {
+  const std::string dir = testing::TempDir("sfm_spatial_nogps");
+  cv::RNG rng(5);
+  for (int i = 0; i < 3; ++i) {
+    cv::Mat im(120, 160, CV_8UC1);
+    rng.fill(im, cv::RNG::UNIFORM, 0, 255);
+    cv::imwrite(dir + "/n" + std::to_string(i) + ".png", im);
+  }
+  ColmapOptions o;
+  o.colmap_binary = "/nonexistent/colmap";  // proves that nothing was started
+  o.matcher = "spatial";
+  try {
+    RunColmapReconstruction(dir, testing::TempDir("sfm_spatial_nogps_work"), o, {{"n0.png", {1, 2, 3}}});
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("spatial"), std::string::npos) << m;
+    EXPECT_NE(m.find("1 of 3"), std::string::npos) << m;
   }
 }
 

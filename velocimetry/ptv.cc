@@ -1,6 +1,7 @@
 #include "velocimetry/ptv.h"
 
 #include <algorithm>
+#include <future>
 #include <chrono>
 #include <deque>
 #include <condition_variable>
@@ -468,11 +469,60 @@ void DrawTracks(const std::string& path, const PtvResult& r, bool kept_only) {
   WriteFileAtomic(path, std::string(buf.begin(), buf.end()));
 }
 
+// The pictures of a PTV run (see WritePtvOutputs).
+void WritePtvPictures(const std::string& dir, const PtvResult& r) {
+  DrawTracks(JoinPath(dir, "tracks_raw.png"), r, false);
+  DrawTracks(JoinPath(dir, "tracks_filtered.png"), r, true);
+  {
+    std::vector<uchar> buf;
+    cv::imencode(".png", r.search_mask, buf);
+    WriteFileAtomic(JoinPath(dir, "search_mask.png"), std::string(buf.begin(), buf.end()));
+    if (!r.background.empty()) {
+      cv::imencode(".png", r.background, buf);
+      WriteFileAtomic(JoinPath(dir, "background.png"), std::string(buf.begin(), buf.end()));
+    }
+  }
+  {
+    // Plan view: arrows at the track centres, scaled so the median speed draws as ~1/20 of the extent.
+    std::vector<double> x, y, dx, dy;
+    double lo_x = 1e300, hi_x = -1e300, lo_y = 1e300, hi_y = -1e300;
+    for (const auto& v : r.velocities) {
+      if (!v.rejected_by.empty()) continue;
+      x.push_back(v.center_in_world.x());
+      y.push_back(v.center_in_world.y());
+      lo_x = std::min(lo_x, x.back());
+      hi_x = std::max(hi_x, x.back());
+      lo_y = std::min(lo_y, y.back());
+      hi_y = std::max(hi_y, y.back());
+    }
+    const double extent = std::max(hi_x - lo_x, hi_y - lo_y);
+    const double scale_s = r.report.speed_median_m_s > 0 && extent > 0 ? extent / 20 / r.report.speed_median_m_s : 1.0;
+    std::vector<double> speed;
+    for (const auto& v : r.velocities) {
+      if (!v.rejected_by.empty()) continue;
+      dx.push_back(v.velocity_m_s.x() * scale_s);
+      dy.push_back(v.velocity_m_s.y() * scale_s);
+      speed.push_back(v.speed_m_s);
+    }
+    SvgPlot plot(fmt::format("PTV surface velocities: {} tracks, median {:.3f} m/s (arrow = {:.2f} s of flow)",
+                             x.size(), r.report.speed_median_m_s, scale_s),
+                 "X (m)", "Y (m)");
+    plot.SetEqualAspect(true);
+    plot.AddPoints(x, y, "#999999", 1.0);
+    plot.AddArrows(x, y, dx, dy, speed, "speed (m/s)");
+    plot.Save(JoinPath(dir, "velocity_plan.svg"), 1000, 800);
+  }
+}
+
 }  // namespace
 
 void WritePtvOutputs(const std::string& dir, const Json& effective_options, const PtvResult& r, const std::string& crs,
                      const Json& extra) {
   EnsureDirectory(dir);
+  // The pictures (PNG encoding of two 1080p track drawings, the mask, the background, the plan) are written
+  // on a second thread while this one writes the tables: on a 10 s clip that halves the ~0.8 s of outputs.
+  // get() below rethrows the pictures' error, if any, after the tables are done.
+  std::future<void> pictures = std::async(std::launch::async, [&] { WritePtvPictures(dir, r); });
   WriteTrackCsv(JoinPath(dir, "tracks_raw.csv"), r, false);
   WriteTrackCsv(JoinPath(dir, "tracks_filtered.csv"), r, true);
   {
@@ -522,47 +572,7 @@ void WritePtvOutputs(const std::string& dir, const Json& effective_options, cons
   Json summary = r.report.ToJson();
   for (auto it = extra.begin(); it != extra.end(); ++it) summary[it.key()] = it.value();
   WriteJsonFile(JoinPath(dir, "summary.json"), summary);
-  DrawTracks(JoinPath(dir, "tracks_raw.png"), r, false);
-  DrawTracks(JoinPath(dir, "tracks_filtered.png"), r, true);
-  {
-    std::vector<uchar> buf;
-    cv::imencode(".png", r.search_mask, buf);
-    WriteFileAtomic(JoinPath(dir, "search_mask.png"), std::string(buf.begin(), buf.end()));
-    if (!r.background.empty()) {
-      cv::imencode(".png", r.background, buf);
-      WriteFileAtomic(JoinPath(dir, "background.png"), std::string(buf.begin(), buf.end()));
-    }
-  }
-  {
-    // Plan view: arrows at the track centres, scaled so the median speed draws as ~1/20 of the extent.
-    std::vector<double> x, y, dx, dy;
-    double lo_x = 1e300, hi_x = -1e300, lo_y = 1e300, hi_y = -1e300;
-    for (const auto& v : r.velocities) {
-      if (!v.rejected_by.empty()) continue;
-      x.push_back(v.center_in_world.x());
-      y.push_back(v.center_in_world.y());
-      lo_x = std::min(lo_x, x.back());
-      hi_x = std::max(hi_x, x.back());
-      lo_y = std::min(lo_y, y.back());
-      hi_y = std::max(hi_y, y.back());
-    }
-    const double extent = std::max(hi_x - lo_x, hi_y - lo_y);
-    const double scale_s = r.report.speed_median_m_s > 0 && extent > 0 ? extent / 20 / r.report.speed_median_m_s : 1.0;
-    std::vector<double> speed;
-    for (const auto& v : r.velocities) {
-      if (!v.rejected_by.empty()) continue;
-      dx.push_back(v.velocity_m_s.x() * scale_s);
-      dy.push_back(v.velocity_m_s.y() * scale_s);
-      speed.push_back(v.speed_m_s);
-    }
-    SvgPlot plot(fmt::format("PTV surface velocities: {} tracks, median {:.3f} m/s (arrow = {:.2f} s of flow)",
-                             x.size(), r.report.speed_median_m_s, scale_s),
-                 "X (m)", "Y (m)");
-    plot.SetEqualAspect(true);
-    plot.AddPoints(x, y, "#999999", 1.0);
-    plot.AddArrows(x, y, dx, dy, speed, "speed (m/s)");
-    plot.Save(JoinPath(dir, "velocity_plan.svg"), 1000, 800);
-  }
+  pictures.get();
   WriteEffectiveOptions(dir, "ptv", effective_options);
 }
 

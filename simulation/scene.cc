@@ -293,6 +293,15 @@ double VirtualRiver::Depth(double easting, double northing) const {
   return DepthRiver(ShapeAt(sn.x()), sn.y());
 }
 
+bool VirtualRiver::IsWet(double easting, double northing) const {
+  if (!AtReferenceStage()) return Depth(easting, northing) > 0;
+  // DepthRiver is positive strictly between the water edges (a product of positive factors and an exp that
+  // cannot underflow there) and zero elsewhere, so the edges alone decide.
+  const Eigen::Vector2d sn = ToRiver(easting, northing);
+  const Shape sh = ShapeAt(sn.x());
+  return sn.y() > sh.n_lo && sn.y() < sh.n_hi;
+}
+
 // ---- Stage path.
 
 VirtualRiver::StageSection VirtualRiver::StageAt(double s) const {

@@ -168,7 +168,7 @@ class VirtualRiver {
 
   double BedElevation(double easting, double northing) const;   // bed (under water) or bank surface z
   double Depth(double easting, double northing) const;          // water depth, 0 on dry ground
-  bool IsWet(double easting, double northing) const { return Depth(easting, northing) > 0; }
+  bool IsWet(double easting, double northing) const;           // Depth() > 0, without the depth where possible
   // Surface velocity (east, north, m/s); zero on dry ground.
   Eigen::Vector2d SurfaceVelocity(double easting, double northing) const;
   // Same in the river frame (u_s, u_n).

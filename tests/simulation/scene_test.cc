@@ -69,6 +69,33 @@ TEST(VirtualRiver, BedIsContinuousAtTheWaterEdges) {
   }
 }
 
+// IsWet decides from the water edges alone (the video renderer's per-pixel test); it must agree with
+// Depth() > 0 everywhere, including within 1e-9 m of an edge, at the reference stage and at another one.
+TEST(VirtualRiver, IsWetAgreesWithThePositiveDepth) {
+  SceneOptions low;
+  low.stage_offset_m = -0.3;
+  for (const SceneOptions& so : {SceneOptions{}, low}) {
+    const VirtualRiver river{so};
+    size_t wet = 0, n = 0;
+    for (double s = -5.0; s <= river.options().reach_length_m + 5.0; s += 0.37)
+      for (double a = -0.8 * river.options().mean_width_m; a <= 0.8 * river.options().mean_width_m; a += 0.013) {
+        const Eigen::Vector2d en = river.FromRiver(s, a);
+        ASSERT_EQ(river.IsWet(en.x(), en.y()), river.Depth(en.x(), en.y()) > 0) << s << " " << a;
+        wet += river.IsWet(en.x(), en.y());
+        ++n;
+      }
+    EXPECT_GT(wet, n / 4);
+    EXPECT_LT(wet, n);
+    for (double s : {1.0, 17.5, 33.0})
+      for (int side : {-1, 1})
+        for (double eps : {-1e-9, 0.0, 1e-9}) {
+          const Eigen::Vector3d edge = river.WaterEdgePoint(s, side);
+          const Eigen::Vector2d p = edge.head<2>() + eps * side * river.AcrossDirection();
+          EXPECT_EQ(river.IsWet(p.x(), p.y()), river.Depth(p.x(), p.y()) > 0) << s << " " << side << " " << eps;
+        }
+  }
+}
+
 TEST(VirtualRiver, VelocityIsZeroOnLandAndDownstreamInTheWater) {
   const VirtualRiver river{SceneOptions{}};
   const Eigen::Vector2d land = river.FromRiver(10.0, 8.0);

@@ -27,6 +27,8 @@ void ColmapOptions::Check() const {
   RM_CHECK_OPTION(max_num_features >= 100, "max_num_features", max_num_features);
   RM_CHECK_OPTION(max_image_size >= 100, "max_image_size", max_image_size);
   RM_CHECK_OPTION(sift_first_octave >= -1 && sift_first_octave <= 2, "sift_first_octave", sift_first_octave);
+  RM_CHECK_OPTION(sift_max_orientations >= 1 && sift_max_orientations <= 4, "sift_max_orientations",
+                  sift_max_orientations);
   RM_CHECK_OPTION(matcher == "auto" || matcher == "exhaustive" || matcher == "sequential" || matcher == "spatial",
                   "matcher", matcher);
   RM_CHECK_OPTION(exhaustive_max_images >= 2, "exhaustive_max_images", exhaustive_max_images);
@@ -280,7 +282,8 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
                                    "--SiftExtraction.use_gpu", "0", "--SiftExtraction.num_threads", threads,
                                    "--SiftExtraction.max_num_features", std::to_string(o.max_num_features),
                                    "--SiftExtraction.max_image_size", std::to_string(o.max_image_size),
-                                   "--SiftExtraction.first_octave", std::to_string(o.sift_first_octave)};
+                                   "--SiftExtraction.first_octave", std::to_string(o.sift_first_octave),
+                                   "--SiftExtraction.max_num_orientations", std::to_string(o.sift_max_orientations)};
   if (o.known_intrinsics) {
     std::string model;
     std::vector<double> params;

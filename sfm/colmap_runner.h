@@ -28,6 +28,8 @@ struct ColmapOptions {
   int max_image_size = 2000;              // SIFT on images downscaled to this longest side (px)
   int sift_first_octave = -1;             // SIFT's first octave: -1 doubles the image first (COLMAP's default),
                                           // 0 starts at the image's size (about 3x faster, fewer fine features)
+  int sift_max_orientations = 2;          // descriptors per keypoint (COLMAP's default 2: up to 2x max_num_features
+                                          // descriptors; 1 keeps one, and matching costs ~(1/2)^2 as much)
   std::string matcher = "auto";           // auto, exhaustive, sequential, spatial
   int exhaustive_max_images = 40;         // auto: exhaustive up to this many images
   int sequential_overlap = 10;            // sequential matcher: neighbours in file order

@@ -227,7 +227,8 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
   }
 
   std::vector<Eigen::Vector3d> tri_model(gcps.size());
-  std::vector<size_t> control;  // indices of usable control GCPs
+  std::vector<size_t> control;         // indices of usable control GCPs
+  std::vector<double> rms_excluded(gcps.size(), 0.0);  // > 0: excluded for the RMS of its rays alone
   rep.gcps.resize(gcps.size());
   for (size_t i = 0; i < gcps.size(); ++i) {
     GcpResult& r = rep.gcps[i];
@@ -246,6 +247,7 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
       } else if (rms > o.max_gcp_triangulation_rms_px) {
         r.excluded_reason = fmt::format("triangulation reprojection RMS {:.2f} px > {:.2f} (wrong observation?)",
                                         rms, o.max_gcp_triangulation_rms_px);
+        rms_excluded[i] = rms;
       }
     }
     if (!r.excluded_reason.empty()) {
@@ -397,6 +399,39 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
         LogWarning("sfm: underwater tie points kept in the adjustment: {}", uw.level_source);
       }
     }
+    // GCPs whose rays disagreed in COLMAP's model may agree in the adjusted one: on a block of 150 photos of
+    // 12 MP, COLMAP's cameras put every GCP's rays 6-12 px apart while the adjusted ones put them 0.3-0.5 px
+    // apart (the clicks' own noise). Such a GCP is a good observation of a model that was not yet good
+    // enough; it is taken in (control points: one more adjustment with them), and named in the report.
+    bool more_control = false;
+    for (size_t i = 0; i < gcps.size(); ++i) {
+      if (!(rms_excluded[i] > 0)) continue;
+      Eigen::Vector3d p;
+      double rms = 0, angle = 0;
+      if (!TriangulateInModel(*model, gcp_obs[i], &p, &rms, &angle) || rms > o.max_gcp_triangulation_rms_px ||
+          angle < o.min_gcp_ray_angle_deg)
+        continue;
+      GcpResult& r = rep.gcps[i];
+      LogInfo("georeferencing: GCP '{}' taken in after the adjustment: its rays' RMS is {:.2f} px there, {:.2f} px "
+              "in COLMAP's model", r.id, rms, rms_excluded[i]);
+      r.excluded_reason.clear();
+      r.readmitted = true;
+      r.rms_before_adjustment_px = rms_excluded[i];
+      if (r.is_check) continue;
+      BaGcp b;
+      b.id = gcps[i].id;
+      b.point_in_local = frame.ToLocal(gcps[i].point_in_world);
+      b.sigma_xy_m = gcps[i].sigma_xy_m > 0 ? gcps[i].sigma_xy_m : 0.01;
+      b.sigma_z_m = gcps[i].sigma_z_m > 0 ? gcps[i].sigma_z_m : 0.02;
+      b.observations = gcp_obs[i];
+      b.estimate_in_local = p;
+      ba_gcps.push_back(b);
+      ba_index.push_back(i);
+      r.used = true;
+      ++rep.control_points_used;
+      more_control = true;
+    }
+    if (more_control) rep.ba = BundleAdjust(model, &ba_gcps, priors, ba);
     uw.points_excluded = rep.ba.num_points_excluded;
     if (std::isfinite(ba.min_tie_point_z)) uw.excluded_below_m = ba.min_tie_point_z + frame.origin.z();
     uw.applied = uw.points_excluded > 0 || std::isfinite(ba.min_tie_point_z);
@@ -485,7 +520,8 @@ Json GeorefReport::ToJson() const {
     g.push_back({{"id", r.id}, {"check", r.is_check}, {"used", r.used}, {"excluded_reason", r.excluded_reason},
                  {"images", r.num_images}, {"surveyed", Vec(r.point_in_world)}, {"estimate", Vec(r.estimate_in_world)},
                  {"residual_after_similarity_m", Vec(r.residual_after_sim3_m)}, {"residual_m", Vec(r.residual_m)},
-                 {"reprojection_rms_px", r.reprojection_rms_px}});
+                 {"reprojection_rms_px", r.reprojection_rms_px}, {"readmitted", r.readmitted},
+                 {"rms_before_adjustment_px", r.rms_before_adjustment_px}});
   j["gcps"] = g;
   Json c = Json::array();
   for (const auto& r : cameras)
@@ -540,8 +576,11 @@ std::string GeorefReport::Summary() const {
       const bool evaluated = r.used || (r.is_check && r.excluded_reason.empty());
       s += fmt::format("{:<12} {:<7} {:>4} ", r.id, r.is_check ? "check" : "control", r.num_images);
       if (evaluated)
-        s += fmt::format("{:>9.4f} {:>9.4f} {:>9.4f} {:>8.2f}  \n", r.residual_m.x(), r.residual_m.y(),
-                         r.residual_m.z(), r.reprojection_rms_px);
+        s += fmt::format("{:>9.4f} {:>9.4f} {:>9.4f} {:>8.2f}  {}\n", r.residual_m.x(), r.residual_m.y(),
+                         r.residual_m.z(), r.reprojection_rms_px,
+                         r.readmitted ? fmt::format("taken in after the adjustment (RMS {:.2f} px in COLMAP's model)",
+                                                    r.rms_before_adjustment_px)
+                                      : "");
       else
         s += fmt::format("{:>9} {:>9} {:>9} {:>8}  {}\n", "-", "-", "-", "-", r.excluded_reason);
     }

@@ -80,6 +80,10 @@ struct GcpResult {
   Eigen::Vector3d residual_after_sim3_m = Eigen::Vector3d::Zero();   // estimate - surveyed
   Eigen::Vector3d residual_m = Eigen::Vector3d::Zero();              // final
   double reprojection_rms_px = 0;
+  // Excluded at first for its rays' RMS in COLMAP's model, and taken in because the tie-point adjustment
+  // brought it under max_gcp_triangulation_rms_px (the RMS it had in COLMAP's model).
+  bool readmitted = false;
+  double rms_before_adjustment_px = 0;
 };
 
 struct CameraPositionResult {

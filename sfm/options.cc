@@ -21,6 +21,7 @@ void DescribeOptions(OptionGroup g, ColmapOptions& o) {
   g.Add("max_num_features", &o.max_num_features, "SIFT features per image").Flag("max-features");
   g.Add("max_image_size", &o.max_image_size, "SIFT on images downscaled to this longest side, px");
   g.Add("sift_first_octave", &o.sift_first_octave, "SIFT first octave: -1 doubles the image first, 0 is ~3x faster");
+  g.Add("sift_max_orientations", &o.sift_max_orientations, "SIFT descriptors per keypoint (1 halves them)");
   g.AddChoice("matcher", &o.matcher, {"auto", "exhaustive", "sequential", "spatial"}, "COLMAP feature matcher")
       .Flag("matcher");
   g.Add("exhaustive_max_images", &o.exhaustive_max_images, "auto matcher: exhaustive up to this many images");

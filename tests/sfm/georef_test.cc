@@ -74,6 +74,31 @@ TEST(Georef, GcpAdjustmentRecoversTruthAndReportsCheckPoints) {
   EXPECT_NE(rep.Summary().find("check points: 3"), std::string::npos) << rep.Summary();
 }
 
+// A GCP whose rays disagree in the unadjusted model (as on a large block straight from COLMAP) is excluded at
+// first, and taken in once the tie-point adjustment has made the model consistent.
+TEST(Georef, GcpsExcludedForTheirRaysInTheUnadjustedModelAreTakenInAfterTheAdjustment) {
+  auto s = MakeSyntheticSurvey(500, 0.09, 11);
+  ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  PerturbPoses(&m, 0.002, 0.002, 3);
+  GeorefOptions o;
+  o.max_gcp_triangulation_rms_px = 0.8;  // G2, G7 and check point G10 have 0.9-1.2 px before, 0.05 after
+  const GeorefReport rep = Georeference(&m, s.gcps, s.gcp_obs, {}, o, "gcps.csv", "obs.csv");
+  size_t readmitted = 0;
+  for (const GcpResult& r : rep.gcps) {
+    if (!r.readmitted) continue;
+    ++readmitted;
+    EXPECT_GT(r.rms_before_adjustment_px, o.max_gcp_triangulation_rms_px) << r.id;
+    EXPECT_LT(r.reprojection_rms_px, o.max_gcp_triangulation_rms_px) << r.id;
+    EXPECT_TRUE(r.excluded_reason.empty()) << r.id;
+  }
+  EXPECT_EQ(readmitted, 3u);
+  EXPECT_EQ(rep.control_points_used, 7u);
+  EXPECT_EQ(rep.check_points, 3u);
+  EXPECT_LT(rep.check_rmse_xy_m, 0.01);
+  EXPECT_LT(rep.check_rmse_z_m, 0.02);
+  EXPECT_NE(rep.Summary().find("taken in after the adjustment"), std::string::npos) << rep.Summary();
+}
+
 TEST(Georef, GnssOnlyReferencesModelAndReportsCameraResiduals) {
   auto s = MakeSyntheticSurvey(400, 0.09, 5);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));

@@ -268,8 +268,20 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
     ThrowInput("georeferencing: none of the {} GNSS positions belongs to a registered image", gnss.size());
 
   const bool use_gcps = !gcps.empty();
+  // Fewer than 3 control GCPs consistent in COLMAP's model, others excluded only for their rays' RMS there, and
+  // GNSS positions at hand (a large block straight from COLMAP): the model is referenced by the camera
+  // positions first, adjusted with them, and the GCPs are checked again in the adjusted model (below).
+  size_t rms_only = 0;
+  for (size_t i = 0; i < gcps.size(); ++i) rms_only += !gcps[i].is_check && rms_excluded[i] > 0;
+  const bool defer_gcps = use_gcps && control.size() < 3 && control.size() + rms_only >= 3 && gnss_reg.size() >= 3 &&
+                          o.bundle_adjust;
+  const bool gcp_similarity = use_gcps && !defer_gcps;
+  if (defer_gcps)
+    LogWarning("georeferencing: only {} control GCP(s) are consistent in COLMAP's model ({} more excluded for their "
+               "rays' RMS there): referencing by the {} GNSS camera positions first, then checking the GCPs again "
+               "in the adjusted model", control.size(), rms_only, gnss_reg.size());
   std::vector<Eigen::Vector3d> src, dst;
-  if (use_gcps) {
+  if (gcp_similarity) {
     if (control.size() < 3) {
       std::string why;
       for (const auto& r : rep.gcps)
@@ -308,11 +320,11 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
   // ---- robust similarity
   Sim3d world_from_model;
   std::vector<bool> inl;
-  const double thr = use_gcps ? o.ransac_threshold_m : o.gnss_ransac_threshold_m;
+  const double thr = gcp_similarity ? o.ransac_threshold_m : o.gnss_ransac_threshold_m;
   if (!EstimateSim3dRansac(src, dst, thr, o.ransac_iterations, &world_from_model, &inl))
     ThrowProcessing("georeferencing: no similarity fits 3 or more {} within {} m (model and reference disagree)",
-                    use_gcps ? "GCPs" : "camera positions", thr);
-  if (use_gcps) {
+                    gcp_similarity ? "GCPs" : "camera positions", thr);
+  if (gcp_similarity) {
     std::vector<size_t> kept;
     for (size_t k = 0; k < control.size(); ++k) {
       if (inl[k]) {
@@ -352,7 +364,7 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
   }
   rep.control_points_used = control.size();
   std::vector<BaCameraPrior> priors;
-  if (!use_gcps || o.use_gnss_priors)
+  if (!gcp_similarity || o.use_gnss_priors)
     for (const auto& [id, g] : gnss_reg) {
       BaCameraPrior p;
       p.image_id = id;
@@ -431,7 +443,15 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
       ++rep.control_points_used;
       more_control = true;
     }
+    if (defer_gcps && rep.control_points_used < 3) {
+      std::string why;
+      for (const auto& r : rep.gcps)
+        if (!r.is_check && !r.excluded_reason.empty()) why += fmt::format("; '{}': {}", r.id, r.excluded_reason);
+      ThrowInput("georeferencing: only {} usable control GCP(s) in {} after adjusting with the GNSS positions (at "
+                 "least 3 needed){}", rep.control_points_used, gcp_file, why);
+    }
     if (more_control) rep.ba = BundleAdjust(model, &ba_gcps, priors, ba);
+    if (defer_gcps) rep.reference = "gcp+gnss";
     uw.points_excluded = rep.ba.num_points_excluded;
     if (std::isfinite(ba.min_tie_point_z)) uw.excluded_below_m = ba.min_tie_point_z + frame.origin.z();
     uw.applied = uw.points_excluded > 0 || std::isfinite(ba.min_tie_point_z);
@@ -483,7 +503,7 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
     c.gnss_in_world = g->center_in_world;
     c.estimate_in_world = CameraCenterInWorld(model->images.at(id).CamFromWorld());
     c.residual_m = c.estimate_in_world - c.gnss_in_world;
-    c.inlier = use_gcps ? true : bool(inl[k]);
+    c.inlier = gcp_similarity ? true : bool(inl[k]);
     gxy.push_back(c.residual_m.head<2>().norm());
     gz.push_back(c.residual_m.z());
     rep.cameras.push_back(c);

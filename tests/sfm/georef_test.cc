@@ -99,6 +99,42 @@ TEST(Georef, GcpsExcludedForTheirRaysInTheUnadjustedModelAreTakenInAfterTheAdjus
   EXPECT_NE(rep.Summary().find("taken in after the adjustment"), std::string::npos) << rep.Summary();
 }
 
+// When fewer than 3 control GCPs are consistent in the unadjusted model, the GNSS camera positions reference
+// and adjust it first, and the GCPs are checked in the adjusted model (a 12 MP block of 154 photos: 2 of 18
+// control GCPs passed in COLMAP's model).
+TEST(Georef, TooFewConsistentGcpsBeforeTheAdjustmentAreCheckedAfterAdjustingWithGnss) {
+  auto s = MakeSyntheticSurvey(500, 0.09, 11);
+  ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  PerturbPoses(&m, 0.006, 0.006, 3);
+  std::vector<GnssPosition> gnss;
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0, 0.03);
+  for (size_t i = 0; i < s.names.size(); ++i) {
+    GnssPosition g;
+    g.image = s.names[i];
+    g.center_in_world = CameraCenterInWorld(s.cam_from_world[i]) + Eigen::Vector3d(n(rng), n(rng), n(rng));
+    g.sigma_xy_m = 0.03;
+    g.sigma_z_m = 0.03;
+    gnss.push_back(g);
+  }
+  GeorefOptions o;
+  o.max_gcp_triangulation_rms_px = 0.8;
+  ColmapModel m2 = m;
+  GeorefOptions no_ba = o;
+  no_ba.bundle_adjust = false;  // without an adjustment the GCPs cannot be checked again: the old error
+  EXPECT_THROW(Georeference(&m2, s.gcps, s.gcp_obs, gnss, no_ba, "gcps.csv", "obs.csv"), InputError);
+  const GeorefReport rep = Georeference(&m, s.gcps, s.gcp_obs, gnss, o, "gcps.csv", "obs.csv");
+  EXPECT_EQ(rep.reference, "gcp+gnss");
+  size_t readmitted = 0;
+  for (const GcpResult& r : rep.gcps) readmitted += r.readmitted && !r.is_check;
+  EXPECT_GE(readmitted, 5u);
+  EXPECT_EQ(rep.control_points_used, 7u);
+  EXPECT_EQ(rep.check_points, 3u);
+  EXPECT_LT(rep.check_rmse_xy_m, 0.01);
+  EXPECT_LT(rep.check_rmse_z_m, 0.02);
+  EXPECT_LT(rep.camera_rmse_xy_m, 0.05);
+}
+
 TEST(Georef, GnssOnlyReferencesModelAndReportsCameraResiduals) {
   auto s = MakeSyntheticSurvey(400, 0.09, 5);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));

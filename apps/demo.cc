@@ -47,8 +47,11 @@ std::string WriteVirtualRiverProject(const std::string& survey_dir, const std::s
   }
   // A DEM cell a few times the dense point spacing, gaps bridged up to 1 m (each filled cell is flagged).
   // The photos are taken strip by strip: sequential matching (measured: 34/34 registered on the reach preset)
-  // instead of exhaustive (561 pairs for 34 photos, about 10 min of CPU matching on 2 cores).
-  y += "sfm:\n  colmap:\n    matcher: sequential\n    max_num_features: 2500\n";
+  // instead of exhaustive (561 pairs for 34 photos, about 10 min of CPU matching on 2 cores). SIFT from the
+  // image's own size with one orientation per keypoint: extraction ~3x and matching ~2.5x faster than
+  // COLMAP's defaults, check points and dense cloud as accurate (docs/sfm.md, "Survey scale").
+  y += "sfm:\n  colmap:\n    matcher: sequential\n    max_num_features: 2500\n    sift_first_octave: 0\n"
+       "    sift_max_orientations: 1\n";
   y += "surface:\n  dem:\n    cell_size_m: 0.2\n    max_gap_fill_m: 1.0\n";
   const std::string path = JoinPath(survey_dir, "project.yaml");
   WriteFileAtomic(path, y);

@@ -310,7 +310,11 @@ ColmapRunReport RunColmapReconstruction(const std::string& images_dir, const std
                     FileTail(JoinPath(work_dir, "logs/feature_extractor.log")));
 
   // ---- matching
-  if (matcher == "spatial" && !spatial_from_exif) WritePositionPriors(db, position_priors);
+  if (matcher == "spatial" && !spatial_from_exif) {
+    const size_t written = WritePositionPriors(db, position_priors);
+    if (written < rep.input_images.size())
+      LogWarning("sfm: position priors written for {} of {} images in {}", written, rep.input_images.size(), db);
+  }
   rep.matcher = matcher;
   if (matcher == "spatial") rep.matcher += spatial_from_exif ? " (EXIF GPS)" : " (GNSS positions)";
   argv = {o.colmap_binary, matcher + "_matcher", "--database_path", db, "--SiftMatching.use_gpu", "0",

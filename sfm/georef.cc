@@ -411,9 +411,9 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
         LogWarning("sfm: underwater tie points kept in the adjustment: {}", uw.level_source);
       }
     }
-    // GCPs whose rays disagreed in COLMAP's model may agree in the adjusted one: on a block of 150 photos of
-    // 12 MP, COLMAP's cameras put every GCP's rays 6-12 px apart while the adjusted ones put them 0.3-0.5 px
-    // apart (the clicks' own noise). Such a GCP is a good observation of a model that was not yet good
+    // GCPs whose rays disagreed in COLMAP's model may agree in the adjusted one: on a block of 154 photos of
+    // 12 MP, COLMAP's cameras put 17 of 20 GCPs' rays 5-12 px apart, the adjusted ones 0.4-1.1 px (clicks
+    // with 0.3 px noise). Such a GCP is a good observation of a model that was not yet good
     // enough; it is taken in (control points: one more adjustment with them), and named in the report.
     bool more_control = false;
     for (size_t i = 0; i < gcps.size(); ++i) {

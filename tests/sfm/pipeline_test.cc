@@ -109,8 +109,11 @@ TEST(SfmPipeline, ReachPresetMeetsTheSurveyTargets) {
   const std::string survey = GeneratePhotoSurvey("reach");
   SfmOptions o = OptionsForSurvey(survey, testing::TempDir("sfm_reach_out"));
   o.waterline_observations = survey + "/waterline_observations.csv";
-  o.colmap.matcher = "sequential";  // as `rivermetry demo` runs it
+  // As `rivermetry demo` runs it (apps/demo.cc, WriteVirtualRiverProject).
+  o.colmap.matcher = "sequential";
   o.colmap.max_num_features = 2500;
+  o.colmap.sift_first_octave = 0;
+  o.colmap.sift_max_orientations = 1;
   const SfmReport r = RunSfm(o);
   EXPECT_EQ(r.registered_images, 34u);
   const SurveyTruthEvaluation e = EvaluateSfmOnVirtualRiver(r, o, survey, JoinPath(o.out_dir, "coverage.png"));

@@ -4,9 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <condition_variable>
-#include <deque>
-#include <mutex>
 #include <thread>
 
 #include <opencv2/core.hpp>
@@ -109,59 +106,6 @@ struct Glint {
 };
 
 // Per-view static data.
-// A video writer whose encoding (libx264 through OpenCV/FFmpeg, ~25 ms per 1080p frame on one core) runs on a
-// thread of its own behind a short queue, so that it overlaps the rendering of the next frames instead of
-// leaving the second core idle. Frames are encoded in the order they are pushed: the file is the same.
-class QueuedVideoWriter {
- public:
-  bool Open(const std::string& path, int fourcc, double fps, cv::Size size) {
-    if (!writer_.open(path, cv::CAP_FFMPEG, fourcc, fps, size)) return false;
-    thread_ = std::thread([this] { Run(); });
-    return true;
-  }
-  // Queues a frame (blocks while kQueueFrames wait). The frame must not be modified afterwards.
-  void Push(const cv::Mat& frame) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [&] { return int(queue_.size()) < kQueueFrames; });
-    queue_.push_back(frame);
-    cv_.notify_all();
-  }
-  // Encodes what is queued and closes the file.
-  void Release() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      done_ = true;
-    }
-    cv_.notify_all();
-    if (thread_.joinable()) thread_.join();
-    writer_.release();
-  }
-  ~QueuedVideoWriter() { Release(); }
-
- private:
-  static constexpr int kQueueFrames = 4;
-  void Run() {
-    for (;;) {
-      cv::Mat frame;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        cv_.wait(lock, [&] { return done_ || !queue_.empty(); });
-        if (queue_.empty()) return;
-        frame = queue_.front();
-        queue_.pop_front();
-      }
-      cv_.notify_all();
-      writer_.write(frame);
-    }
-  }
-  cv::VideoWriter writer_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<cv::Mat> queue_;
-  bool done_ = false;
-  std::thread thread_;
-};
-
 struct ViewState {
   VideoViewOptions opt;
   // Frame camera rays (undistorted normalised coordinates per pixel).
@@ -177,7 +121,7 @@ struct ViewState {
   Eigen::Matrix<double, 6, 1> jitter = Eigen::Matrix<double, 6, 1>::Zero();
   std::vector<Rigid3d> poses;
   std::vector<std::vector<std::string>> track_rows;
-  std::unique_ptr<QueuedVideoWriter> writer = std::make_unique<QueuedVideoWriter>();
+  cv::VideoWriter writer;
   std::string video_path, temp_path;
 };
 
@@ -384,8 +328,8 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
     st.video_path = JoinPath(out_dir, "video_" + st.opt.name + ".mp4");
     st.temp_path = JoinPath(out_dir, ".video_" + st.opt.name + ".tmp.mp4");
     const std::string& f = options.fourcc;
-    if (!st.writer->Open(st.temp_path, cv::VideoWriter::fourcc(f[0], f[1], f[2], f[3]), options.frame_rate_hz,
-                         cv::Size(cam.width, cam.height))) {
+    if (!st.writer.open(st.temp_path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc(f[0], f[1], f[2], f[3]),
+                        options.frame_rate_hz, cv::Size(cam.width, cam.height))) {
       ThrowProcessing("{}: OpenCV/FFmpeg cannot open a '{}' video writer", st.video_path, f);
     }
   }
@@ -617,7 +561,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
                                  F(p.velocity_m_s.y(), 6), F(px.x(), 4), F(px.y(), 4), F(r_px, 3),
                                  F(p.radius_m, 4), F(p.brightness, 6), visible ? "1" : "0"});
       }
-      st.writer->Push(img);
+      st.writer.write(img);
       if (frame == 0) {
         std::vector<uchar> buf;
         cv::imencode(".png", img, buf);
@@ -632,7 +576,7 @@ VideoReport RenderVideos(const VirtualRiver& river, const Appearance& appearance
 
   // ---- Finish: close videos (rename into place), write truth per view.
   for (ViewState& st : states) {
-    st.writer->Release();
+    st.writer.release();
     if (std::rename(st.temp_path.c_str(), st.video_path.c_str()) != 0)
       ThrowProcessing("{}: cannot rename the finished video into place", st.video_path);
     std::vector<std::vector<std::string>> rows;

@@ -62,6 +62,7 @@ void MakeValid(const std::string& command, OptionTable& t) {
   if (command == "sfm") {
     set("input_model", "");  // a model folder that does not exist would be refused (and is an input)
     set("colmap.binary", "colmap");
+    set("colmap.sift_first_octave", 0);  // -1 -> 3 would be outside -1..2
   }
   if (command == "ptv") {
     set("tracker.method", "lk");

@@ -349,17 +349,19 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
   model->Transform(local_from_model);
 
   std::vector<BaGcp> ba_gcps;
-  std::vector<size_t> ba_index;
-  for (size_t i : control) {
+  // Control GCP i into the adjustment, starting from its triangulation in the local frame.
+  auto add_control = [&](size_t i, const Eigen::Vector3d& estimate_in_local) {
     BaGcp b;
     b.id = gcps[i].id;
     b.point_in_local = frame.ToLocal(gcps[i].point_in_world);
     b.sigma_xy_m = gcps[i].sigma_xy_m > 0 ? gcps[i].sigma_xy_m : 0.01;
     b.sigma_z_m = gcps[i].sigma_z_m > 0 ? gcps[i].sigma_z_m : 0.02;
     b.observations = gcp_obs[i];
-    b.estimate_in_local = local_from_model.Apply(tri_model[i]);
+    b.estimate_in_local = estimate_in_local;
     ba_gcps.push_back(b);
-    ba_index.push_back(i);
+  };
+  for (size_t i : control) {
+    add_control(i, local_from_model.Apply(tri_model[i]));
     rep.gcps[i].used = true;
   }
   rep.control_points_used = control.size();
@@ -430,15 +432,7 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
       r.readmitted = true;
       r.rms_before_adjustment_px = rms_excluded[i];
       if (r.is_check) continue;
-      BaGcp b;
-      b.id = gcps[i].id;
-      b.point_in_local = frame.ToLocal(gcps[i].point_in_world);
-      b.sigma_xy_m = gcps[i].sigma_xy_m > 0 ? gcps[i].sigma_xy_m : 0.01;
-      b.sigma_z_m = gcps[i].sigma_z_m > 0 ? gcps[i].sigma_z_m : 0.02;
-      b.observations = gcp_obs[i];
-      b.estimate_in_local = p;
-      ba_gcps.push_back(b);
-      ba_index.push_back(i);
+      add_control(i, p);
       r.used = true;
       ++rep.control_points_used;
       more_control = true;

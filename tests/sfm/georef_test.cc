@@ -25,6 +25,22 @@ void PerturbPoses(ColmapModel* m, double angle_rad, double shift, unsigned seed)
   }
 }
 
+// GNSS camera centres of the synthetic survey with 3 cm noise.
+std::vector<GnssPosition> NoisyGnss(const testing::SyntheticSurvey& s) {
+  std::vector<GnssPosition> gnss;
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0, 0.03);
+  for (size_t i = 0; i < s.names.size(); ++i) {
+    GnssPosition g;
+    g.image = s.names[i];
+    g.center_in_world = CameraCenterInWorld(s.cam_from_world[i]) + Eigen::Vector3d(n(rng), n(rng), n(rng));
+    g.sigma_xy_m = 0.03;
+    g.sigma_z_m = 0.03;
+    gnss.push_back(g);
+  }
+  return gnss;
+}
+
 TEST(Georef, RansacSimilarityRejectsOutlier) {
   std::vector<Eigen::Vector3d> src = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0.3}, {0.5, 0.2, 0.8}, {0.3, 0.9, 0.1}};
   Sim3d truth;
@@ -106,17 +122,7 @@ TEST(Georef, TooFewConsistentGcpsBeforeTheAdjustmentAreCheckedAfterAdjustingWith
   auto s = MakeSyntheticSurvey(500, 0.09, 11);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
   PerturbPoses(&m, 0.006, 0.006, 3);
-  std::vector<GnssPosition> gnss;
-  std::mt19937 rng(2);
-  std::normal_distribution<double> n(0, 0.03);
-  for (size_t i = 0; i < s.names.size(); ++i) {
-    GnssPosition g;
-    g.image = s.names[i];
-    g.center_in_world = CameraCenterInWorld(s.cam_from_world[i]) + Eigen::Vector3d(n(rng), n(rng), n(rng));
-    g.sigma_xy_m = 0.03;
-    g.sigma_z_m = 0.03;
-    gnss.push_back(g);
-  }
+  const std::vector<GnssPosition> gnss = NoisyGnss(s);
   GeorefOptions o;
   o.max_gcp_triangulation_rms_px = 0.8;
   ColmapModel m2 = m;
@@ -138,17 +144,7 @@ TEST(Georef, TooFewConsistentGcpsBeforeTheAdjustmentAreCheckedAfterAdjustingWith
 TEST(Georef, GnssOnlyReferencesModelAndReportsCameraResiduals) {
   auto s = MakeSyntheticSurvey(400, 0.09, 5);
   ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
-  std::vector<GnssPosition> gnss;
-  std::mt19937 rng(2);
-  std::normal_distribution<double> n(0, 0.03);
-  for (size_t i = 0; i < s.names.size(); ++i) {
-    GnssPosition g;
-    g.image = s.names[i];
-    g.center_in_world = CameraCenterInWorld(s.cam_from_world[i]) + Eigen::Vector3d(n(rng), n(rng), n(rng));
-    g.sigma_xy_m = 0.03;
-    g.sigma_z_m = 0.03;
-    gnss.push_back(g);
-  }
+  const std::vector<GnssPosition> gnss = NoisyGnss(s);
   GeorefOptions o;
   const GeorefReport rep = Georeference(&m, {}, {}, gnss, o);
   EXPECT_EQ(rep.reference, "gnss");

@@ -130,15 +130,21 @@ TEST(SfmPipeline, ReachPresetMeetsTheSurveyTargets) {
   EXPECT_GE(e.dense.coverage, 0.8);
 }
 
-TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {
-  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
-  const std::string dir = testing::TempDir("sfm_nooverlap");
-  cv::RNG rng(3);
-  for (int i = 0; i < 2; ++i) {
-    cv::Mat im(240, 320, CV_8UC1);
+// A fresh folder of `n` uniform-noise images n0.png, n1.png, ... (nothing in common between them).
+std::string NoiseImages(const std::string& name, int n, int width, int height, uint64_t seed) {
+  const std::string dir = testing::TempDir(name);
+  cv::RNG rng(seed);
+  for (int i = 0; i < n; ++i) {
+    cv::Mat im(height, width, CV_8UC1);
     rng.fill(im, cv::RNG::UNIFORM, 0, 255);
     cv::imwrite(dir + "/n" + std::to_string(i) + ".png", im);
   }
+  return dir;
+}
+
+TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {
+  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  const std::string dir = NoiseImages("sfm_nooverlap", 2, 320, 240, 3);
   ColmapOptions o;
   o.nice_increment = 0;
   o.max_num_features = 500;
@@ -152,13 +158,7 @@ TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {
 }
 
 TEST(SfmPipeline, SpatialMatcherWithoutPositionsIsAnInputErrorBeforeColmapRuns) {
-  const std::string dir = testing::TempDir("sfm_spatial_nogps");
-  cv::RNG rng(5);
-  for (int i = 0; i < 3; ++i) {
-    cv::Mat im(120, 160, CV_8UC1);
-    rng.fill(im, cv::RNG::UNIFORM, 0, 255);
-    cv::imwrite(dir + "/n" + std::to_string(i) + ".png", im);
-  }
+  const std::string dir = NoiseImages("sfm_spatial_nogps", 3, 160, 120, 5);
   ColmapOptions o;
   o.colmap_binary = "/nonexistent/colmap";  // proves that nothing was started
   o.matcher = "spatial";

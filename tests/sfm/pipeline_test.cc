@@ -103,7 +103,8 @@ TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
 }
 
 // The targets on the `reach` preset (34 photos 1600x1200, GSD 1 cm; ~4 min: RIVERMETRY_LONG_TESTS=1).
-// Measured here: check points 0.22 / 0.30 GSD (xy / z), dense dry ground median |dz| 0.99 GSD, coverage 86 %.
+// Measured here (session 12, the demo's SIFT settings): check points 0.16 / 0.22 GSD (xy / z), dense dry ground
+// median |dz| 1.02 GSD, coverage 86.3 % (COLMAP's defaults: 0.22 / 0.30 GSD, 0.99 GSD, 86 %).
 TEST(SfmPipeline, ReachPresetMeetsTheSurveyTargets) {
   if (!std::getenv("RIVERMETRY_LONG_TESTS")) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (reach preset, ~4 min)";
   if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";

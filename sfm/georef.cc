@@ -426,6 +426,13 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
           angle < o.min_gcp_ray_angle_deg)
         continue;
       GcpResult& r = rep.gcps[i];
+      // As the similarity's RANSAC does for the others: its surveyed coordinates must agree with the model.
+      const double off_m = (p - frame.ToLocal(gcps[i].point_in_world)).norm();
+      if (off_m > o.ransac_threshold_m) {
+        r.excluded_reason += fmt::format("; after the adjustment its rays agree ({:.2f} px) but meet {:.3f} m from "
+                                         "its surveyed coordinates (> {} m)", rms, off_m, o.ransac_threshold_m);
+        continue;
+      }
       LogInfo("georeferencing: GCP '{}' taken in after the adjustment: its rays' RMS is {:.2f} px there, {:.2f} px "
               "in COLMAP's model", r.id, rms, rms_excluded[i]);
       r.excluded_reason.clear();

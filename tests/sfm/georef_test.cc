@@ -115,6 +115,29 @@ TEST(Georef, GcpsExcludedForTheirRaysInTheUnadjustedModelAreTakenInAfterTheAdjus
   EXPECT_NE(rep.Summary().find("taken in after the adjustment"), std::string::npos) << rep.Summary();
 }
 
+// A GCP whose rays agree after the adjustment but whose surveyed coordinates are wrong stays out.
+TEST(Georef, AGcpTakenInAfterTheAdjustmentMustMatchItsSurveyedCoordinates) {
+  auto s = MakeSyntheticSurvey(500, 0.09, 11);
+  ColmapModel m = ToArbitraryFrame(s.model_true, SomeSimilarity(s.offset));
+  PerturbPoses(&m, 0.002, 0.002, 3);
+  std::vector<Gcp> gcps = s.gcps;
+  for (Gcp& g : gcps)
+    if (g.id == "G7") g.point_in_world.x() += 2.0;  // a typo in the survey: G7 is excluded at first (0.96 px)
+  GeorefOptions o;
+  o.max_gcp_triangulation_rms_px = 0.8;
+  const GeorefReport rep = Georeference(&m, gcps, s.gcp_obs, {}, o, "gcps.csv", "obs.csv");
+  for (const GcpResult& r : rep.gcps) {
+    if (r.id == "G7") {
+      EXPECT_FALSE(r.readmitted);
+      EXPECT_FALSE(r.used);
+      EXPECT_NE(r.excluded_reason.find("from its surveyed coordinates"), std::string::npos) << r.excluded_reason;
+    }
+    if (r.id == "G2") EXPECT_TRUE(r.readmitted);
+  }
+  EXPECT_EQ(rep.control_points_used, 6u);
+  EXPECT_LT(rep.check_rmse_xy_m, 0.01);
+}
+
 // When fewer than 3 control GCPs are consistent in the unadjusted model, the GNSS camera positions reference
 // and adjust it first, and the GCPs are checked in the adjusted model (a 12 MP block of 154 photos: 2 of 18
 // control GCPs passed in COLMAP's model).

@@ -24,6 +24,16 @@ namespace {
 
 bool HaveColmap() { return std::system("colmap help > /dev/null 2>&1") == 0; }
 
+// scripts/install_deps.sh installs COLMAP: its absence fails the test (it would otherwise hide a missing
+// install step), unless RIVERMETRY_SKIP_COLMAP is set.
+#define RM_REQUIRE_COLMAP()                                                                \
+  do {                                                                                   \
+    if (!HaveColmap()) {                                                                 \
+      if (std::getenv("RIVERMETRY_SKIP_COLMAP")) GTEST_SKIP() << "RIVERMETRY_SKIP_COLMAP is set, no colmap"; \
+      FAIL() << "colmap is not on PATH: scripts/install_deps.sh installs it (RIVERMETRY_SKIP_COLMAP=1 skips)"; \
+    }                                                                                    \
+  } while (0)
+
 // SfM of a virtual river survey folder (`GenerateSurvey`) with its GCPs, GNSS and the true interior orientation.
 SfmOptions OptionsForSurvey(const std::string& survey, const std::string& out_dir) {
   SfmOptions o;
@@ -47,7 +57,7 @@ std::string GeneratePhotoSurvey(const std::string& preset) {
 }
 
 TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
-  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  RM_REQUIRE_COLMAP();
   const std::string survey = GeneratePhotoSurvey("small");
   SfmOptions o = OptionsForSurvey(survey, testing::TempDir("sfm_small_out"));
   o.colmap.nice_increment = 0;
@@ -107,7 +117,7 @@ TEST(SfmPipeline, SmallPresetReconstructsAndAdjustsWithRealColmap) {
 // median |dz| 1.02 GSD, coverage 86.3 % (COLMAP's defaults: 0.22 / 0.30 GSD, 0.99 GSD, 86 %).
 TEST(SfmPipeline, ReachPresetMeetsTheSurveyTargets) {
   if (!std::getenv("RIVERMETRY_LONG_TESTS")) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (reach preset, ~4 min)";
-  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  RM_REQUIRE_COLMAP();
   const std::string survey = GeneratePhotoSurvey("reach");
   SfmOptions o = OptionsForSurvey(survey, testing::TempDir("sfm_reach_out"));
   o.waterline_observations = survey + "/waterline_observations.csv";
@@ -144,7 +154,7 @@ std::string NoiseImages(const std::string& name, int n, int width, int height, u
 }
 
 TEST(SfmPipeline, ImagesThatDoNotOverlapAreAProcessingError) {
-  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  RM_REQUIRE_COLMAP();
   const std::string dir = NoiseImages("sfm_nooverlap", 2, 320, 240, 3);
   ColmapOptions o;
   o.nice_increment = 0;
@@ -185,7 +195,7 @@ TEST(SfmPipeline, MissingReferenceIsAnInputErrorBeforeColmapRuns) {
 TEST(SfmPipeline, LundRealPhotosGeoreferencedFromExif) {
   RM_REQUIRE_SHARED_DATA("lund");
   if (!std::getenv("RIVERMETRY_LONG_TESTS")) GTEST_SKIP() << "set RIVERMETRY_LONG_TESTS=1 (COLMAP on 29 photos)";
-  if (!HaveColmap()) GTEST_SKIP() << "colmap is not installed";
+  RM_REQUIRE_COLMAP();
   SfmOptions o;
   o.images_dir = shared_data_dir + "/lund/images";
   o.out_dir = testing::TempDir("sfm_lund");

@@ -268,6 +268,13 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
     ThrowInput("georeferencing: none of the {} GNSS positions belongs to a registered image", gnss.size());
 
   const bool use_gcps = !gcps.empty();
+  // "; 'id': reason" for every control GCP left out, for the "too few control GCPs" errors.
+  auto why_excluded = [&] {
+    std::string why;
+    for (const auto& r : rep.gcps)
+      if (!r.is_check && !r.excluded_reason.empty()) why += fmt::format("; '{}': {}", r.id, r.excluded_reason);
+    return why;
+  };
   // Fewer than 3 control GCPs consistent in COLMAP's model, others excluded only for their rays' RMS there, and
   // GNSS positions at hand (a large block straight from COLMAP): the model is referenced by the camera
   // positions first, adjusted with them, and the GCPs are checked again in the adjusted model (below).
@@ -283,11 +290,8 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
   std::vector<Eigen::Vector3d> src, dst;
   if (gcp_similarity) {
     if (control.size() < 3) {
-      std::string why;
-      for (const auto& r : rep.gcps)
-        if (!r.is_check && !r.excluded_reason.empty()) why += fmt::format("; '{}': {}", r.id, r.excluded_reason);
       ThrowInput("georeferencing: only {} usable control GCP(s) in {} (at least 3 needed){}", control.size(),
-                 gcp_file, why);
+                 gcp_file, why_excluded());
     }
     for (size_t i : control) {
       src.push_back(tri_model[i]);
@@ -445,11 +449,8 @@ GeorefReport Georeference(ColmapModel* model, const std::vector<Gcp>& gcps,
       more_control = true;
     }
     if (defer_gcps && rep.control_points_used < 3) {
-      std::string why;
-      for (const auto& r : rep.gcps)
-        if (!r.is_check && !r.excluded_reason.empty()) why += fmt::format("; '{}': {}", r.id, r.excluded_reason);
       ThrowInput("georeferencing: only {} usable control GCP(s) in {} after adjusting with the GNSS positions (at "
-                 "least 3 needed){}", rep.control_points_used, gcp_file, why);
+                 "least 3 needed){}", rep.control_points_used, gcp_file, why_excluded());
     }
     if (more_control) rep.ba = BundleAdjust(model, &ba_gcps, priors, ba);
     if (defer_gcps) rep.reference = "gcp+gnss";
